@@ -1,0 +1,20 @@
+# conda / Binder environment: the same dependencies as pyproject.toml
+name: hypoidlib
+channels:
+  - conda-forge
+dependencies:
+  - python>=3.10
+  - numpy>=1.24
+  - scipy>=1.10
+  - sympy>=1.12
+  - matplotlib>=3.7
+  - ipywidgets>=8
+  - numba>=0.58
+  - tqdm>=4.60
+  - jupyterlab>=4
+  - ipykernel>=6
+  - pytest>=7
+  - nbval>=0.10
+  - pip
+  - pip:
+      - -e .

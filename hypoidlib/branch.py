@@ -1,0 +1,164 @@
+"""Results of continuation: ``Branch`` (arrays along a solution branch) and
+``SpecialPoint`` (located folds and period-doubling points), with a summary table,
+CSV/JSON export and a plot (stable solid, unstable dashed, special points marked)."""
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .shooting import regime_of
+
+__all__ = ["Branch", "SpecialPoint"]
+
+
+@dataclass
+class SpecialPoint:
+    """A located special point: ``kind`` is "fold" or "period-doubling"."""
+
+    kind: str
+    omega: float
+    load: float
+    u_max: float
+    u_min: float
+    multipliers: np.ndarray
+    state: np.ndarray
+    period: int = 1
+    index: int = 0  # position in the branch arrays (the point after it)
+
+    @property
+    def regime(self) -> str:
+        return regime_of(self.u_min)
+
+    def as_dict(self, gear_pair=None):
+        d = dict(kind=self.kind, period=self.period, omega=self.omega, load=self.load,
+                 u_max=self.u_max, u_min=self.u_min, regime=self.regime,
+                 mu1=str(complex(self.multipliers[0])), mu2=str(complex(self.multipliers[1])))
+        if gear_pair is not None:
+            d.update(_engineering(gear_pair, self.omega, self.u_max, self.u_min))
+        return d
+
+
+def _engineering(gp, omega, u_max, u_min):
+    return dict(pinion_rpm=float(gp.pinion_rpm(omega)), mesh_hz=float(gp.mesh_hz(omega)),
+                dte_pp_um=float(gp.dte_um(u_max - u_min)),
+                mesh_force_max_n=float(gp.force_scale * max(u_max - 1.0, 0.0)))
+
+
+@dataclass
+class Branch:
+    """Points along a branch of period-``period`` orbits.
+
+    Arrays (one entry per point): ``omega``, ``load``, ``state`` (n, 2) at phase 0,
+    ``u_max``, ``u_min`` (located), ``multipliers`` (n, 2) complex, ``stable``;
+    ``parameter`` names the continuation parameter ("omega" or "load")."""
+
+    model: object
+    period: int
+    parameter: str
+    omega: np.ndarray
+    load: np.ndarray
+    state: np.ndarray
+    u_max: np.ndarray
+    u_min: np.ndarray
+    multipliers: np.ndarray
+    special_points: list = field(default_factory=list)
+    newton_iterations: np.ndarray = None
+    steps: np.ndarray = None
+
+    @property
+    def stable(self) -> np.ndarray:
+        return np.max(np.abs(self.multipliers), axis=1) < 1.0
+
+    @property
+    def half_peak_to_peak(self) -> np.ndarray:
+        return 0.5 * (self.u_max - self.u_min)
+
+    @property
+    def regime(self) -> np.ndarray:
+        return np.array([regime_of(u) for u in self.u_min])
+
+    @property
+    def values(self) -> np.ndarray:
+        """The continuation parameter along the branch."""
+        return self.omega if self.parameter == "omega" else self.load
+
+    def __len__(self):
+        return len(self.omega)
+
+    def folds(self):
+        return [p for p in self.special_points if p.kind == "fold"]
+
+    def period_doublings(self):
+        return [p for p in self.special_points if p.kind == "period-doubling"]
+
+    # -- reporting -----------------------------------------------------------------------
+    def summary(self, gear_pair=None) -> str:
+        """A table of the special points (and engineering units if ``gear_pair`` given)."""
+        head = (f"{'kind':<16}{'period':>6}{'Omega':>13}{'load':>10}{'u_max':>11}"
+                f"{'u_min':>11}  {'regime':<13}{'|mu|max':>9}")
+        if gear_pair is not None:
+            head += f"{'rpm':>9}{'mesh Hz':>10}{'DTE p-p um':>12}"
+        lines = [f"{len(self)} points, period {self.period}, "
+                 f"{self.parameter} in [{self.values.min():.6g}, {self.values.max():.6g}], "
+                 f"{len(self.special_points)} special points", head, "-" * len(head)]
+        for p in self.special_points:
+            row = (f"{p.kind:<16}{p.period:>6}{p.omega:>13.8f}{p.load:>10.5g}{p.u_max:>11.6f}"
+                   f"{p.u_min:>11.6f}  {p.regime:<13}{np.max(np.abs(p.multipliers)):>9.5f}")
+            if gear_pair is not None:
+                e = _engineering(gear_pair, p.omega, p.u_max, p.u_min)
+                row += f"{e['pinion_rpm']:>9.0f}{e['mesh_hz']:>10.1f}{e['dte_pp_um']:>12.3f}"
+            lines.append(row)
+        if not self.special_points:
+            lines.append("(none)")
+        return "\n".join(lines)
+
+    def rows(self, gear_pair=None):
+        out = []
+        for i in range(len(self)):
+            mu = self.multipliers[i]
+            d = dict(omega=float(self.omega[i]), load=float(self.load[i]),
+                     u0=float(self.state[i, 0]), du0=float(self.state[i, 1]),
+                     u_max=float(self.u_max[i]), u_min=float(self.u_min[i]),
+                     stable=bool(self.stable[i]), regime=regime_of(self.u_min[i]),
+                     mu1_re=mu[0].real, mu1_im=mu[0].imag, mu2_re=mu[1].real,
+                     mu2_im=mu[1].imag)
+            if gear_pair is not None:
+                d.update(_engineering(gear_pair, self.omega[i], self.u_max[i], self.u_min[i]))
+            out.append(d)
+        return out
+
+    def to_csv(self, path, gear_pair=None) -> Path:
+        path = Path(path)
+        rows = self.rows(gear_pair)
+        with path.open("w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        return path
+
+    def to_json(self, path, gear_pair=None) -> Path:
+        path = Path(path)
+        doc = dict(period=self.period, parameter=self.parameter,
+                   model=_model_dict(self.model), points=self.rows(gear_pair),
+                   special_points=[p.as_dict(gear_pair) for p in self.special_points])
+        path.write_text(json.dumps(doc, indent=1))
+        return path
+
+    def plot(self, ax=None, quantity="u_max", x="omega", gear_pair=None, label=None,
+             color=None, mark_special=True):
+        """Plot ``quantity`` (an array name, e.g. "u_max", "u_min", "half_peak_to_peak")
+        against ``x`` ("omega", "load", or with a gear pair "rpm"/"hz"); stable solid,
+        unstable dashed, folds (o) and period doublings (s) marked."""
+        from .plotting import plot_branch
+        return plot_branch(self, ax=ax, quantity=quantity, x=x, gear_pair=gear_pair,
+                           label=label, color=color, mark_special=mark_special)
+
+
+def _model_dict(m):
+    return dict(zeta=m.zeta, load=m.load, stiffness=list(m.stiffness), te=list(m.te),
+                stiffness_phase=list(m.stiffness_phase), te_phase=list(m.te_phase),
+                coast_ratio=m.coast_ratio, external_force=list(m.external_force))

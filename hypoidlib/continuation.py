@@ -1,0 +1,239 @@
+"""Natural-parameter and pseudo-arclength continuation of G(x, λ) = 0, with fold and
+period-doubling points detected by test functions and located by a root finder.
+
+Generic part: ``pseudo_arclength(problem, x0, lam0, ...)`` for any ``problem(x, lam)``
+returning (G, G_x, G_λ, info).  Pseudo-arclength (Keller): the extended system
+
+    G(x, λ) = 0,    t₀ᵀ (z − z₀) − Δs = 0,    z = (x, λ)
+
+has a non-singular Jacobian at regular folds, so the branch is traced through them.
+Predictor z₀ + Δs t₀ with the unit tangent t₀ (null vector of [G_x G_λ], oriented so that
+t₀·t₋₁ > 0); bordered Newton corrector; Δs grows after easy corrections and shrinks after
+hard ones or a large turn of the tangent.  Notebook 04 shows each piece.
+
+Test functions (ψ changes sign between two points ⇒ special point in between, located by
+Brent's method on the arclength of the secant predictor, to ~1e-12 in λ):
+fold ψ = det(G_x) (for shooting, det(M − I): a multiplier passes +1, and λ's tangent
+component changes sign); period doubling ψ = det(M + I) (a multiplier passes −1).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+__all__ = ["ContinuationError", "ContinuationPoint", "pseudo_arclength",
+           "natural_continuation", "tangent"]
+
+
+class ContinuationError(RuntimeError):
+    """Continuation failed; ``where`` is the last good parameter value."""
+
+    def __init__(self, message, where=None, points=None):
+        super().__init__(message)
+        self.where = where
+        self.points = points or []
+
+
+@dataclass
+class ContinuationPoint:
+    x: np.ndarray
+    lam: float
+    tangent: np.ndarray
+    info: dict = field(default_factory=dict)
+    newton_iterations: int = 0
+    step: float = 0.0
+
+
+def tangent(Gx, Glam, previous=None, direction=1.0):
+    """Unit null vector of [G_x G_λ], oriented along ``previous`` (or with sign(dλ) =
+    ``direction`` at the start)."""
+    A = np.column_stack([np.atleast_2d(Gx), np.asarray(Glam).reshape(-1, 1)])
+    _, _, vt = np.linalg.svd(A)
+    t = vt[-1]
+    if previous is not None:
+        if float(t @ previous) < 0:
+            t = -t
+    elif t[-1] * direction < 0:
+        t = -t
+    return t / np.linalg.norm(t)
+
+
+def _correct(problem, z_pred, t0, tol, max_iter):
+    """Bordered Newton on [G(z); t0·(z − z_pred)] = 0.
+
+    Converged when ‖G‖ ≤ tol·max(1, ‖z‖) and the arclength condition holds to the same
+    tolerance.  Returns (z, (G, G_x, G_λ, info) at z, iterations) or (None, None, its)."""
+    z = z_pred.copy()
+    m = z.size - 1
+    for it in range(max_iter + 1):
+        ev = problem(z[:m], z[m])
+        G, Gx, Glam, info = ev
+        if not np.all(np.isfinite(G)):
+            return None, None, it
+        scale = tol * max(1.0, float(np.linalg.norm(z)))
+        c = float(t0 @ (z - z_pred))
+        if np.linalg.norm(G) <= scale and abs(c) <= scale:
+            return z, ev, it
+        if it == max_iter:
+            break
+        J = np.zeros((m + 1, m + 1))
+        J[:m, :m] = Gx
+        J[:m, m] = Glam
+        J[m] = t0
+        try:
+            dz = np.linalg.solve(J, -np.append(G, c))
+        except np.linalg.LinAlgError:
+            return None, None, it
+        z = z + dz
+    return None, None, max_iter
+
+
+def pseudo_arclength(problem, x0, lam0, lam_bounds, ds=0.02, ds_min=1e-6, ds_max=0.05,
+                     direction=1.0, max_points=2000, tol=1e-11, max_iter=8,
+                     max_angle=0.15, tests=None, locate_tol=1e-12, progress=None,
+                     initial_tangent=None):
+    """Trace the branch of ``problem`` through (x0, λ0) until λ leaves ``lam_bounds`` or
+    ``max_points`` is reached.
+
+    ``tests``: {name: ψ(point) -> float}; sign changes between points are located.
+    Returns (points, special) with special a list of (name, ContinuationPoint).
+    The last point lies exactly on the λ bound that was crossed (if any).
+    """
+    lo, hi = lam_bounds
+    x0 = np.asarray(x0, dtype=float)
+    m = x0.size
+    G, Gx, Glam, info = problem(x0, float(lam0))
+    if initial_tangent is not None:
+        t = tangent(Gx, Glam, previous=np.asarray(initial_tangent, dtype=float))
+    else:
+        t = tangent(Gx, Glam, direction=direction)
+    pts = [ContinuationPoint(x0.copy(), float(lam0), t, info, 0, 0.0)]
+    tests = tests or {}
+    psi_prev = {k: f(pts[0]) for k, f in tests.items()}
+    special = []
+    h = float(ds)
+    while len(pts) < max_points:
+        p = pts[-1]
+        z0 = np.append(p.x, p.lam)
+        z_pred = z0 + h * p.tangent
+        z, ev, its = _correct(problem, z_pred, p.tangent, tol, max_iter)
+        ok = z is not None
+        if ok:
+            t_new = tangent(ev[1], ev[2], previous=p.tangent)
+            angle = math.acos(min(1.0, abs(float(t_new @ p.tangent))))
+            ok = angle <= max_angle or h <= ds_min * 1.0001
+        if not ok:
+            h *= 0.5
+            if h < ds_min:
+                raise ContinuationError(
+                    f"continuation stalled at λ = {p.lam:.10g} (x = {p.x}): the corrector "
+                    f"does not converge for steps down to {ds_min:g}", p.lam, pts)
+            continue
+        q = ContinuationPoint(z[:m].copy(), float(z[m]), t_new, ev[3], its, h)
+        out = not (lo <= q.lam <= hi)
+        if out:  # land exactly on the bound: solve G(x, bound) = 0 on the secant
+            q = _land(problem, p, q, hi if q.lam > hi else lo, tol, max_iter) or q
+        # special points between p and q
+        for name, f in tests.items():
+            psi_q = f(q)
+            if np.sign(psi_q) != np.sign(psi_prev[name]) and psi_prev[name] != 0.0:
+                sp = _locate(problem, p, q, f, tol, max_iter, locate_tol)
+                if sp is not None:
+                    special.append((name, sp, len(pts)))
+            psi_prev[name] = psi_q
+        pts.append(q)
+        if progress is not None:
+            progress(q)
+        if out:
+            break
+        # step control from Newton effort and the turn of the tangent
+        if its <= 3 and angle < 0.5 * max_angle:
+            h = min(ds_max, 1.5 * h)
+        elif its >= 6:
+            h = max(ds_min, 0.5 * h)
+    return pts, special
+
+
+def _point_at(problem, p, sigma, tol, max_iter):
+    z0 = np.append(p.x, p.lam)
+    z, ev, its = _correct(problem, z0 + sigma * p.tangent, p.tangent, tol, max_iter)
+    if z is None:
+        return None
+    m = p.x.size
+    t = tangent(ev[1], ev[2], previous=p.tangent)
+    return ContinuationPoint(z[:m].copy(), float(z[m]), t, ev[3], its, sigma)
+
+
+def _locate(problem, p, q, f, tol, max_iter, locate_tol):
+    """Root of ψ between p and q, parametrised by the arclength σ along p's tangent."""
+    z0 = np.append(p.x, p.lam)
+    s_q = float(p.tangent @ (np.append(q.x, q.lam) - z0))
+    cache = {}
+
+    def psi(sigma):
+        pt = _point_at(problem, p, sigma, tol, max_iter)
+        if pt is None:
+            raise ContinuationError(f"corrector failed while locating a special point near "
+                                    f"λ = {p.lam:.10g}", p.lam)
+        cache[sigma] = pt
+        return f(pt)
+
+    try:
+        sigma = brentq(psi, 0.0, s_q, xtol=locate_tol, rtol=4 * np.finfo(float).eps,
+                       maxiter=100)
+    except (ValueError, ContinuationError):
+        return None
+    return cache.get(sigma) or _point_at(problem, p, sigma, tol, max_iter)
+
+
+def _land(problem, p, q, bound, tol, max_iter):
+    """The point of the branch between p and q with λ exactly ``bound`` (Newton in x)."""
+    m = p.x.size
+    w = (bound - p.lam) / (q.lam - p.lam)
+    x = p.x + w * (q.x - p.x)
+    for it in range(max_iter):
+        G, Gx, Glam, info = problem(x, bound)
+        if np.linalg.norm(G) <= tol * max(1.0, np.linalg.norm(x)):
+            t = tangent(Gx, Glam, previous=q.tangent)
+            return ContinuationPoint(x.copy(), float(bound), t, info, it, 0.0)
+        try:
+            x = x - np.linalg.solve(Gx, G)
+        except np.linalg.LinAlgError:
+            return None
+    return None
+
+
+def natural_continuation(problem, x0, lams, tol=1e-11, max_iter=15):
+    """Natural-parameter continuation: Newton in x at each λ of ``lams`` in turn, starting
+    from the previous solution (secant-predicted).  Stops at the first failure and reports
+    it (near a fold, G_x becomes singular and the branch turns back)."""
+    x = np.asarray(x0, dtype=float)
+    pts = []
+    failure = None
+    for i, lam in enumerate(lams):
+        guess = x if len(pts) < 2 else pts[-1].x + (pts[-1].x - pts[-2].x) * (
+            (lam - pts[-1].lam) / (pts[-1].lam - pts[-2].lam))
+        xi = guess.copy()
+        conv = False
+        for it in range(max_iter):
+            G, Gx, Glam, info = problem(xi, float(lam))
+            if np.linalg.norm(G) <= tol * max(1.0, np.linalg.norm(xi)):
+                conv = True
+                break
+            try:
+                xi = xi - np.linalg.solve(Gx, G)
+            except np.linalg.LinAlgError:
+                break
+            if not np.all(np.isfinite(xi)):
+                break
+        if not conv:
+            failure = (f"natural continuation failed at λ = {lam:.8g} after λ = "
+                       f"{pts[-1].lam if pts else float('nan'):.8g}: Newton did not converge "
+                       "(G_x singular or the branch turned back at a fold)")
+            break
+        pts.append(ContinuationPoint(xi.copy(), float(lam), np.zeros(x.size + 1), info, it))
+        x = xi
+    return pts, failure

@@ -1,0 +1,124 @@
+"""Matplotlib figures: branches (stable solid, unstable dashed, folds and period doublings
+marked), sweeps, excitations, time histories and multipliers."""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["plot_branch", "plot_sweep", "plot_multipliers", "plot_excitation",
+           "axis_values"]
+
+_XLABEL = {"omega": "frequency ratio Ω = ω_mesh/ω_n [-]", "load": "mean load F [-]",
+           "rpm": "pinion speed [rpm]", "hz": "mesh frequency [Hz]"}
+_YLABEL = {"u_max": "max u [-]", "u_min": "min u [-]",
+           "half_peak_to_peak": "half peak-to-peak DTE (u_max − u_min)/2 [-]",
+           "dte_pp_um": "peak-to-peak DTE [µm]", "force_max_n": "max dynamic mesh force [N]"}
+
+
+def axis_values(values_omega, x, gear_pair=None, values_load=None):
+    """Convert Ω (or F) values to the requested axis quantity."""
+    if x == "omega":
+        return np.asarray(values_omega)
+    if x == "load":
+        return np.asarray(values_load)
+    if gear_pair is None:
+        raise ValueError(f"x = {x!r} needs a gear_pair for the unit conversion")
+    if x == "rpm":
+        return gear_pair.pinion_rpm(values_omega)
+    if x == "hz":
+        return gear_pair.mesh_hz(values_omega)
+    raise ValueError(f"x must be 'omega', 'load', 'rpm' or 'hz', got {x!r}")
+
+
+def _quantity(obj, quantity, gear_pair):
+    if quantity == "dte_pp_um":
+        if gear_pair is None:
+            raise ValueError("quantity 'dte_pp_um' needs a gear_pair")
+        return gear_pair.dte_um(np.asarray(obj.u_max) - np.asarray(obj.u_min))
+    if quantity == "force_max_n":
+        if gear_pair is None:
+            raise ValueError("quantity 'force_max_n' needs a gear_pair")
+        k_max = 1.0 + float(np.sum(np.abs(obj.model.stiffness)))
+        return gear_pair.force_scale * k_max * np.maximum(np.asarray(obj.u_max) - 1.0, 0.0)
+    return np.asarray(getattr(obj, quantity))
+
+
+def _ax(ax):
+    if ax is None:
+        import matplotlib.pyplot as plt
+        _, ax = plt.subplots(figsize=(7, 4))
+    return ax
+
+
+def plot_branch(branch, ax=None, quantity="u_max", x="omega", gear_pair=None, label=None,
+                color=None, mark_special=True):
+    ax = _ax(ax)
+    X = axis_values(branch.omega, x, gear_pair, branch.load)
+    Y = _quantity(branch, quantity, gear_pair)
+    st = branch.stable
+    color = color or ax._get_lines.get_next_color()
+    # split into runs of equal stability; each run overlaps its neighbour by one point
+    edges = np.flatnonzero(np.diff(st.astype(int))) + 1
+    bounds = [0, *edges, len(st)]
+    first = True
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        sl = slice(max(a - 1, 0), b)
+        ax.plot(X[sl], Y[sl], "-" if st[a] else "--", color=color, lw=1.6 if st[a] else 1.1,
+                label=(label if first else None))
+        first = False
+    if mark_special:
+        for p in branch.special_points:
+            px = axis_values(np.array([p.omega]), x, gear_pair, np.array([p.load]))[0]
+            py = _quantity(p, quantity, gear_pair) if quantity != "half_peak_to_peak" \
+                else 0.5 * (p.u_max - p.u_min)
+            ax.plot(px, py, "o" if p.kind == "fold" else "s", mfc="none", mec="k", ms=7,
+                    zorder=5)
+    ax.set_xlabel(_XLABEL.get(x, x))
+    ax.set_ylabel(_YLABEL.get(quantity, quantity))
+    return ax
+
+
+def plot_sweep(sw, ax=None, quantity="u_max", x="omega", gear_pair=None, label=None,
+               **kw):
+    """Swept time integration: markers, ▲ for an up-sweep, ▼ for a down-sweep."""
+    ax = _ax(ax)
+    X = axis_values(sw.omega, x, gear_pair)
+    Y = _quantity(sw, quantity, gear_pair)
+    marker = "^" if sw.direction == "up" else "v"
+    ax.plot(X, Y, marker, ms=3.5, ls="none", label=label or f"sweep {sw.direction}", **kw)
+    ax.set_xlabel(_XLABEL.get(x, x))
+    ax.set_ylabel(_YLABEL.get(quantity, quantity))
+    return ax
+
+
+def plot_multipliers(multipliers, ax=None, radius=None, **kw):
+    """Floquet multipliers in the complex plane with the unit circle (and, if given, the
+    circle of radius exp(−ζ nT) on which complex pairs must lie)."""
+    ax = _ax(ax)
+    th = np.linspace(0, 2 * np.pi, 400)
+    ax.plot(np.cos(th), np.sin(th), "k-", lw=0.8, label="unit circle")
+    if radius is not None:
+        ax.plot(radius * np.cos(th), radius * np.sin(th), "k:", lw=0.8,
+                label="|μ| = exp(−ζnT)")
+    mu = np.asarray(multipliers).reshape(-1)
+    ax.plot(mu.real, mu.imag, "x", ms=8, **kw)
+    ax.set_aspect("equal")
+    ax.set_xlabel("Re μ")
+    ax.set_ylabel("Im μ")
+    return ax
+
+
+def plot_excitation(model, omega=1.0, periods=2, axes=None):
+    """k(τ), e(τ) and −e''(τ) over ``periods`` mesh periods."""
+    import matplotlib.pyplot as plt
+    if axes is None:
+        _, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    tau = np.linspace(0, periods * 2 * np.pi / omega, 400)
+    th = omega * tau / (2 * np.pi)
+    axes[0].plot(th, model.stiffness_at(tau, omega))
+    axes[0].set_ylabel("k(τ)/k_mean [-]")
+    axes[1].plot(th, model.te_at(tau, omega))
+    axes[1].set_ylabel("e(τ)/b [-]")
+    axes[2].plot(th, model.te_force_at(tau, omega))
+    axes[2].set_ylabel("−e''(τ) [-]")
+    axes[2].set_xlabel("mesh cycles Ωτ/2π [-]")
+    return axes

@@ -1,0 +1,195 @@
+"""Frequency (and load) responses: continuation of periodic orbits found by shooting.
+
+The shooting residual G(s, λ) = φ(nT; s, λ) − s, with G_s = M − I (monodromy) and
+G_λ = ∂φ/∂λ (the Ω- or F-sensitivity integrated with the orbit), is handed to the generic
+pseudo-arclength continuation; special points use the test functions det(M − I) (fold)
+and det(M + I) (period doubling).  Notebook 04 walks through it.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .branch import Branch, SpecialPoint
+from .continuation import ContinuationError, pseudo_arclength
+from .integrate import default_steps, flow
+from .shooting import multipliers_of, periodic_orbit
+
+__all__ = ["frequency_response", "load_response", "period_doubling_branch",
+           "shooting_problem"]
+
+
+def shooting_problem(model, period=1, parameter="omega", omega=None, steps_per_period=None,
+                     phase=0.0):
+    """``problem(s, λ) -> (G, G_s, G_λ, {"M": monodromy})`` for continuation in
+    ``parameter`` ("omega", or "load" at the fixed frequency ``omega``)."""
+    if parameter not in ("omega", "load"):
+        raise ValueError(f"parameter must be 'omega' or 'load', got {parameter!r}")
+    I2 = np.eye(2)
+
+    def steps(om):
+        return int(steps_per_period or default_steps(om, model.harmonics))
+
+    if parameter == "omega":
+        def problem(s, lam):
+            if not lam > 0:
+                return np.full(2, np.nan), I2, np.zeros(2), {}
+            fl = flow(model, lam, s, periods=period, phase=phase, variational=True,
+                      sensitivity=True, steps_per_period=steps(lam))
+            return fl.state - s, fl.monodromy - I2, fl.sensitivity, {"M": fl.monodromy}
+    else:
+        N = steps(omega)
+
+        def problem(s, lam):
+            if not lam >= 0:
+                return np.full(2, np.nan), I2, np.zeros(2), {}
+            m = model.replace(load=lam)
+            fl = flow(m, omega, s, periods=period, phase=phase, variational=True,
+                      sensitivity=True, steps_per_period=N, sensitivity_to="load")
+            return fl.state - s, fl.monodromy - I2, fl.sensitivity, {"M": fl.monodromy}
+    return problem
+
+
+_TESTS = {
+    "fold": lambda p: float(np.linalg.det(p.info["M"] - np.eye(2))),
+    "period-doubling": lambda p: float(np.linalg.det(p.info["M"] + np.eye(2))),
+}
+
+
+def _to_branch(model, period, parameter, omega_fixed, pts, special, steps_per_period):
+    n = len(pts)
+    lam = np.array([p.lam for p in pts])
+    if parameter == "omega":
+        om, ld = lam, np.full(n, model.load)
+    else:
+        om, ld = np.full(n, omega_fixed), lam
+    states = np.array([p.x for p in pts])
+    mus = np.array([multipliers_of(p.info["M"]) for p in pts])
+    umax = np.empty(n)
+    umin = np.empty(n)
+
+    def extremes(o, l, s):
+        m = model if parameter == "omega" else model.replace(load=l)
+        N = int(steps_per_period or default_steps(o, model.harmonics))
+        fl = flow(m, o, s, periods=period, steps_per_period=N, record_from=0)
+        return fl.u_max, fl.u_min
+
+    for i in range(n):
+        umax[i], umin[i] = extremes(om[i], ld[i], states[i])
+    sps = []
+    for kind, p, idx in special:
+        o = p.lam if parameter == "omega" else omega_fixed
+        l = model.load if parameter == "omega" else p.lam
+        a, b = extremes(o, l, p.x)
+        sps.append(SpecialPoint(kind=kind, omega=float(o), load=float(l), u_max=a, u_min=b,
+                                multipliers=multipliers_of(p.info["M"]), state=p.x.copy(),
+                                period=period, index=idx))
+    return Branch(model=model, period=period, parameter=parameter, omega=om, load=ld,
+                  state=states, u_max=umax, u_min=umin, multipliers=mus,
+                  special_points=sps,
+                  newton_iterations=np.array([p.newton_iterations for p in pts]),
+                  steps=np.array([p.step for p in pts]))
+
+
+def _check_range(name, rng, positive=True):
+    try:
+        lo, hi = (float(v) for v in rng)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a (low, high) pair, got {rng!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)) or not lo < hi or (
+            positive and lo <= 0) or lo < 0:
+        raise ValueError(f"{name} must be finite with {'0 <' if positive else '0 ≤'} low < "
+                         f"high, got {rng!r}")
+    return lo, hi
+
+
+def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=None,
+                       ds=0.02, ds_max=0.05, ds_min=1e-7, max_points=5000,
+                       steps_per_period=None, tol=1e-10) -> Branch:
+    """Period-``period`` branch over ``omega = (low, high)`` by pseudo-arclength
+    continuation from a shooting solution at one end (``start`` = "low" or "high"),
+    with stability and located folds and period-doubling points.
+
+    Follows the branch through folds; stops when Ω leaves the range (or after
+    ``max_points``).  Raises ``ShootingError``/``ContinuationError`` saying where it failed.
+    """
+    lo, hi = _check_range("omega", omega)
+    if start not in ("low", "high"):
+        raise ValueError(f"start must be 'low' or 'high', got {start!r}")
+    om0 = lo if start == "low" else hi
+    orb = periodic_orbit(model, om0, period=period, guess=guess, tol=tol,
+                         steps_per_period=steps_per_period)
+    problem = shooting_problem(model, period, "omega", steps_per_period=steps_per_period)
+    pts, special = pseudo_arclength(
+        problem, orb.state0, om0, (lo, hi), ds=ds, ds_min=ds_min, ds_max=ds_max,
+        direction=1.0 if start == "low" else -1.0, max_points=max_points, tol=tol,
+        tests=_TESTS)
+    return _to_branch(model, period, "omega", None, pts, special, steps_per_period)
+
+
+def load_response(model, omega, load=(0.05, 3.0), period=1, start="high", guess=None,
+                  ds=0.02, ds_max=0.1, max_points=5000, steps_per_period=None,
+                  tol=1e-10) -> Branch:
+    """Branch of period-``period`` orbits against the mean load F at fixed Ω, traced from
+    ``start`` ("high": heavy load, contact kept; or "low")."""
+    lo, hi = _check_range("load", load, positive=False)
+    omega = float(omega)
+    if not omega > 0:
+        raise ValueError(f"omega must be > 0, got {omega!r}")
+    F0 = hi if start == "high" else lo
+    m0 = model.replace(load=F0)
+    orb = periodic_orbit(m0, omega, period=period, guess=guess, tol=tol,
+                         steps_per_period=steps_per_period)
+    problem = shooting_problem(model, period, "load", omega=omega,
+                               steps_per_period=steps_per_period)
+    pts, special = pseudo_arclength(
+        problem, orb.state0, F0, (lo, hi), ds=ds, ds_max=ds_max,
+        direction=-1.0 if start == "high" else 1.0, max_points=max_points, tol=tol,
+        tests=_TESTS)
+    return _to_branch(model, period, "load", omega, pts, special, steps_per_period)
+
+
+def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), ds=0.01,
+                           ds_max=0.03, max_points=3000, steps_per_period=None,
+                           tol=1e-10) -> Branch:
+    """Switch at a period-doubling point onto the period-2n branch and continue it in Ω.
+
+    At the point, M has the multiplier −1 with eigenvector v; the doubled-period map has a
+    pitchfork there whose new arm leaves along (v, 0).  The first point is corrected on the
+    hyperplane orthogonal to that direction, then the branch is continued.
+    """
+    if point.kind != "period-doubling":
+        raise ValueError(f"point must be a period-doubling point, got kind {point.kind!r}")
+    lo, hi = _check_range("omega", omega)
+    n2 = 2 * point.period
+    mu, vecs = np.linalg.eig(_monodromy(model, point, steps_per_period))
+    v = np.real(vecs[:, int(np.argmin(np.abs(mu + 1.0)))])
+    v /= np.linalg.norm(v)
+    problem = shooting_problem(model, n2, "omega", steps_per_period=steps_per_period)
+    from .continuation import ContinuationPoint, _correct, tangent
+    t0 = np.append(v, 0.0)
+    z0 = np.append(point.state, point.omega)
+    for h in (ds, ds / 4, ds / 16):
+        z, ev, its = _correct(problem, z0 + h * t0, t0, tol, 12)
+        if z is not None and np.linalg.norm(z[:2] - point.state) > 0.1 * h:
+            break
+    else:
+        raise ContinuationError(
+            f"branch switching failed at the period-doubling point Ω = {point.omega:.8g}: "
+            "no period-2 orbit found off the period-1 branch", point.omega)
+    # continue in the direction of increasing distance from the period-1 orbit
+    t = tangent(ev[1], ev[2], previous=t0)
+    start = ContinuationPoint(z[:2].copy(), float(z[2]), t, ev[3], its, h)
+    pts, special = pseudo_arclength(
+        problem, start.x, start.lam, (lo, hi), ds=ds, ds_max=ds_max,
+        direction=float(np.sign(t[-1]) or 1.0), max_points=max_points, tol=tol,
+        tests=_TESTS, initial_tangent=t)
+    return _to_branch(model, n2, "omega", None, pts, special, steps_per_period)
+
+
+def _monodromy(model, point, steps_per_period):
+    N = int(steps_per_period or default_steps(point.omega, model.harmonics))
+    m = model.replace(load=point.load)
+    return flow(m, point.omega, point.state, periods=point.period, variational=True,
+                steps_per_period=N).monodromy

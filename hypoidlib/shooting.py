@@ -1,0 +1,172 @@
+"""Periodic orbits by Newton shooting, with Floquet multipliers and the impact regime.
+
+Solves  H(s) = φ(nT; s) − s = 0  (T = 2π/Ω, n = ``period``) by Newton–Raphson with
+∂H/∂s = M − I, the monodromy M from the variational equations (``hypoidlib.integrate``),
+safeguarded by step halving.  The Floquet multipliers are the eigenvalues of M; since
+tr J = −2ζ, μ₁μ₂ = exp(−2ζ nT) exactly (notebook 03).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .integrate import default_steps, flow
+
+__all__ = ["Orbit", "ShootingError", "periodic_orbit", "regime_of", "multipliers_of"]
+
+REGIMES = ("no-impact", "single-sided", "double-sided")
+
+
+class ShootingError(RuntimeError):
+    """Newton shooting failed; carries where (Ω, period) and why (residual history)."""
+
+    def __init__(self, message, omega=None, period=None, residuals=()):
+        super().__init__(message)
+        self.omega = omega
+        self.period = period
+        self.residuals = list(residuals)
+
+
+def regime_of(u_min: float) -> str:
+    """Impact regime of an orbit from its located minimum (drive-side loaded pair):
+    no-impact (u > 1 throughout), single-sided (−1 ≤ u_min ≤ 1), double-sided (u_min < −1)."""
+    if u_min > 1.0:
+        return "no-impact"
+    if u_min >= -1.0:
+        return "single-sided"
+    return "double-sided"
+
+
+def multipliers_of(M: np.ndarray) -> np.ndarray:
+    """Eigenvalues of a 2x2 monodromy, sorted by decreasing modulus (complex array)."""
+    mu = np.linalg.eigvals(np.asarray(M, dtype=float)).astype(complex)
+    return mu[np.argsort(-np.abs(mu), kind="stable")]
+
+
+@dataclass
+class Orbit:
+    """A periodic orbit of period ``period``·T at frequency ratio ``omega``.
+
+    ``state0`` is (u, u') at mesh phase ``phase``; ``u_max``/``u_min`` are located extremes;
+    ``residuals`` is the Newton history ‖H(s_j)‖."""
+
+    model: object
+    omega: float
+    period: int
+    state0: np.ndarray
+    monodromy: np.ndarray
+    multipliers: np.ndarray
+    u_max: float
+    u_min: float
+    residuals: list = field(default_factory=list)
+    steps_per_period: int = 0
+    phase: float = 0.0
+
+    @property
+    def stable(self) -> bool:
+        return bool(np.max(np.abs(self.multipliers)) < 1.0)
+
+    @property
+    def regime(self) -> str:
+        return regime_of(self.u_min)
+
+    @property
+    def half_peak_to_peak(self) -> float:
+        return 0.5 * (self.u_max - self.u_min)
+
+    @property
+    def iterations(self) -> int:
+        return len(self.residuals) - 1
+
+    def time_history(self, periods=None, steps_per_period=None):
+        """(τ, u, u', k(τ)) over the orbit (``periods`` excitation periods, default its own)."""
+        n = int(periods or self.period)
+        N = int(steps_per_period or self.steps_per_period)
+        fl = flow(self.model, self.omega, self.state0, periods=n, phase=self.phase,
+                  steps_per_period=N, history=True)
+        tau, u, du = fl.history.T
+        k = self.model.stiffness_at(tau, self.omega)
+        return tau, u, du, k
+
+    def __repr__(self):
+        mu = ", ".join(f"{m.real:+.6f}{m.imag:+.6f}j" for m in self.multipliers)
+        return (f"Orbit(Ω={self.omega:.6g}, period={self.period}, u∈[{self.u_min:.6g}, "
+                f"{self.u_max:.6g}], {self.regime}, {'stable' if self.stable else 'unstable'},"
+                f" μ=({mu}))")
+
+
+def _settled_guess(model, omega, period, N, phase, settle):
+    """Initial guess: integrate ``settle`` periods from the static equilibrium 1 + F."""
+    s = np.array([1.0 + model.load, 0.0])
+    fl = flow(model, omega, s, periods=settle, phase=phase, steps_per_period=N)
+    return fl.state
+
+
+def periodic_orbit(model, omega, period=1, guess=None, tol=1e-10, max_iter=30,
+                   steps_per_period=None, phase=0.0, settle=200) -> Orbit:
+    """Periodic orbit of ``period`` excitation periods by Newton shooting.
+
+    ``guess``: (u, u') at phase ``phase``; default: the state after ``settle`` periods of
+    integration from the static equilibrium.  Converged when ‖H‖ ≤ tol·max(1, ‖s‖).
+    Raises ``ShootingError`` (with the residual history) when Newton fails.
+    """
+    omega = float(omega)
+    if not math.isfinite(omega) or omega <= 0:
+        raise ValueError(f"omega (frequency ratio) must be finite and > 0, got {omega!r}")
+    period = int(period)
+    if period < 1:
+        raise ValueError(f"period must be an integer ≥ 1, got {period!r}")
+    if not (tol > 0):
+        raise ValueError(f"tol must be > 0, got {tol!r}")
+    N = int(steps_per_period or default_steps(omega, model.harmonics))
+    if guess is None:
+        s = _settled_guess(model, omega, period, N, phase, settle)
+    else:
+        s = np.asarray(guess, dtype=float).reshape(2)
+    residuals = []
+    I2 = np.eye(2)
+    fl = flow(model, omega, s, periods=period, phase=phase, variational=True,
+              steps_per_period=N)
+    H = fl.state - s
+    r = float(np.linalg.norm(H))
+    residuals.append(r)
+    for it in range(max_iter + 1):
+        if r <= tol * max(1.0, float(np.linalg.norm(s))):
+            break
+        if it == max_iter:
+            raise ShootingError(
+                f"Newton shooting did not converge at Ω = {omega:.8g} (period {period}) in "
+                f"{max_iter} iterations: residual {r:.3e} > tol {tol:.1e}",
+                omega, period, residuals)
+        A = fl.monodromy - I2
+        try:
+            ds = -np.linalg.solve(A, H)
+        except np.linalg.LinAlgError:
+            raise ShootingError(
+                f"Newton shooting at Ω = {omega:.8g} (period {period}): M − I is singular "
+                "(a multiplier equals +1: fold, or a continuum of orbits, e.g. F = 0 in the "
+                "gap)", omega, period, residuals) from None
+        lam = 1.0
+        for _ in range(12):  # step halving: accept the first step that reduces ‖H‖
+            s_new = s + lam * ds
+            fl_new = flow(model, omega, s_new, periods=period, phase=phase,
+                          variational=True, steps_per_period=N)
+            H_new = fl_new.state - s_new
+            r_new = float(np.linalg.norm(H_new))
+            if np.isfinite(r_new) and (r_new < r or r_new <= tol * 10):
+                break
+            lam *= 0.5
+        else:
+            raise ShootingError(
+                f"Newton shooting at Ω = {omega:.8g} (period {period}): no step reduces the "
+                f"residual {r:.3e} (iteration {it})", omega, period, residuals)
+        s, fl, H, r = s_new, fl_new, H_new, r_new
+        residuals.append(r)
+    ext = flow(model, omega, s, periods=period, phase=phase, steps_per_period=N,
+               record_from=0)
+    return Orbit(model=model, omega=omega, period=period, state0=s.copy(),
+                 monodromy=fl.monodromy, multipliers=multipliers_of(fl.monodromy),
+                 u_max=ext.u_max, u_min=ext.u_min, residuals=residuals,
+                 steps_per_period=N, phase=float(phase))

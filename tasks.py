@@ -1,0 +1,64 @@
+#!/usr/bin/env python3
+"""Set up a local virtual environment and run the workbook's main job or its tests.
+
+    python3 tasks.py demo    # install into .venv (first time), run the seed example
+    python3 tasks.py test    # install into .venv (first time), unit tests + nbval notebooks
+
+Needs only Python >= 3.10 and access to PyPI.
+"""
+import hashlib
+import os
+import subprocess
+import sys
+import venv
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+VENV = ROOT / ".venv"
+BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
+PY = BIN / "python"
+STAMP = VENV / ".hypoidlib-installed"
+
+
+def _requirements_hash() -> str:
+    return hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
+
+
+def ensure_env() -> None:
+    if STAMP.exists() and STAMP.read_text() == _requirements_hash():
+        return
+    if not PY.exists():
+        print(f"creating virtual environment in {VENV}", flush=True)
+        venv.create(VENV, with_pip=True)
+    run([PY, "-m", "pip", "install", "--upgrade", "pip"])
+    run([PY, "-m", "pip", "install", "-e", f"{ROOT}[test,lab]"])
+    STAMP.write_text(_requirements_hash())
+
+
+def run(cmd) -> None:
+    cmd = [str(c) for c in cmd]
+    print("+", " ".join(cmd), flush=True)
+    r = subprocess.run(cmd, cwd=ROOT)
+    if r.returncode:
+        sys.exit(r.returncode)
+
+
+def main(argv) -> None:
+    what = argv[1] if len(argv) > 1 else "help"
+    extra = argv[2:]
+    if what == "demo":
+        ensure_env()
+        run([BIN / "hypoid", "example", "--out", "results", *extra])
+    elif what == "test":
+        ensure_env()
+        run([PY, "-m", "pytest", "tests", "--nbval-lax", "notebooks", "-q", *extra])
+    elif what == "lab":
+        ensure_env()
+        run([BIN / "jupyter", "lab", "notebooks", *extra])
+    else:
+        print(__doc__)
+        sys.exit(0 if what == "help" else 2)
+
+
+if __name__ == "__main__":
+    main(sys.argv)
