@@ -1,10 +1,33 @@
 """hypoidlib: nonlinear dynamics of hypoid (and other) gear pairs with backlash.
 
 Single-DOF torsional mesh model with time-varying mesh stiffness, static transmission
-error and backlash; see notebooks/01_model_derivation.ipynb for the derivation.
-"""
-from .model import GearPair, Model
-from . import presets
+error and backlash (notebook 01); event-located integration (02); periodic orbits by
+shooting with Floquet stability (03); pseudo-arclength continuation with folds and
+period doubling (04).
 
-__all__ = ["Model", "GearPair", "presets"]
+    import hypoidlib as hl
+    m  = hl.Model(zeta=0.05, load=0.1, stiffness=[0.3], te=[0.1])
+    br = hl.frequency_response(m, omega=(0.3, 2.5))
+    orb = hl.periodic_orbit(m, omega=0.75, period=1)
+    sw = hl.sweep(m, omega=grid, direction="up")
+"""
+from . import presets
+from .branch import Branch, SpecialPoint
+from .continuation import ContinuationError, natural_continuation, pseudo_arclength
+from .integrate import Flow, default_steps, flow, flow_many
+from .model import GearPair, Model
+from .response import (frequency_response, load_response, period_doubling_branch,
+                       shooting_problem)
+from .shooting import Orbit, ShootingError, multipliers_of, periodic_orbit, regime_of
+from .sweep import Sweep, detect_period, sweep
+
+__all__ = [
+    "Model", "GearPair", "presets",
+    "flow", "flow_many", "Flow", "default_steps",
+    "periodic_orbit", "Orbit", "ShootingError", "multipliers_of", "regime_of",
+    "pseudo_arclength", "natural_continuation", "ContinuationError",
+    "frequency_response", "load_response", "period_doubling_branch", "shooting_problem",
+    "Branch", "SpecialPoint",
+    "sweep", "Sweep", "detect_period",
+]
 __version__ = "0.1.0"

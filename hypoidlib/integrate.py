@@ -16,7 +16,7 @@ Why a fixed grid: the flow map s ↦ y(T; s) is then a smooth function of s and 
 non-smoothness is physical, at grazing), so Newton shooting converges quadratically down
 to round-off and the variational Φ is the exact derivative of the discrete map up to the
 truncation error.  Adaptive error control would make the map noisy at the 1e-10 level.
-Extremes of u are located where u' = 0 within a step (``extremes=True``), so u_max and
+Extremes of u are located where u' = 0 within a step (periods ≥ ``record_from``), so u_max and
 u_min are as accurate as the orbit.  See notebook 02 for the accuracy study.
 """
 from __future__ import annotations
@@ -49,6 +49,7 @@ ORDER = 6
 H_MAX = 0.04  # default largest step in τ (accuracy ~1e-12 per period, notebook 02)
 
 NV_STATE, NV_MONODROMY, NV_SENSITIVITY = 2, 6, 8
+NAIVE = 9  # pseudo-region: switch f per stage value, no event location (accuracy study)
 
 
 @numba.njit(cache=True)
@@ -82,6 +83,8 @@ def _rhs(y0, y1, y2, y3, y4, y5, y6, y7, reg, nv, omega, zeta, kc, k, force, dfo
          sens_load):
     """Right-hand side of state (+ variational Φ' = JΦ, + sensitivity
     S' = J S + ∂g/∂Ω|_θ − g/Ω) on contact region ``reg``, from the generated kernels."""
+    if reg == NAIVE:  # no event location: f and f' evaluated at the stage value itself
+        reg = 1 if y0 > 1.0 else (-1 if y0 < -1.0 else 0)
     fu = backlash_piece(y0, reg, kc)
     du, dv = state_rhs(y0, y1, zeta, k, force, fu)
     if nv <= 2:
@@ -206,7 +209,8 @@ def _integrate(theta0, nper, N, y0, nv, rec_from, want_hist, H, P):
     W = np.zeros((_K0 + 7, 8))
     for i in range(nv):
         W[_Y, i] = y0[i]
-    reg = region_of(W[_Y, 0], W[_Y, 1])
+    locate = P[5] == 0.0
+    reg = region_of(W[_Y, 0], W[_Y, 1]) if locate else NAIVE
     poinc = np.empty((nper + 1, 2))
     poinc[0, 0] = W[_Y, 0]
     poinc[0, 1] = W[_Y, 1]
@@ -232,6 +236,8 @@ def _integrate(theta0, nper, N, y0, nv, rec_from, want_hist, H, P):
                 _step(t, hs, reg, nv, W, tab, j if nloc == 0 else -1, H, P)
                 u1 = W[_YN, 0]
                 r1 = 1 if u1 > 1.0 else (-1 if u1 < -1.0 else 0)
+                if not locate:
+                    r1 = NAIVE
                 if r1 == reg or nloc >= 8:
                     if record:
                         umax, umin = _extremum(t, hs, reg, W, tab, H, P, umax, umin)
@@ -301,14 +307,16 @@ class Flow(NamedTuple):
     steps_per_period: int
 
 
-def pack(model, omega, sensitivity_to="omega"):
+def pack(model, omega, sensitivity_to="omega", locate_events=True):
     """(H, P) arrays of the kernels: H = ``model.harmonic_table()``,
-    P = (Ω, ζ, F, κ_c, 1 if the sensitivity is ∂y/∂F else 0 for ∂y/∂Ω)."""
+    P = (Ω, ζ, F, κ_c, 1 if the sensitivity is ∂y/∂F else 0 for ∂y/∂Ω,
+    0 to locate the crossings of u = ±1 else 1)."""
     if sensitivity_to not in ("omega", "load"):
         raise ValueError(f"sensitivity_to must be 'omega' or 'load', got {sensitivity_to!r}")
     return model.harmonic_table(), np.array([float(omega), model.zeta, model.load,
                                              model.coast_ratio,
-                                             1.0 if sensitivity_to == "load" else 0.0])
+                                             1.0 if sensitivity_to == "load" else 0.0,
+                                             0.0 if locate_events else 1.0])
 
 
 def _check_omega(omega):
@@ -320,13 +328,16 @@ def _check_omega(omega):
 
 
 def flow(model, omega, state, periods=1, phase=0.0, variational=False, sensitivity=False,
-         steps_per_period=None, record_from=0, history=False, sensitivity_to="omega") -> Flow:
+         steps_per_period=None, record_from=0, history=False, sensitivity_to="omega",
+         locate_events=True) -> Flow:
     """Integrate ``periods`` excitation periods of ``model`` at frequency ratio ``omega``.
 
     ``state`` = (u, u') at mesh phase ``phase`` [rad].  ``variational`` adds the monodromy
     (Φ after ``periods`` periods), ``sensitivity`` adds ∂y/∂Ω at fixed phase (or ∂y/∂F
     with ``sensitivity_to="load"``).  u_max/u_min are located (u' = 0) over periods
-    ``record_from`` … ``periods``.
+    ``record_from`` … ``periods``.  ``locate_events=False`` switches f per stage value
+    without locating the kinks (only for the accuracy study of notebook 02: it loses the
+    method's order).
     """
     omega = _check_omega(omega)
     periods = int(periods)
@@ -343,7 +354,7 @@ def flow(model, omega, state, periods=1, phase=0.0, variational=False, sensitivi
         y0[2], y0[5] = 1.0, 1.0
     y, _, umax, umin, poinc, hist, nev = _integrate(
         float(phase), periods, N, y0, nv, int(record_from), bool(history),
-        *pack(model, omega, sensitivity_to))
+        *pack(model, omega, sensitivity_to, locate_events))
     return Flow(state=y[:2].copy(),
                 monodromy=y[2:6].reshape(2, 2).copy() if nv > 2 else None,
                 sensitivity=y[6:8].copy() if nv > 6 else None,

@@ -1,0 +1,130 @@
+"""Plain-SciPy reference implementation of the same model: what an engineer would write.
+
+``solve_ivp`` (DOP853, tight tolerances) with terminal events at u = ±1 and a restart at
+each crossing; the monodromy from the 2x2 variational equations integrated alongside;
+Newton shooting with M − I; pseudo-arclength continuation with the Ω-derivative of the
+residual by central finite differences.  Used by ``benchmarks/`` for timing ratios and by
+the tests as an independent method.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+
+def excitation(model, omega, tau):
+    th = omega * tau
+    k = 1.0
+    force = model.load
+    for r, (a, p) in enumerate(zip(model.stiffness, model.stiffness_phase), start=1):
+        k += a * np.cos(r * th + p)
+    for r, (e, p) in enumerate(zip(model.te, model.te_phase), start=1):
+        force += e * (r * omega) ** 2 * np.cos(r * th + p)
+    for r, (f, p) in enumerate(zip(model.external_force, model.external_force_phase), 1):
+        force += f * np.cos(r * th + p)
+    return k, force
+
+
+def _region(u, v):
+    if u > 1 or (u == 1 and v > 0):
+        return 1
+    if u < -1 or (u == -1 and v < 0):
+        return -1
+    return 0
+
+
+def rhs_factory(model, omega, variational):
+    z, kc = model.zeta, model.coast_ratio
+
+    def rhs(t, y, reg):
+        k, force = excitation(model, omega, t)
+        u, v = y[0], y[1]
+        fu = (u - 1.0) if reg == 1 else (kc * (u + 1.0) if reg == -1 else 0.0)
+        d = [v, force - 2 * z * v - k * fu]
+        if variational:
+            df = 1.0 if reg == 1 else (kc if reg == -1 else 0.0)
+            P = y[2:].reshape(2, 2)
+            J = np.array([[0.0, 1.0], [-k * df, -2 * z]])
+            d += list((J @ P).ravel())
+        return d
+    return rhs
+
+
+def flow(model, omega, state, periods=1, variational=False, rtol=1e-12, atol=1e-13):
+    """State (and monodromy) after ``periods`` periods, events located by solve_ivp."""
+    rhs = rhs_factory(model, omega, variational)
+    T = 2 * np.pi / omega
+    t, t_end = 0.0, periods * T
+    y = np.concatenate([np.asarray(state, float), np.eye(2).ravel() if variational else []])
+    reg = _region(y[0], y[1])
+    while t < t_end:
+        # leaving drive contact downwards, the gap up or down, coast contact upwards
+        bounds = {1: [(1.0, -1)], 0: [(1.0, 1), (-1.0, -1)], -1: [(-1.0, 1)]}[reg]
+        events = []
+        for c, direction in bounds:
+            ev = (lambda c: (lambda tt, yy, rr: yy[0] - c))(c)
+            ev.terminal = True
+            ev.direction = direction
+            events.append(ev)
+        sol = solve_ivp(rhs, (t, t_end), y, method="DOP853", rtol=rtol, atol=atol,
+                        events=events, args=(reg,))
+        y = sol.y[:, -1].copy()
+        t = sol.t[-1]
+        if sol.status == 1:  # crossed a boundary: snap and switch the region
+            c = 1.0 if abs(y[0] - 1.0) < abs(y[0] + 1.0) else -1.0
+            y[0] = c
+            reg = (1 if y[1] > 0 else 0) if c > 0 else (-1 if y[1] < 0 else 0)
+    if variational:
+        return y[:2], y[2:].reshape(2, 2)
+    return y[:2]
+
+
+def periodic_orbit(model, omega, guess, tol=1e-10, max_iter=30):
+    s = np.asarray(guess, float)
+    for _ in range(max_iter):
+        y, M = flow(model, omega, s, variational=True)
+        H = y - s
+        if np.linalg.norm(H) < tol * max(1, np.linalg.norm(s)):
+            return s, M
+        s = s - np.linalg.solve(M - np.eye(2), H)
+    raise RuntimeError(f"reference shooting did not converge at Ω = {omega}")
+
+
+def frequency_response(model, omega=(0.3, 2.5), ds=0.02, ds_max=0.05, max_points=3000,
+                       guess=None):
+    """Pseudo-arclength continuation of the period-1 branch (FD derivative in Ω)."""
+    lo, hi = omega
+    s, M = periodic_orbit(model, lo, guess if guess is not None else [1 + model.load, 0])
+    z = np.array([s[0], s[1], lo])
+
+    def G(z):
+        y, M = flow(model, z[2], z[:2], variational=True)
+        d = 1e-6
+        dG = (flow(model, z[2] + d, z[:2]) - flow(model, z[2] - d, z[:2])) / (2 * d)
+        return y - z[:2], np.column_stack([M - np.eye(2), dG]), M
+
+    g, J, M = G(z)
+    t = np.linalg.svd(J)[2][-1]
+    t *= np.sign(t[2])
+    pts = [(z.copy(), M)]
+    h = ds
+    while len(pts) < max_points and lo <= z[2] <= hi:
+        zp = z + h * t
+        zz = zp.copy()
+        for it in range(8):
+            g, J, M = G(zz)
+            c = t @ (zz - zp)
+            if np.linalg.norm(g) < 1e-10 and abs(c) < 1e-10:
+                break
+            zz = zz + np.linalg.solve(np.vstack([J, t]), -np.append(g, c))
+        else:
+            h /= 2
+            if h < 1e-6:
+                raise RuntimeError("reference continuation stalled")
+            continue
+        tn = np.linalg.svd(J)[2][-1]
+        tn *= np.sign(tn @ t)
+        z, t = zz, tn
+        pts.append((z.copy(), M))
+        h = min(ds_max, 1.5 * h) if it <= 3 else h
+    return pts

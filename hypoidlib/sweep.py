@@ -1,0 +1,146 @@
+"""Swept time integration (up/down), period detection and stroboscopic (Poincaré) data.
+
+For each frequency in turn, the integration starts from the last state of the previous
+frequency, runs ``periods`` excitation periods and reports, over the last ``record``
+periods, the located u_max/u_min, the Poincaré samples (state at mesh phase 0 of each
+period), the detected period and the impact regime.  This is what a slow run-up or
+run-down on a test rig shows: the jumps at the folds of the branch (notebook 02, 05).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numba import prange
+
+from .integrate import _integrate, default_steps, pack
+from .shooting import regime_of
+
+__all__ = ["Sweep", "sweep", "detect_period", "SWEEP_H_MAX"]
+
+SWEEP_H_MAX = 0.1  # step bound in τ for sweeps (transients need less than orbits)
+
+
+@dataclass
+class Sweep:
+    """Result of a swept integration; arrays have one entry per frequency.
+
+    ``period``: detected period of the recorded response in excitation periods
+    (1, 2, 3, …), 0 when none up to ``record // 2`` repeats (chaotic, quasi-periodic or
+    not yet settled).  ``poincare``: (n, record + 1, 2) stroboscopic samples."""
+
+    model: object
+    direction: str
+    omega: np.ndarray
+    u_max: np.ndarray
+    u_min: np.ndarray
+    period: np.ndarray
+    poincare: np.ndarray
+    end_state: np.ndarray
+
+    @property
+    def regime(self) -> np.ndarray:
+        return np.array([regime_of(u) for u in self.u_min])
+
+    @property
+    def half_peak_to_peak(self):
+        return 0.5 * (self.u_max - self.u_min)
+
+    def jumps(self, threshold=0.2):
+        """Frequencies between which u_max changes by more than ``threshold`` (a jump)."""
+        d = np.abs(np.diff(self.u_max))
+        idx = np.flatnonzero(d > threshold)
+        return [(float(self.omega[i]), float(self.omega[i + 1]), float(d[i])) for i in idx]
+
+    def plot(self, ax=None, quantity="u_max", x="omega", gear_pair=None, **kw):
+        from .plotting import plot_sweep
+        return plot_sweep(self, ax=ax, quantity=quantity, x=x, gear_pair=gear_pair, **kw)
+
+
+@numba.njit(cache=True)
+def _sweep_core(omegas, s0, periods, record, Ns, H, P0):
+    n = omegas.shape[0]
+    ext = np.empty((n, 2))
+    poinc = np.empty((n, record + 1, 2))
+    ends = np.empty((n, 2))
+    y0 = np.zeros(8)
+    y0[0] = s0[0]
+    y0[1] = s0[1]
+    P = P0.copy()
+    for i in range(n):
+        P[0] = omegas[i]
+        y, reg, umax, umin, pc, hist, nev = _integrate(0.0, periods, Ns[i], y0, 2,
+                                                       periods - record, False, H, P)
+        ext[i, 0] = umax
+        ext[i, 1] = umin
+        poinc[i] = pc[periods - record:]
+        ends[i, 0] = y[0]
+        ends[i, 1] = y[1]
+        y0[0] = y[0]
+        y0[1] = y[1]
+    return ext, poinc, ends
+
+
+@numba.njit(cache=True, parallel=True)
+def _sweep_many(omega_sets, s0s, periods, record, N_sets, H, P0):
+    """Several independent sweeps (e.g. up and down) in parallel, one per thread."""
+    m, n = omega_sets.shape
+    ext = np.empty((m, n, 2))
+    poinc = np.empty((m, n, record + 1, 2))
+    ends = np.empty((m, n, 2))
+    for j in prange(m):
+        e, p, s = _sweep_core(omega_sets[j], s0s[j], periods, record, N_sets[j], H, P0)
+        ext[j] = e
+        poinc[j] = p
+        ends[j] = s
+    return ext, poinc, ends
+
+
+def detect_period(samples, rtol=1e-5, max_period=None) -> int:
+    """Smallest p with ‖P_{k+p} − P_k‖ ≤ rtol·max(1, spread) for all recorded k; 0 if none."""
+    P = np.asarray(samples)
+    n = len(P)
+    scale = rtol * max(1.0, float(np.ptp(P[:, 0])), float(np.ptp(P[:, 1])))
+    for p in range(1, (max_period or n // 2) + 1):
+        if np.max(np.abs(P[p:] - P[:-p])) <= scale:
+            return p
+    return 0
+
+
+def sweep(model, omega, direction="up", periods=200, record=20, state=None,
+          steps_per_period=None, rtol=1e-5):
+    """Swept time integration over the frequency grid ``omega`` (API contract).
+
+    ``direction``: "up" (increasing Ω), "down", or "both" (returns (up, down), run in
+    parallel).  ``state``: initial (u, u') at the first frequency (default the static
+    equilibrium 1 + F).  Steps per period default to ``default_steps(Ω, h_max=0.1)``.
+    """
+    grid = np.asarray(omega, dtype=float).reshape(-1)
+    if grid.size < 1 or not np.all(np.isfinite(grid)) or np.any(grid <= 0):
+        raise ValueError("omega must be a non-empty grid of finite frequency ratios > 0")
+    if direction not in ("up", "down", "both"):
+        raise ValueError(f"direction must be 'up', 'down' or 'both', got {direction!r}")
+    periods, record = int(periods), int(record)
+    if not 1 <= record < periods:
+        raise ValueError(f"record must satisfy 1 ≤ record < periods, got record={record}, "
+                         f"periods={periods}")
+    up = np.sort(grid)
+    sets = {"up": [up], "down": [up[::-1]], "both": [up, up[::-1].copy()]}[direction]
+    names = {"up": ["up"], "down": ["down"], "both": ["up", "down"]}[direction]
+    s0 = np.array([1.0 + model.load, 0.0]) if state is None else np.asarray(state, float)
+
+    def steps(w):
+        return int(steps_per_period or default_steps(w, model.harmonics, SWEEP_H_MAX))
+
+    om = np.array(sets)
+    Ns = np.array([[steps(w) for w in row] for row in om], dtype=np.int64)
+    H, P = pack(model, 1.0)
+    ext, poinc, ends = _sweep_many(om, np.array([s0] * len(sets)), periods, record, Ns, H, P)
+    out = []
+    for j, name in enumerate(names):
+        per = np.array([detect_period(pc, rtol) for pc in poinc[j]])
+        out.append(Sweep(model=model, direction=name, omega=om[j].copy(),
+                         u_max=ext[j, :, 0].copy(), u_min=ext[j, :, 1].copy(), period=per,
+                         poincare=poinc[j].copy(), end_state=ends[j].copy()))
+    return tuple(out) if direction == "both" else out[0]

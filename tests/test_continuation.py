@@ -1,0 +1,158 @@
+"""Pseudo-arclength continuation, special points, branch switching, exports."""
+import json
+
+import numpy as np
+import pytest
+
+import hypoidlib as hl
+
+Z = 0.05
+
+
+@pytest.fixture(scope="module")
+def hill_branch():
+    m = hl.Model(zeta=Z, load=1.0, stiffness=[0.3], te=[0.1])
+    return hl.frequency_response(m, omega=(1.5, 2.5), guess=[2.0, 0.0])
+
+
+@pytest.fixture(scope="module")
+def fold_branch():
+    return hl.frequency_response(hl.Model(zeta=Z, load=0.1, te=[0.02]), omega=(0.5, 1.5))
+
+
+def test_period_doubling_points_of_the_in_contact_branch(hill_branch):
+    # VALIDATION §6.4(a): Ω = 1.883144 and 2.106392 (1e-6), the Hill tongue edges
+    pd = hill_branch.period_doublings()
+    assert [p.omega for p in pd] == pytest.approx([1.883144, 2.106392], abs=1e-6)
+    assert all(p.regime == "no-impact" for p in pd)
+    assert not hill_branch.folds()
+
+
+def test_special_points_have_the_multiplier_they_should(hill_branch, fold_branch):
+    # fold: a multiplier equals +1; period doubling: −1 (1e-8)
+    for p in fold_branch.folds():
+        assert np.min(np.abs(p.multipliers - 1.0)) < 1e-8
+    for p in hill_branch.period_doublings():
+        assert np.min(np.abs(p.multipliers + 1.0)) < 1e-8
+
+
+def test_liouville_identity_along_whole_branches(hill_branch, fold_branch):
+    # μ1μ2 = exp(−2ζT) at every point (1e-10); so no Neimark–Sacker: complex pairs sit on
+    # |μ| = exp(−ζT) < 1
+    for br in (hill_branch, fold_branch):
+        prod = br.multipliers[:, 0] * br.multipliers[:, 1]
+        np.testing.assert_allclose(prod, np.exp(-2 * Z * 2 * np.pi / br.omega), atol=1e-10)
+        cplx = np.abs(br.multipliers[:, 0].imag) > 1e-9
+        np.testing.assert_allclose(np.abs(br.multipliers[cplx]),
+                                   np.exp(-Z * 2 * np.pi / br.omega[cplx])[:, None] *
+                                   np.ones((1, 2)), rtol=1e-9)
+
+
+def test_folds_and_grazing_of_the_constant_stiffness_case(fold_branch):
+    # VALIDATION §6.7 gives folds 0.9269 and 0.8872 to ±1e-3 only ([CALC] without event
+    # location); ours are located to 1e-10 in Ω, so assert the reference within its ±1e-3
+    # and that a re-run with a finer grid agrees to 1e-7.
+    f = sorted(p.omega for p in fold_branch.folds())
+    assert len(f) == 2
+    assert f[1] == pytest.approx(0.9269, abs=1e-3)
+    assert f[0] == pytest.approx(0.8872, abs=1e-3)
+    fine = hl.frequency_response(fold_branch.model, omega=(0.5, 1.5), steps_per_period=600)
+    np.testing.assert_allclose(sorted(p.omega for p in fine.folds()), f, atol=1e-7)
+    # grazing (min u = 1) on the lower branch at the closed-form Ω_g1 = 0.925182 (§6.1)
+    lower = (fold_branch.omega < 0.926) & (np.arange(len(fold_branch)) < fold_branch.folds()[0].index)
+    om, umin = fold_branch.omega[lower], fold_branch.u_min[lower]
+    i = np.flatnonzero((umin[:-1] - 1) * (umin[1:] - 1) <= 0)[0]
+    og = om[i] + (1 - umin[i]) * (om[i + 1] - om[i]) / (umin[i + 1] - umin[i])
+    assert og == pytest.approx(0.925182, abs=2e-4)
+    s = 1 - (0.02 / 0.1) ** 2  # closed form of §6.1 for the same value
+    disc = (2 - 4 * Z**2) ** 2 - 4 * s
+    assert np.sqrt(((2 - 4 * Z**2) - np.sqrt(disc)) / (2 * s)) == pytest.approx(0.925182, abs=1e-6)
+
+
+def test_linear_limit_branch_equals_closed_form():
+    # α = 0, NI everywhere (F_a = 0.005 ⇒ peak A = 0.0500626 < F): u_max = 1 + F + A(Ω)
+    F, Fa = 0.1, 0.005
+    br = hl.frequency_response(hl.Model(zeta=Z, load=F, te=[Fa]), omega=(0.3, 2.5))
+    A = Fa * br.omega**2 / np.hypot(1 - br.omega**2, 2 * Z * br.omega)
+    np.testing.assert_allclose(br.u_max, 1 + F + A, atol=1e-9)
+    np.testing.assert_allclose(br.u_min, 1 + F - A, atol=1e-9)
+    assert br.stable.all() and not br.special_points
+    assert br.omega[0] == 0.3 and br.omega[-1] == 2.5
+
+
+def test_coast_ratio_leaves_orbits_without_back_contact_unchanged(fold_branch):
+    # VALIDATION §6.9 (exact): κ_c only enters where u < −1
+    m = fold_branch.model
+    for om in (0.9, 1.0, 1.3):
+        a = hl.periodic_orbit(m, om)
+        b = hl.periodic_orbit(m.replace(coast_ratio=3.0), om, guess=a.state0)
+        assert a.u_min > -1
+        np.testing.assert_array_equal(a.state0, b.state0)
+        np.testing.assert_array_equal(a.monodromy, b.monodromy)
+
+
+def test_period_two_branch_from_period_doubling_is_genuine(hill_branch):
+    pd = hill_branch.period_doublings()[0]
+    br2 = hl.period_doubling_branch(hill_branch.model, pd, omega=(1.5, 2.5), max_points=60)
+    assert br2.period == 2 and len(br2) > 5
+    far = np.linalg.norm(br2.state - br2.state[0], axis=1) > 1e-2
+    assert far.any()
+    i = int(np.flatnonzero(far)[0])
+    s = br2.state[i]
+    one = hl.flow(hill_branch.model, br2.omega[i], s, periods=1).state
+    two = hl.flow(hill_branch.model, br2.omega[i], s, periods=2).state
+    assert np.linalg.norm(two - s) < 1e-9  # closes after 2T
+    assert np.linalg.norm(one - s) > 1e-3  # but not after T
+    prod = br2.multipliers[:, 0] * br2.multipliers[:, 1]
+    np.testing.assert_allclose(prod, np.exp(-2 * Z * 4 * np.pi / br2.omega), atol=1e-10)
+
+
+def test_natural_continuation_fails_at_a_fold_where_arclength_passes(fold_branch):
+    m = fold_branch.model
+    prob = hl.shooting_problem(m, 1, "omega")
+    o = hl.periodic_orbit(m, 0.85)
+    pts, failure = hl.natural_continuation(prob, o.state0, np.arange(0.85, 0.95, 0.002))
+    assert failure is not None and "fold" in failure
+    assert max(p.lam for p in pts) < 0.9269 + 1e-3
+    assert fold_branch.omega.max() == 1.5  # arclength went through both folds to the end
+
+
+def test_load_continuation():
+    # α = 0, F_a = 0.1, Ω = 1: NI exactly when F > A = F_a Ω²/(2ζΩ) = 1 (§6.1); on the NI
+    # part u_max = 1 + F + A (1e-9); below, the teeth separate
+    m = hl.Model(zeta=Z, load=1.0, te=[0.1])
+    br = hl.load_response(m, omega=1.0, load=(0.2, 3.0))
+    assert br.parameter == "load" and br.load[0] == 3.0 and br.load[-1] == 0.2
+    A = 0.1 / (2 * Z)
+    ni = br.regime == "no-impact"
+    assert ni[0] and not ni[-1]
+    np.testing.assert_allclose(br.u_max[ni], 1 + br.load[ni] + A, atol=1e-9)
+    assert br.load[ni].min() > A - 1e-9 and br.load[~ni].max() < A + 0.05
+    prod = br.multipliers[:, 0] * br.multipliers[:, 1]
+    np.testing.assert_allclose(prod, np.exp(-2 * Z * 2 * np.pi), atol=1e-10)
+
+
+def test_summary_and_exports(tmp_path, fold_branch):
+    gp = hl.presets.seed_hypoid()
+    text = fold_branch.summary(gp)
+    assert "fold" in text and "rpm" in text
+    csv = fold_branch.to_csv(tmp_path / "b.csv", gp)
+    lines = csv.read_text().splitlines()
+    assert len(lines) == len(fold_branch) + 1 and "pinion_rpm" in lines[0]
+    doc = json.loads(fold_branch.to_json(tmp_path / "b.json").read_text())
+    assert len(doc["special_points"]) == 2 and doc["model"]["zeta"] == Z
+    import matplotlib
+    matplotlib.use("Agg")
+    ax = fold_branch.plot()
+    assert ax.get_xlabel().startswith("frequency ratio")
+    assert any(l.get_linestyle() == "--" for l in ax.get_lines())
+
+
+def test_bad_ranges():
+    m = hl.Model(zeta=Z, load=0.1, te=[0.02])
+    with pytest.raises(ValueError, match="omega"):
+        hl.frequency_response(m, omega=(1.0, 0.5))
+    with pytest.raises(ValueError, match="omega"):
+        hl.frequency_response(m, omega=(0.0, 1.0))
+    with pytest.raises(ValueError, match="load"):
+        hl.load_response(m, 1.0, load=(-1, 2))

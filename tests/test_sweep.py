@@ -1,0 +1,49 @@
+"""Swept time integration against continuation and closed forms."""
+import numpy as np
+import pytest
+
+import hypoidlib as hl
+
+Z = 0.05
+
+
+def test_sweep_detects_period_two_inside_the_hill_tongue_and_period_one_outside():
+    # VALIDATION §6.3/6.4: α = 0.3, F = 1, ε = 0.1: the in-contact period-1 orbit is
+    # unstable by period doubling for 1.883144 < Ω < 2.106392 and stable outside
+    m = hl.Model(zeta=Z, load=1.0, stiffness=[0.3], te=[0.1])
+    sw = hl.sweep(m, [1.7, 1.8, 2.0, 2.3], direction="up", periods=300, record=40)
+    assert list(sw.period) == [1, 1, 2, 1]
+    o = hl.periodic_orbit(m, 1.7)
+    assert sw.u_max[0] == pytest.approx(o.u_max, abs=1e-8)
+
+
+def test_sweep_jumps_land_on_the_folds():
+    m = hl.Model(zeta=Z, load=0.1, te=[0.02])
+    br = hl.frequency_response(m, omega=(0.5, 1.5))
+    fold_a, fold_b = max(p.omega for p in br.folds()), min(p.omega for p in br.folds())
+    grid = np.arange(0.80, 1.0001, 0.005)
+    up, down = hl.sweep(m, grid, direction="both", periods=400, record=10)
+    (a0, a1, _), = up.jumps(0.03)
+    (b0, b1, _), = down.jumps(0.03)
+    assert a0 <= fold_a <= a1 and b1 <= fold_b <= b0  # within one grid step
+    # away from the hysteresis band both sweeps sit on the (stable) branch
+    o = hl.periodic_orbit(m, 0.8)
+    for sw in (up, down):
+        i = np.argmin(np.abs(sw.omega - 0.8))
+        assert sw.u_max[i] == pytest.approx(o.u_max, abs=1e-7)
+
+
+def test_detect_period():
+    P = np.array([[1.0, 0.0], [2.0, 0.5]] * 10)
+    assert hl.detect_period(P) == 2
+    assert hl.detect_period(np.random.default_rng(0).normal(size=(40, 2))) == 0
+
+
+def test_sweep_bad_input():
+    m = hl.Model(zeta=Z, load=0.1)
+    with pytest.raises(ValueError, match="direction"):
+        hl.sweep(m, [1.0], direction="sideways")
+    with pytest.raises(ValueError, match="omega"):
+        hl.sweep(m, [0.0, 1.0])
+    with pytest.raises(ValueError, match="record"):
+        hl.sweep(m, [1.0], periods=10, record=10)
