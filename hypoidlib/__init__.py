@@ -11,7 +11,7 @@ period doubling (04).
     orb = hl.periodic_orbit(m, omega=0.75, period=1)
     sw = hl.sweep(m, omega=grid, direction="up")
 """
-from . import presets
+from . import plotting, presets
 from .branch import Branch, SpecialPoint
 from .continuation import ContinuationError, natural_continuation, pseudo_arclength
 from .integrate import Flow, default_steps, flow, flow_many
@@ -20,14 +20,15 @@ from .response import (frequency_response, load_response, period_doubling_branch
                        shooting_problem)
 from .shooting import Orbit, ShootingError, multipliers_of, periodic_orbit, regime_of
 from .sweep import Sweep, detect_period, sweep
+from .timeresponse import TimeResponse, time_response
 
 __all__ = [
-    "Model", "GearPair", "presets",
+    "Model", "GearPair", "presets", "plotting",
     "flow", "flow_many", "Flow", "default_steps",
     "periodic_orbit", "Orbit", "ShootingError", "multipliers_of", "regime_of",
     "pseudo_arclength", "natural_continuation", "ContinuationError",
     "frequency_response", "load_response", "period_doubling_branch", "shooting_problem",
     "Branch", "SpecialPoint",
-    "sweep", "Sweep", "detect_period",
+    "sweep", "Sweep", "detect_period", "time_response", "TimeResponse",
 ]
 __version__ = "0.1.0"
