@@ -12,9 +12,10 @@ t₀·t₋₁ > 0); bordered Newton corrector; Δs grows after easy corrections 
 hard ones or a large turn of the tangent.  Notebook 04 shows each piece.
 
 Test functions (ψ changes sign between two points ⇒ special point in between, located by
-Brent's method on the arclength of the secant predictor, to ~1e-12 in λ):
-fold ψ = det(G_x) (for shooting, det(M − I): a multiplier passes +1, and λ's tangent
-component changes sign); period doubling ψ = det(M + I) (a multiplier passes −1).
+Brent's method on the arclength of the predictor, to ~1e-12 in λ): a fold is detected by
+a sign change of the λ-component of the tangent and located as a root of det(G_x) (for
+shooting det(M − I): a multiplier passes +1); period doubling by det(M + I) (a multiplier
+passes −1).
 """
 from __future__ import annotations
 
@@ -94,11 +95,13 @@ def _correct(problem, z_pred, t0, tol, max_iter):
 def pseudo_arclength(problem, x0, lam0, lam_bounds, ds=0.02, ds_min=1e-6, ds_max=0.05,
                      direction=1.0, max_points=2000, tol=1e-11, max_iter=8,
                      max_angle=0.15, tests=None, locate_tol=1e-12, progress=None,
-                     initial_tangent=None):
+                     initial_tangent=None, detect_guard=1e-9):
     """Trace the branch of ``problem`` through (x0, λ0) until λ leaves ``lam_bounds`` or
     ``max_points`` is reached.
 
-    ``tests``: {name: ψ(point) -> float}; sign changes between points are located.
+    ``tests``: {name: ψ(point) -> float, or (detect, locate)}: a sign change of ``detect``
+    between two points (both |detect| > ``detect_guard``) is located as a root of
+    ``locate`` (the same function by default).
     Returns (points, special) with special a list of (name, ContinuationPoint).
     The last point lies exactly on the λ bound that was crossed (if any).
     """
@@ -112,7 +115,7 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, ds=0.02, ds_min=1e-6, ds_max
         t = tangent(Gx, Glam, direction=direction)
     pts = [ContinuationPoint(x0.copy(), float(lam0), t, info, 0, 0.0)]
     tests = tests or {}
-    psi_prev = {k: f(pts[0]) for k, f in tests.items()}
+    psi_prev = {k: (f[0] if isinstance(f, tuple) else f)(pts[0]) for k, f in tests.items()}
     special = []
     h = float(ds)
     while len(pts) < max_points:
@@ -137,10 +140,12 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, ds=0.02, ds_min=1e-6, ds_max
         if out:  # land exactly on the bound: solve G(x, bound) = 0 on the secant
             q = _land(problem, p, q, hi if q.lam > hi else lo, tol, max_iter) or q
         # special points between p and q
-        for name, f in tests.items():
-            psi_q = f(q)
-            if np.sign(psi_q) != np.sign(psi_prev[name]) and psi_prev[name] != 0.0:
-                sp = _locate(problem, p, q, f, tol, max_iter, locate_tol)
+        for name, test in tests.items():
+            detect, locate = test if isinstance(test, tuple) else (test, test)
+            psi_q = detect(q)
+            if np.sign(psi_q) != np.sign(psi_prev[name]) and min(
+                    abs(psi_q), abs(psi_prev[name])) > detect_guard:
+                sp = _locate(problem, p, q, locate, tol, max_iter, locate_tol)
                 if sp is not None:
                     special.append((name, sp, len(pts)))
             psi_prev[name] = psi_q

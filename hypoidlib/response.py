@@ -52,7 +52,10 @@ def shooting_problem(model, period=1, parameter="omega", omega=None, steps_per_p
 
 
 _TESTS = {
-    "fold": lambda p: float(np.linalg.det(p.info["M"] - np.eye(2))),
+    # fold: λ-component of the tangent changes sign; located where det(M − I) = 0
+    "fold": (lambda p: float(p.tangent[-1]),
+             lambda p: float(np.linalg.det(p.info["M"] - np.eye(2)))),
+    # period doubling: a multiplier passes −1
     "period-doubling": lambda p: float(np.linalg.det(p.info["M"] + np.eye(2))),
 }
 
@@ -170,9 +173,15 @@ def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), ds=0.01
     from .continuation import ContinuationPoint, _correct, tangent
     t0 = np.append(v, 0.0)
     z0 = np.append(point.state, point.omega)
+    m_pd = model.replace(load=point.load)
+    N = int(steps_per_period or default_steps(point.omega, model.harmonics))
     for h in (ds, ds / 4, ds / 16):
         z, ev, its = _correct(problem, z0 + h * t0, t0, tol, 12)
-        if z is not None and np.linalg.norm(z[:2] - point.state) > 0.1 * h:
+        # genuine period 2n: the point must not close after n periods (else it fell back
+        # onto the period-n branch, which also solves the doubled-period problem)
+        if z is not None and np.linalg.norm(
+                flow(m_pd, z[2], z[:2], periods=point.period, steps_per_period=N).state
+                - z[:2]) > 0.1 * h:
             break
     else:
         raise ContinuationError(
