@@ -46,7 +46,7 @@ _A = np.array([
 ], dtype=np.float64)
 _B = np.array([11 / 120, 0, 27 / 40, 27 / 40, -4 / 15, -4 / 15, 11 / 120])
 ORDER = 6
-H_MAX = 0.04  # default largest step in τ (accuracy ~1e-12 per period, notebook 02)
+H_MAX = 0.06  # default largest step in τ (error ~1e-12 per period, notebook 02)
 
 NV_STATE, NV_MONODROMY, NV_SENSITIVITY = 2, 6, 8
 NAIVE = 9  # pseudo-region: switch f per stage value, no event location (accuracy study)

@@ -13,7 +13,7 @@ import numpy as np
 
 from .branch import Branch, SpecialPoint
 from .continuation import ContinuationError, pseudo_arclength
-from .integrate import default_steps, flow
+from .integrate import NV_SENSITIVITY, _integrate, default_steps, flow, pack
 from .shooting import multipliers_of, periodic_orbit
 
 __all__ = ["frequency_response", "load_response", "period_doubling_branch",
@@ -31,23 +31,35 @@ def shooting_problem(model, period=1, parameter="omega", omega=None, steps_per_p
     def steps(om):
         return int(steps_per_period or default_steps(om, model.harmonics))
 
+    H = model.harmonic_table()
+    P = pack(model, 1.0, "omega" if parameter == "omega" else "load")[1]
+    y0 = np.zeros(8)
+
+    def run(s, om, P):
+        # direct kernel call (the flow() wrapper's checks cost more than the work here)
+        y0[:2] = s
+        y0[2:] = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
+        y, _, umax, umin, _, _, _ = _integrate(float(phase), period, steps(om), y0,
+                                               NV_SENSITIVITY, 0, False, H, P)
+        M = y[2:6].reshape(2, 2)
+        return y[:2] - s, M - I2, y[6:8].copy(), {"M": M, "u_max": umax, "u_min": umin}
+
     if parameter == "omega":
         def problem(s, lam):
-            if not lam > 0:
+            if not (lam > 0 and np.all(np.isfinite(s))):
                 return np.full(2, np.nan), I2, np.zeros(2), {}
-            fl = flow(model, lam, s, periods=period, phase=phase, variational=True,
-                      sensitivity=True, steps_per_period=steps(lam))
-            return fl.state - s, fl.monodromy - I2, fl.sensitivity, {"M": fl.monodromy}
+            P[0] = lam
+            return run(s, lam, P)
     else:
-        N = steps(omega)
+        if not (omega and omega > 0):
+            raise ValueError(f"omega must be > 0 for load continuation, got {omega!r}")
 
         def problem(s, lam):
-            if not lam >= 0:
+            if not (lam >= 0 and np.all(np.isfinite(s))):
                 return np.full(2, np.nan), I2, np.zeros(2), {}
-            m = model.replace(load=lam)
-            fl = flow(m, omega, s, periods=period, phase=phase, variational=True,
-                      sensitivity=True, steps_per_period=N, sensitivity_to="load")
-            return fl.state - s, fl.monodromy - I2, fl.sensitivity, {"M": fl.monodromy}
+            P[0] = omega
+            P[2] = lam
+            return run(s, omega, P)
     return problem
 
 
@@ -60,7 +72,7 @@ _TESTS = {
 }
 
 
-def _to_branch(model, period, parameter, omega_fixed, pts, special, steps_per_period):
+def _to_branch(model, period, parameter, omega_fixed, pts, special):
     n = len(pts)
     lam = np.array([p.lam for p in pts])
     if parameter == "omega":
@@ -69,23 +81,15 @@ def _to_branch(model, period, parameter, omega_fixed, pts, special, steps_per_pe
         om, ld = np.full(n, omega_fixed), lam
     states = np.array([p.x for p in pts])
     mus = np.array([multipliers_of(p.info["M"]) for p in pts])
-    umax = np.empty(n)
-    umin = np.empty(n)
-
-    def extremes(o, l, s):
-        m = model if parameter == "omega" else model.replace(load=l)
-        N = int(steps_per_period or default_steps(o, model.harmonics))
-        fl = flow(m, o, s, periods=period, steps_per_period=N, record_from=0)
-        return fl.u_max, fl.u_min
-
-    for i in range(n):
-        umax[i], umin[i] = extremes(om[i], ld[i], states[i])
+    # extremes located during the converged corrector evaluation at each point
+    umax = np.array([p.info["u_max"] for p in pts])
+    umin = np.array([p.info["u_min"] for p in pts])
     sps = []
     for kind, p, idx in special:
         o = p.lam if parameter == "omega" else omega_fixed
         l = model.load if parameter == "omega" else p.lam
-        a, b = extremes(o, l, p.x)
-        sps.append(SpecialPoint(kind=kind, omega=float(o), load=float(l), u_max=a, u_min=b,
+        sps.append(SpecialPoint(kind=kind, omega=float(o), load=float(l),
+                                u_max=p.info["u_max"], u_min=p.info["u_min"],
                                 multipliers=multipliers_of(p.info["M"]), state=p.x.copy(),
                                 period=period, index=idx))
     return Branch(model=model, period=period, parameter=parameter, omega=om, load=ld,
@@ -128,7 +132,7 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
         problem, orb.state0, om0, (lo, hi), ds=ds, ds_min=ds_min, ds_max=ds_max,
         direction=1.0 if start == "low" else -1.0, max_points=max_points, tol=tol,
         tests=_TESTS)
-    return _to_branch(model, period, "omega", None, pts, special, steps_per_period)
+    return _to_branch(model, period, "omega", None, pts, special)
 
 
 def load_response(model, omega, load=(0.05, 3.0), period=1, start="high", guess=None,
@@ -150,7 +154,7 @@ def load_response(model, omega, load=(0.05, 3.0), period=1, start="high", guess=
         problem, orb.state0, F0, (lo, hi), ds=ds, ds_max=ds_max,
         direction=-1.0 if start == "high" else 1.0, max_points=max_points, tol=tol,
         tests=_TESTS)
-    return _to_branch(model, period, "load", omega, pts, special, steps_per_period)
+    return _to_branch(model, period, "load", omega, pts, special)
 
 
 def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), ds=0.01,
@@ -194,7 +198,7 @@ def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), ds=0.01
         problem, start.x, start.lam, (lo, hi), ds=ds, ds_max=ds_max,
         direction=float(np.sign(t[-1]) or 1.0), max_points=max_points, tol=tol,
         tests=_TESTS, initial_tangent=t)
-    return _to_branch(model, n2, "omega", None, pts, special, steps_per_period)
+    return _to_branch(model, n2, "omega", None, pts, special)
 
 
 def _monodromy(model, point, steps_per_period):
