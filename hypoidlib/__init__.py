@@ -19,7 +19,10 @@ from .model import GearPair, Model
 from .response import (frequency_response, load_response, period_doubling_branch,
                        shooting_problem)
 from .shooting import Orbit, ShootingError, multipliers_of, periodic_orbit, regime_of
-from .sweep import Sweep, detect_period, sweep
+from .basins import Basins, basins_of_attraction
+from .fourier import FourierFit, fit_mesh_series, read_mesh_curve
+from .lyapunov import lyapunov_exponents, lyapunov_spectrum
+from .sweep import RegimeMap, Sweep, bifurcation_diagram, detect_period, regime_map, sweep
 from .timeresponse import TimeResponse, time_response
 
 __all__ = [
@@ -30,5 +33,8 @@ __all__ = [
     "frequency_response", "load_response", "period_doubling_branch", "shooting_problem",
     "Branch", "SpecialPoint",
     "sweep", "Sweep", "detect_period", "time_response", "TimeResponse",
+    "bifurcation_diagram", "regime_map", "RegimeMap",
+    "lyapunov_exponents", "lyapunov_spectrum", "basins_of_attraction", "Basins",
+    "fit_mesh_series", "FourierFit", "read_mesh_curve",
 ]
 __version__ = "0.1.0"

@@ -17,7 +17,8 @@ from numba import prange
 from .integrate import _integrate, default_steps, pack
 from .shooting import regime_of
 
-__all__ = ["Sweep", "sweep", "detect_period", "SWEEP_H_MAX"]
+__all__ = ["Sweep", "sweep", "detect_period", "SWEEP_H_MAX", "bifurcation_diagram",
+           "regime_map", "RegimeMap"]
 
 SWEEP_H_MAX = 0.1  # step bound in τ for sweeps (transients need less than orbits)
 
@@ -83,14 +84,15 @@ def _sweep_core(omegas, s0, periods, record, Ns, H, P0):
 
 
 @numba.njit(cache=True, parallel=True)
-def _sweep_many(omega_sets, s0s, periods, record, N_sets, H, P0):
-    """Several independent sweeps (e.g. up and down) in parallel, one per thread."""
+def _sweep_many(omega_sets, s0s, periods, record, N_sets, H, P_sets):
+    """Several independent sweeps (up and down, or one per load) in parallel."""
     m, n = omega_sets.shape
     ext = np.empty((m, n, 2))
     poinc = np.empty((m, n, record + 1, 2))
     ends = np.empty((m, n, 2))
     for j in prange(m):
-        e, p, s = _sweep_core(omega_sets[j], s0s[j], periods, record, N_sets[j], H, P0)
+        e, p, s = _sweep_core(omega_sets[j], s0s[j], periods, record, N_sets[j], H,
+                              P_sets[j])
         ext[j] = e
         poinc[j] = p
         ends[j] = s
@@ -136,7 +138,8 @@ def sweep(model, omega, direction="up", periods=200, record=20, state=None,
     om = np.array(sets)
     Ns = np.array([[steps(w) for w in row] for row in om], dtype=np.int64)
     H, P = pack(model, 1.0)
-    ext, poinc, ends = _sweep_many(om, np.array([s0] * len(sets)), periods, record, Ns, H, P)
+    ext, poinc, ends = _sweep_many(om, np.array([s0] * len(sets)), periods, record, Ns, H,
+                                   np.array([P] * len(sets)))
     out = []
     for j, name in enumerate(names):
         per = np.array([detect_period(pc, rtol) for pc in poinc[j]])
@@ -144,3 +147,62 @@ def sweep(model, omega, direction="up", periods=200, record=20, state=None,
                          u_max=ext[j, :, 0].copy(), u_min=ext[j, :, 1].copy(), period=per,
                          poincare=poinc[j].copy(), end_state=ends[j].copy()))
     return tuple(out) if direction == "both" else out[0]
+
+
+def bifurcation_diagram(model, omega, direction="up", periods=300, record=40, **kw):
+    """Brute-force bifurcation diagram: (Ω repeated, Poincaré samples of u) from a swept
+    integration, ready for a scatter plot; also returns the ``Sweep``."""
+    sw = sweep(model, omega, direction=direction, periods=periods, record=record, **kw)
+    om = np.repeat(sw.omega, record + 1)
+    return om, sw.poincare[:, :, 0].ravel(), sw
+
+
+@dataclass
+class RegimeMap:
+    """Impact regime and detected period over an (Ω, load) grid from up-sweeps.
+
+    ``code``: 0 no impact, 1 single-sided, 2 double-sided; ``period`` as in ``Sweep``."""
+
+    omega: np.ndarray
+    load: np.ndarray
+    code: np.ndarray
+    period: np.ndarray
+    u_max: np.ndarray
+    u_min: np.ndarray
+
+    NAMES = ("no-impact", "single-sided", "double-sided")
+
+
+def regime_map(model, omega, load, periods=150, record=10, progress=True,
+               steps_per_period=None):
+    """Up-sweeps in Ω for every mean load in ``load`` (run in parallel, a progress bar over
+    batches of loads); regime from the located u_min, period from the Poincaré samples."""
+    om = np.sort(np.asarray(omega, dtype=float).reshape(-1))
+    loads = np.asarray(load, dtype=float).reshape(-1)
+    if np.any(loads < 0) or not np.all(np.isfinite(loads)):
+        raise ValueError("load must be a grid of finite mean loads ≥ 0")
+    if om.size < 1 or np.any(om <= 0):
+        raise ValueError("omega must be a grid of frequency ratios > 0")
+    H, P = pack(model, 1.0)
+    Ns = np.array([int(steps_per_period or default_steps(w, model.harmonics, SWEEP_H_MAX))
+                   for w in om], dtype=np.int64)
+    code = np.empty((len(loads), len(om)), dtype=int)
+    per = np.empty_like(code)
+    umax = np.empty((len(loads), len(om)))
+    umin = np.empty_like(umax)
+    batches = np.array_split(np.arange(len(loads)), max(1, len(loads) // 4))
+    it = batches
+    if progress:
+        from tqdm.auto import tqdm
+        it = tqdm(batches, desc="regime map", leave=False)
+    for b in it:
+        Ps = np.array([P] * len(b))
+        Ps[:, 2] = loads[b]
+        s0 = np.column_stack([1.0 + loads[b], np.zeros(len(b))])
+        ext, poinc, ends = _sweep_many(np.array([om] * len(b)), s0, int(periods), int(record),
+                                       np.array([Ns] * len(b)), H, Ps)
+        for j, row in enumerate(b):
+            umax[row], umin[row] = ext[j, :, 0], ext[j, :, 1]
+            code[row] = np.where(umin[row] > 1, 0, np.where(umin[row] >= -1, 1, 2))
+            per[row] = [detect_period(pc) for pc in poinc[j]]
+    return RegimeMap(omega=om, load=loads, code=code, period=per, u_max=umax, u_min=umin)

@@ -1,0 +1,76 @@
+"""Basins of attraction over a grid of initial conditions (notebook 05).
+
+Every initial state (u₀, u₀') at mesh phase 0 is integrated for ``periods`` periods, in
+parallel (numba prange); its end state is assigned to the nearest of the given attractors
+(periodic orbits, compared with all their stroboscopic points) when it lies within ``tol``,
+else labelled −1 (not settled, or another attractor).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .integrate import flow, flow_many
+
+__all__ = ["Basins", "basins_of_attraction"]
+
+
+@dataclass
+class Basins:
+    u0: np.ndarray          # grid axis of initial DTE
+    du0: np.ndarray         # grid axis of initial velocity
+    labels: np.ndarray      # (len(du0), len(u0)) attractor index, −1 unassigned
+    attractors: list
+    omega: float
+
+    def fractions(self):
+        """Share of the grid attracted by each attractor (and −1)."""
+        vals, counts = np.unique(self.labels, return_counts=True)
+        return {int(v): c / self.labels.size for v, c in zip(vals, counts)}
+
+
+def basins_of_attraction(model, omega, attractors, u_range=(-2, 4), du_range=(-3, 3),
+                         n=(60, 60), periods=150, tol=1e-3, chunks=8, progress=True):
+    """Label each initial state of an ``n = (nu, ndu)`` grid by the attractor it reaches.
+
+    ``attractors``: list of ``Orbit`` (from ``periodic_orbit``).  The grid is integrated in
+    ``chunks`` parallel batches behind a tqdm progress bar.
+    """
+    if not attractors:
+        raise ValueError("attractors must list at least one Orbit")
+    nu, ndu = int(n[0]), int(n[1])
+    if nu < 2 or ndu < 2:
+        raise ValueError(f"n must be at least (2, 2), got {n!r}")
+    u0 = np.linspace(*u_range, nu)
+    du0 = np.linspace(*du_range, ndu)
+    U, V = np.meshgrid(u0, du0)
+    states = np.column_stack([U.ravel(), V.ravel()])
+    # every stroboscopic point of each attractor (a period-p orbit has p of them)
+    refs = []
+    for a in attractors:
+        pts = [a.state0]
+        s = a.state0
+        for _ in range(a.period - 1):
+            s = flow(a.model, omega, s, periods=1, steps_per_period=a.steps_per_period).state
+            pts.append(s)
+        refs.append(np.array(pts))
+    ends = np.empty_like(states)
+    batches = np.array_split(np.arange(len(states)), max(1, int(chunks)))
+    it = batches
+    if progress:
+        from tqdm.auto import tqdm
+        it = tqdm(batches, desc=f"basins at Ω = {omega:g}", leave=False)
+    for b in it:
+        e, _, _ = flow_many(model, omega, states[b], periods=periods,
+                            steps_per_period=attractors[0].steps_per_period)
+        ends[b] = e
+    labels = np.full(len(states), -1)
+    best = np.full(len(states), np.inf)
+    for i, r in enumerate(refs):
+        d = np.min(np.linalg.norm(ends[:, None, :] - r[None, :, :], axis=2), axis=1)
+        hit = (d < tol) & (d < best)
+        labels[hit] = i
+        best[hit] = d[hit]
+    return Basins(u0=u0, du0=du0, labels=labels.reshape(ndu, nu), attractors=list(attractors),
+                  omega=float(omega))
