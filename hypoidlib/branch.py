@@ -89,6 +89,21 @@ class Branch:
     def __len__(self):
         return len(self.omega)
 
+    def mesh_force_extremes(self) -> np.ndarray:
+        """(n, 2) max and min over each orbit of the dynamic mesh force
+        w = k(τ) f(u) + 2ζ u' (in units of k_mean b), from the orbit's time history."""
+        from .integrate import default_steps
+        from .timeresponse import time_response
+        out = np.empty((len(self), 2))
+        for i in range(len(self)):
+            m = self.model if self.parameter == "omega" else self.model.replace(
+                load=self.load[i])
+            tr = time_response(m, self.omega[i], state=self.state[i], transient=0,
+                               periods=self.period,
+                               steps_per_period=default_steps(self.omega[i], m.harmonics))
+            out[i] = tr.mesh_force.max(), tr.mesh_force.min()
+        return out
+
     def folds(self):
         return [p for p in self.special_points if p.kind == "fold"]
 

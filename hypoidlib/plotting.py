@@ -37,8 +37,9 @@ def _quantity(obj, quantity, gear_pair):
     if quantity == "force_max_n":
         if gear_pair is None:
             raise ValueError("quantity 'force_max_n' needs a gear_pair")
-        k_max = 1.0 + float(np.sum(np.abs(obj.model.stiffness)))
-        return gear_pair.force_scale * k_max * np.maximum(np.asarray(obj.u_max) - 1.0, 0.0)
+        if not hasattr(obj, "mesh_force_extremes"):
+            raise ValueError("quantity 'force_max_n' is available for branches only")
+        return gear_pair.force_scale * obj.mesh_force_extremes()[:, 0]
     return np.asarray(getattr(obj, quantity))
 
 
@@ -67,6 +68,8 @@ def plot_branch(branch, ax=None, quantity="u_max", x="omega", gear_pair=None, la
         first = False
     if mark_special:
         for p in branch.special_points:
+            if quantity == "force_max_n":
+                continue
             px = axis_values(np.array([p.omega]), x, gear_pair, np.array([p.load]))[0]
             py = _quantity(p, quantity, gear_pair) if quantity != "half_peak_to_peak" \
                 else 0.5 * (p.u_max - p.u_min)
