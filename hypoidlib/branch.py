@@ -68,6 +68,12 @@ class Branch:
     special_points: list = field(default_factory=list)
     newton_iterations: np.ndarray = None
     steps: np.ndarray = None
+    segment: np.ndarray = None  # separately traced pieces (see frequency_response)
+    end_reason: str = ""  # why the continuation ended (bound, merge, stall, max_points)
+
+    def __post_init__(self):
+        if self.segment is None:
+            self.segment = np.zeros(len(self.omega), dtype=int)
 
     @property
     def stable(self) -> np.ndarray:

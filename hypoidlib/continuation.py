@@ -95,15 +95,18 @@ def _correct(problem, z_pred, t0, tol, max_iter):
 def pseudo_arclength(problem, x0, lam0, lam_bounds, ds=0.02, ds_min=1e-6, ds_max=0.05,
                      direction=1.0, max_points=2000, tol=1e-11, max_iter=8,
                      max_angle=0.15, tests=None, locate_tol=1e-12, progress=None,
-                     initial_tangent=None, detect_guard=1e-9):
+                     initial_tangent=None, detect_guard=1e-9, stop=None, partial=False):
     """Trace the branch of ``problem`` through (x0, λ0) until λ leaves ``lam_bounds`` or
     ``max_points`` is reached.
 
     ``tests``: {name: ψ(point) -> float, or (detect, locate)}: a sign change of ``detect``
     between two points (both |detect| > ``detect_guard``) is located as a root of
     ``locate`` (the same function by default).
-    Returns (points, special) with special a list of (name, ContinuationPoint).
-    The last point lies exactly on the λ bound that was crossed (if any).
+    ``stop(point) -> str | None``: ends the branch with that reason (e.g. a closed loop).
+    ``partial=True``: a stalled corrector ends the branch (reason recorded) instead of
+    raising ``ContinuationError``.
+    Returns (points, special, reason) with special a list of (name, ContinuationPoint,
+    index); the last point lies exactly on the λ bound that was crossed (if any).
     """
     lo, hi = lam_bounds
     x0 = np.asarray(x0, dtype=float)
@@ -127,13 +130,15 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, ds=0.02, ds_min=1e-6, ds_max
         if ok:
             t_new = tangent(ev[1], ev[2], previous=p.tangent)
             angle = math.acos(min(1.0, abs(float(t_new @ p.tangent))))
-            ok = angle <= max_angle or h <= ds_min * 1.0001
+            ok = angle <= max_angle or 0.5 * h < ds_min  # a corner (grazing): accept
         if not ok:
             h *= 0.5
             if h < ds_min:
-                raise ContinuationError(
-                    f"continuation stalled at λ = {p.lam:.10g} (x = {p.x}): the corrector "
-                    f"does not converge for steps down to {ds_min:g}", p.lam, pts)
+                msg = (f"continuation stalled at λ = {p.lam:.10g} (x = {p.x}): the corrector "
+                       f"does not converge for steps down to {ds_min:g}")
+                if partial:
+                    return pts, special, msg
+                raise ContinuationError(msg, p.lam, pts)
             continue
         q = ContinuationPoint(z[:m].copy(), float(z[m]), t_new, ev[3], its, h)
         out = not (lo <= q.lam <= hi)
@@ -153,13 +158,16 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, ds=0.02, ds_min=1e-6, ds_max
         if progress is not None:
             progress(q)
         if out:
-            break
+            return pts, special, f"reached the bound λ = {q.lam:.10g}"
+        reason = stop(q) if stop is not None else None
+        if reason:
+            return pts, special, reason
         # step control from Newton effort and the turn of the tangent
         if its <= 3 and angle < 0.5 * max_angle:
             h = min(ds_max, 1.5 * h)
         elif its >= 6:
             h = max(ds_min, 0.5 * h)
-    return pts, special
+    return pts, special, f"max_points = {max_points} reached"
 
 
 def _point_at(problem, p, sigma, tol, max_iter):

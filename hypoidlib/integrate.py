@@ -238,27 +238,47 @@ def _integrate(theta0, nper, N, y0, nv, rec_from, want_hist, H, P):
                 r1 = 1 if u1 > 1.0 else (-1 if u1 < -1.0 else 0)
                 if not locate:
                     r1 = NAIVE
-                if r1 == reg or nloc >= 8:
-                    if record:
-                        umax, umin = _extremum(t, hs, reg, W, tab, H, P, umax, umin)
+                c = 0.0
+                if r1 != reg and nloc < 8:
+                    # a boundary u = c was crossed inside the step
+                    if reg == 1:
+                        c = 1.0
+                    elif reg == -1:
+                        c = -1.0
+                    else:
+                        c = 1.0 if u1 > 1.0 else -1.0
+                    s_end, f1 = hs, u1 - c
+                elif locate and W[_Y, 1] != 0.0 and (W[_Y, 1] > 0.0) != (W[_YN, 1] > 0.0):
+                    # u' changes sign: locate the extremum; if it lies in another region the
+                    # step hides a crossing and return (grazing excursion), else record it
+                    for i in range(8):
+                        W[_KEEP, i] = W[_YN, i]
+                    s_e = _locate(t, hs, reg, 2, W, tab, H, P, 1, 0.0, W[_Y, 1], W[_YN, 1])
+                    ue = W[_YN, 0]
+                    re = 1 if ue > 1.0 else (-1 if ue < -1.0 else 0)
+                    if re != reg and nloc < 8:
+                        c = 1.0 if (reg == 1 or (reg == 0 and ue > 1.0)) else -1.0
+                        s_end, f1 = s_e, ue - c
+                    else:
+                        if record:
+                            umax = max(umax, ue)
+                            umin = min(umin, ue)
+                        for i in range(8):
+                            W[_YN, i] = W[_KEEP, i]
+                if c == 0.0:  # no crossing: accept the step
                     if r1 != reg:
                         reg = region_of(W[_YN, 0], W[_YN, 1])
+                    if record and not locate:
+                        umax, umin = _extremum(t, hs, reg, W, tab, H, P, umax, umin)
                     for i in range(nv):
                         W[_Y, i] = W[_YN, i]
                     break
-                # a boundary u = c was crossed inside the step: locate it, cut the step
-                if reg == 1:
-                    c = 1.0
-                elif reg == -1:
-                    c = -1.0
-                else:
-                    c = 1.0 if u1 > 1.0 else -1.0
                 f0 = W[_Y, 0] - c
                 if f0 == 0.0:  # starts on the boundary and returns: near-grazing excursion
-                    reg = r1
+                    reg = r1 if r1 != reg else (1 - abs(reg)) * (1 if c > 0 else -1)
                     nloc += 1
                     continue
-                s = _locate(t, hs, reg, nv, W, tab, H, P, 0, c, f0, u1 - c)
+                s = _locate(t, s_end, reg, nv, W, tab, H, P, 0, c, f0, f1)
                 if record:
                     umax, umin = _extremum(t, s, reg, W, tab, H, P, umax, umin)
                 for i in range(nv):

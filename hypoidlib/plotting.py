@@ -57,12 +57,15 @@ def plot_branch(branch, ax=None, quantity="u_max", x="omega", gear_pair=None, la
     Y = _quantity(branch, quantity, gear_pair)
     st = branch.stable
     color = color or ax._get_lines.get_next_color()
-    # split into runs of equal stability; each run overlaps its neighbour by one point
-    edges = np.flatnonzero(np.diff(st.astype(int))) + 1
-    bounds = [0, *edges, len(st)]
+    # split into runs of equal stability (each run overlaps its neighbour by one point)
+    # and into separately traced segments (no line between them)
+    seg = np.asarray(branch.segment)
+    edges = np.flatnonzero(np.diff(st.astype(int)) != 0) + 1
+    cuts = set(np.flatnonzero(np.diff(seg) != 0) + 1)
+    bounds = sorted(set([0, *edges, *cuts, len(st)]))
     first = True
     for a, b in zip(bounds[:-1], bounds[1:]):
-        sl = slice(max(a - 1, 0), b)
+        sl = slice(a if (a in cuts or a == 0) else a - 1, b)
         ax.plot(X[sl], Y[sl], "-" if st[a] else "--", color=color, lw=1.6 if st[a] else 1.1,
                 label=(label if first else None))
         first = False

@@ -72,7 +72,7 @@ _TESTS = {
 }
 
 
-def _to_branch(model, period, parameter, omega_fixed, pts, special):
+def _to_branch(model, period, parameter, omega_fixed, pts, special, reason=""):
     n = len(pts)
     lam = np.array([p.lam for p in pts])
     if parameter == "omega":
@@ -96,7 +96,7 @@ def _to_branch(model, period, parameter, omega_fixed, pts, special):
                   state=states, u_max=umax, u_min=umin, multipliers=mus,
                   special_points=sps,
                   newton_iterations=np.array([p.newton_iterations for p in pts]),
-                  steps=np.array([p.step for p in pts]))
+                  steps=np.array([p.step for p in pts]), end_reason=reason)
 
 
 def _check_range(name, rng, positive=True):
@@ -119,20 +119,51 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
     with stability and located folds and period-doubling points.
 
     Follows the branch through folds; stops when Ω leaves the range (or after
-    ``max_points``).  Raises ``ShootingError``/``ContinuationError`` saying where it failed.
+    ``max_points``).  If the branch folds back and leaves through the starting end, the
+    branch through the other end is traced as well and joined as a second ``segment``.
+    Raises ``ShootingError``/``ContinuationError`` saying where it failed.
     """
     lo, hi = _check_range("omega", omega)
     if start not in ("low", "high"):
         raise ValueError(f"start must be 'low' or 'high', got {start!r}")
-    om0 = lo if start == "low" else hi
-    orb = periodic_orbit(model, om0, period=period, guess=guess, tol=tol,
-                         steps_per_period=steps_per_period)
     problem = shooting_problem(model, period, "omega", steps_per_period=steps_per_period)
-    pts, special = pseudo_arclength(
-        problem, orb.state0, om0, (lo, hi), ds=ds, ds_min=ds_min, ds_max=ds_max,
-        direction=1.0 if start == "low" else -1.0, max_points=max_points, tol=tol,
-        tests=_TESTS)
-    return _to_branch(model, period, "omega", None, pts, special)
+
+    def trace(end, guess):
+        orb = periodic_orbit(model, end, period=period, guess=guess, tol=tol,
+                             steps_per_period=steps_per_period)
+        return pseudo_arclength(
+            problem, orb.state0, end, (lo, hi), ds=ds, ds_min=ds_min, ds_max=ds_max,
+            direction=1.0 if end == lo else -1.0, max_points=max_points, tol=tol,
+            tests=_TESTS)
+
+    first, other = (lo, hi) if start == "low" else (hi, lo)
+    pts, special, reason = trace(first, guess)
+    br = _to_branch(model, period, "omega", None, pts, special, reason)
+    if abs(pts[-1].lam - first) < 1e-12 * max(1.0, first) and len(pts) > 1:
+        # the branch folded back and left through the starting end: the orbit settled on
+        # there was not on the branch that reaches the other end; trace that one too
+        pts2, special2, reason2 = trace(other, None)
+        br = _join(br, _to_branch(model, period, "omega", None, pts2, special2, reason2))
+    return br
+
+
+def _join(a: Branch, b: Branch) -> Branch:
+    """Two separately traced segments of a response as one Branch (``segment`` = 0, 1)."""
+    n = len(a)
+    sps = list(a.special_points)
+    for p in b.special_points:
+        p.index += n
+        sps.append(p)
+    cat = np.concatenate
+    return Branch(model=a.model, period=a.period, parameter=a.parameter,
+                  omega=cat([a.omega, b.omega]), load=cat([a.load, b.load]),
+                  state=cat([a.state, b.state]), u_max=cat([a.u_max, b.u_max]),
+                  u_min=cat([a.u_min, b.u_min]),
+                  multipliers=cat([a.multipliers, b.multipliers]), special_points=sps,
+                  newton_iterations=cat([a.newton_iterations, b.newton_iterations]),
+                  steps=cat([a.steps, b.steps]),
+                  segment=cat([a.segment, b.segment + a.segment.max() + 1]),
+                  end_reason=f"{a.end_reason}; second segment: {b.end_reason}")
 
 
 def load_response(model, omega, load=(0.05, 3.0), period=1, start="high", guess=None,
@@ -150,11 +181,11 @@ def load_response(model, omega, load=(0.05, 3.0), period=1, start="high", guess=
                          steps_per_period=steps_per_period)
     problem = shooting_problem(model, period, "load", omega=omega,
                                steps_per_period=steps_per_period)
-    pts, special = pseudo_arclength(
+    pts, special, reason = pseudo_arclength(
         problem, orb.state0, F0, (lo, hi), ds=ds, ds_max=ds_max,
         direction=-1.0 if start == "high" else 1.0, max_points=max_points, tol=tol,
         tests=_TESTS)
-    return _to_branch(model, period, "load", omega, pts, special)
+    return _to_branch(model, period, "load", omega, pts, special, reason)
 
 
 def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), ds=0.01,
@@ -164,7 +195,10 @@ def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), ds=0.01
 
     At the point, M has the multiplier −1 with eigenvector v; the doubled-period map has a
     pitchfork there whose new arm leaves along (v, 0).  The first point is corrected on the
-    hyperplane orthogonal to that direction, then the branch is continued.
+    hyperplane orthogonal to that direction, then the branch is continued until it merges
+    with the period-n branch again (often at another period doubling), leaves the Ω range,
+    or the corrector stalls (then the branch traced so far is returned and
+    ``end_reason`` says where and why).
     """
     if point.kind != "period-doubling":
         raise ValueError(f"point must be a period-doubling point, got kind {point.kind!r}")
@@ -190,15 +224,35 @@ def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), ds=0.01
     else:
         raise ContinuationError(
             f"branch switching failed at the period-doubling point Ω = {point.omega:.8g}: "
-            "no period-2 orbit found off the period-1 branch", point.omega)
-    # continue in the direction of increasing distance from the period-1 orbit
+            f"no period-{n2} orbit found off the period-{point.period} branch (the corrector "
+            f"did not converge, or fell back onto the period-{point.period} orbit, for "
+            f"steps {ds:g}, {ds / 4:g}, {ds / 16:g})", point.omega)
+    # continue in the direction of increasing distance from the period-n orbit
     t = tangent(ev[1], ev[2], previous=t0)
     start = ContinuationPoint(z[:2].copy(), float(z[2]), t, ev[3], its, h)
-    pts, special = pseudo_arclength(
+    m_ref = model.replace(load=point.load)
+    gap0 = np.linalg.norm(flow(m_ref, start.lam, start.x, periods=point.period,
+                               steps_per_period=N).state - start.x)
+    left = [False]
+
+    def merged(q):
+        """End where the branch falls back onto the period-n branch (at another period
+        doubling, or back at this one after going round a closed loop): the distance
+        ‖φ(nT; s) − s‖ that grew away from the start shrinks back below its start value."""
+        N_q = int(steps_per_period or default_steps(q.lam, model.harmonics))
+        gap = np.linalg.norm(flow(m_ref, q.lam, q.x, periods=point.period,
+                                  steps_per_period=N_q).state - q.x)
+        if gap > 4 * gap0:
+            left[0] = True
+        elif left[0] and gap < gap0:
+            return f"merged with the period-{point.period} branch near Ω = {q.lam:.8g}"
+        return None
+
+    pts, special, reason = pseudo_arclength(
         problem, start.x, start.lam, (lo, hi), ds=ds, ds_max=ds_max,
         direction=float(np.sign(t[-1]) or 1.0), max_points=max_points, tol=tol,
-        tests=_TESTS, initial_tangent=t)
-    return _to_branch(model, n2, "omega", None, pts, special)
+        tests=_TESTS, initial_tangent=t, stop=merged, partial=True)
+    return _to_branch(model, n2, "omega", None, pts, special, reason)
 
 
 def _monodromy(model, point, steps_per_period):
