@@ -24,6 +24,7 @@ from .fourier import FourierFit, fit_mesh_series, read_mesh_curve
 from .lyapunov import lyapunov_exponents, lyapunov_spectrum
 from .sweep import RegimeMap, Sweep, bifurcation_diagram, detect_period, regime_map, sweep
 from .timeresponse import TimeResponse, time_response
+from .widgets import Explorer, explore
 
 __all__ = [
     "Model", "GearPair", "presets", "plotting",
@@ -35,6 +36,6 @@ __all__ = [
     "sweep", "Sweep", "detect_period", "time_response", "TimeResponse",
     "bifurcation_diagram", "regime_map", "RegimeMap",
     "lyapunov_exponents", "lyapunov_spectrum", "basins_of_attraction", "Basins",
-    "fit_mesh_series", "FourierFit", "read_mesh_curve",
+    "fit_mesh_series", "FourierFit", "read_mesh_curve", "explore", "Explorer",
 ]
 __version__ = "0.1.0"

@@ -117,7 +117,15 @@ class Model:
 
     # -- convenience ---------------------------------------------------------------------
     def replace(self, **changes) -> "Model":
-        """A copy with some parameters changed (validated again)."""
+        """A copy with some parameters changed (validated again).  When a harmonic list
+        changes length and its phases are not given, the phases are kept for the harmonics
+        that remain and new harmonics get phase 0."""
+        for amp, ph in (("stiffness", "stiffness_phase"), ("te", "te_phase"),
+                        ("external_force", "external_force_phase")):
+            if amp in changes and ph not in changes:
+                n = len(_series(amp, changes[amp]))
+                old = tuple(getattr(self, ph))
+                changes[ph] = (old + (0.0,) * n)[:n]
         return replace(self, **changes)
 
     def harmonic_table(self) -> np.ndarray:
