@@ -33,19 +33,37 @@ class SpecialPoint:
     def regime(self) -> str:
         return regime_of(self.u_min)
 
-    def as_dict(self, gear_pair=None):
+    def mesh_force(self, model):
+        """(max, min) of the dynamic mesh force over this orbit (units of k_mean b)."""
+        return _orbit_force(model.replace(load=self.load), self.omega, self.state, self.period)
+
+    def as_dict(self, gear_pair=None, model=None):
         d = dict(kind=self.kind, period=self.period, omega=self.omega, load=self.load,
                  u_max=self.u_max, u_min=self.u_min, regime=self.regime,
                  mu1=str(complex(self.multipliers[0])), mu2=str(complex(self.multipliers[1])))
         if gear_pair is not None:
-            d.update(_engineering(gear_pair, self.omega, self.u_max, self.u_min))
+            force = self.mesh_force(model) if model is not None else None
+            d.update(_engineering(gear_pair, self.omega, self.u_max, self.u_min, force))
         return d
 
 
-def _engineering(gp, omega, u_max, u_min):
-    return dict(pinion_rpm=float(gp.pinion_rpm(omega)), mesh_hz=float(gp.mesh_hz(omega)),
-                dte_pp_um=float(gp.dte_um(u_max - u_min)),
-                mesh_force_max_n=float(gp.force_scale * max(u_max - 1.0, 0.0)))
+def _engineering(gp, omega, u_max, u_min, force=None):
+    """Engineering units; ``force`` = (max, min) of the nondimensional dynamic mesh force."""
+    d = dict(pinion_rpm=float(gp.pinion_rpm(omega)), mesh_hz=float(gp.mesh_hz(omega)),
+             dte_pp_um=float(gp.dte_um(u_max - u_min)))
+    if force is not None:
+        d.update(mesh_force_max_n=float(gp.force_scale * force[0]),
+                 mesh_force_min_n=float(gp.force_scale * force[1]))
+    return d
+
+
+def _orbit_force(model, omega, state, period):
+    """(max, min) over the orbit of w = k f(u) + 2ζ u' (units of k_mean b)."""
+    from .integrate import default_steps
+    from .timeresponse import time_response
+    tr = time_response(model, omega, state=state, transient=0, periods=period,
+                       steps_per_period=default_steps(omega, model.harmonics))
+    return float(tr.mesh_force.max()), float(tr.mesh_force.min())
 
 
 @dataclass
@@ -97,17 +115,17 @@ class Branch:
 
     def mesh_force_extremes(self) -> np.ndarray:
         """(n, 2) max and min over each orbit of the dynamic mesh force
-        w = k(τ) f(u) + 2ζ u' (in units of k_mean b), from the orbit's time history."""
-        from .integrate import default_steps
-        from .timeresponse import time_response
+        w = k(τ) f(u) + 2ζ u' (in units of k_mean b), sampled on the orbit's integration
+        grid of N steps per period (relative error ≤ π²/(2N²), about 4e-4)."""
+        cached = self.__dict__.get("_force")
+        if cached is not None:
+            return cached
         out = np.empty((len(self), 2))
         for i in range(len(self)):
             m = self.model if self.parameter == "omega" else self.model.replace(
                 load=self.load[i])
-            tr = time_response(m, self.omega[i], state=self.state[i], transient=0,
-                               periods=self.period,
-                               steps_per_period=default_steps(self.omega[i], m.harmonics))
-            out[i] = tr.mesh_force.max(), tr.mesh_force.min()
+            out[i] = _orbit_force(m, self.omega[i], self.state[i], self.period)
+        self.__dict__["_force"] = out
         return out
 
     def folds(self):
@@ -122,7 +140,7 @@ class Branch:
         head = (f"{'kind':<16}{'period':>6}{'Omega':>13}{'load':>10}{'u_max':>11}"
                 f"{'u_min':>11}  {'regime':<13}{'|mu|max':>9}")
         if gear_pair is not None:
-            head += f"{'rpm':>9}{'mesh Hz':>10}{'DTE p-p um':>12}"
+            head += f"{'rpm':>9}{'mesh Hz':>10}{'DTE p-p um':>12}{'W max N':>10}"
         lines = [f"{len(self)} points, period {self.period}, "
                  f"{self.parameter} in [{self.values.min():.6g}, {self.values.max():.6g}], "
                  f"{len(self.special_points)} special points", head, "-" * len(head)]
@@ -130,8 +148,10 @@ class Branch:
             row = (f"{p.kind:<16}{p.period:>6}{p.omega:>13.8f}{p.load:>10.5g}{p.u_max:>11.6f}"
                    f"{p.u_min:>11.6f}  {p.regime:<13}{np.max(np.abs(p.multipliers)):>9.5f}")
             if gear_pair is not None:
-                e = _engineering(gear_pair, p.omega, p.u_max, p.u_min)
-                row += f"{e['pinion_rpm']:>9.0f}{e['mesh_hz']:>10.1f}{e['dte_pp_um']:>12.3f}"
+                e = _engineering(gear_pair, p.omega, p.u_max, p.u_min,
+                                 p.mesh_force(self.model))
+                row += (f"{e['pinion_rpm']:>9.0f}{e['mesh_hz']:>10.1f}{e['dte_pp_um']:>12.3f}"
+                        f"{e['mesh_force_max_n']:>10.0f}")
             lines.append(row)
         if not self.special_points:
             lines.append("(none)")
@@ -139,6 +159,7 @@ class Branch:
 
     def rows(self, gear_pair=None):
         out = []
+        force = self.mesh_force_extremes() if gear_pair is not None else None
         for i in range(len(self)):
             mu = self.multipliers[i]
             d = dict(omega=float(self.omega[i]), load=float(self.load[i]),
@@ -148,7 +169,8 @@ class Branch:
                      mu1_re=mu[0].real, mu1_im=mu[0].imag, mu2_re=mu[1].real,
                      mu2_im=mu[1].imag)
             if gear_pair is not None:
-                d.update(_engineering(gear_pair, self.omega[i], self.u_max[i], self.u_min[i]))
+                d.update(_engineering(gear_pair, self.omega[i], self.u_max[i], self.u_min[i],
+                                      force[i]))
             out.append(d)
         return out
 
@@ -165,7 +187,8 @@ class Branch:
         path = Path(path)
         doc = dict(period=self.period, parameter=self.parameter,
                    model=_model_dict(self.model), points=self.rows(gear_pair),
-                   special_points=[p.as_dict(gear_pair) for p in self.special_points])
+                   special_points=[p.as_dict(gear_pair, self.model)
+                                   for p in self.special_points])
         path.write_text(json.dumps(doc, indent=1))
         return path
 

@@ -130,12 +130,16 @@ class Model:
 
     def harmonic_table(self) -> np.ndarray:
         """(6, R) array for the compiled kernels, rows α, φ, ε, ψ, Fa, χ, zero-padded to
-        the highest harmonic R."""
-        rows = (self.stiffness, self.stiffness_phase, self.te, self.te_phase,
-                self.external_force, self.external_force_phase)
-        H = np.zeros((6, self.harmonics))
-        for i, row in enumerate(rows):
-            H[i, :len(row)] = row
+        the highest harmonic R (computed once per model; do not modify)."""
+        H = self.__dict__.get("_harmonic_table")
+        if H is None:
+            rows = (self.stiffness, self.stiffness_phase, self.te, self.te_phase,
+                    self.external_force, self.external_force_phase)
+            H = np.zeros((6, self.harmonics))
+            for i, row in enumerate(rows):
+                H[i, :len(row)] = row
+            H.setflags(write=False)
+            self.__dict__["_harmonic_table"] = H
         return H
 
     @property

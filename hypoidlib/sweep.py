@@ -111,12 +111,13 @@ def detect_period(samples, rtol=1e-5, max_period=None) -> int:
 
 
 def sweep(model, omega, direction="up", periods=200, record=20, state=None,
-          steps_per_period=None, rtol=1e-5):
+          steps_per_period=None, rtol=1e-5, progress=False):
     """Swept time integration over the frequency grid ``omega`` (API contract).
 
     ``direction``: "up" (increasing Ω), "down", or "both" (returns (up, down), run in
     parallel).  ``state``: initial (u, u') at the first frequency (default the static
     equilibrium 1 + F).  Steps per period default to ``default_steps(Ω, h_max=0.1)``.
+    ``progress=True`` runs the grid in chunks behind a tqdm progress bar (same result).
     """
     grid = np.asarray(omega, dtype=float).reshape(-1)
     if grid.size < 1 or not np.all(np.isfinite(grid)) or np.any(grid <= 0):
@@ -138,8 +139,20 @@ def sweep(model, omega, direction="up", periods=200, record=20, state=None,
     om = np.array(sets)
     Ns = np.array([[steps(w) for w in row] for row in om], dtype=np.int64)
     H, P = pack(model, 1.0)
-    ext, poinc, ends = _sweep_many(om, np.array([s0] * len(sets)), periods, record, Ns, H,
-                                   np.array([P] * len(sets)))
+    Ps = np.array([P] * len(sets))
+    starts = np.array([s0] * len(sets))
+    if not progress:
+        ext, poinc, ends = _sweep_many(om, starts, periods, record, Ns, H, Ps)
+    else:
+        from tqdm.auto import tqdm
+        parts = []
+        for idx in tqdm(np.array_split(np.arange(om.shape[1]), min(20, om.shape[1])),
+                        desc=f"sweep {direction}", leave=False):
+            part = _sweep_many(np.ascontiguousarray(om[:, idx]), starts, periods, record,
+                               np.ascontiguousarray(Ns[:, idx]), H, Ps)
+            starts = part[2][:, -1].copy()
+            parts.append(part)
+        ext, poinc, ends = (np.concatenate([p[k] for p in parts], axis=1) for k in range(3))
     out = []
     for j, name in enumerate(names):
         per = np.array([detect_period(pc, rtol) for pc in poinc[j]])
@@ -149,10 +162,14 @@ def sweep(model, omega, direction="up", periods=200, record=20, state=None,
     return tuple(out) if direction == "both" else out[0]
 
 
-def bifurcation_diagram(model, omega, direction="up", periods=300, record=40, **kw):
+def bifurcation_diagram(model, omega, direction="up", periods=300, record=40, progress=True,
+                        **kw):
     """Brute-force bifurcation diagram: (Ω repeated, Poincaré samples of u) from a swept
     integration, ready for a scatter plot; also returns the ``Sweep``."""
-    sw = sweep(model, omega, direction=direction, periods=periods, record=record, **kw)
+    if direction == "both":
+        raise ValueError("direction must be 'up' or 'down' for a bifurcation diagram")
+    sw = sweep(model, omega, direction=direction, periods=periods, record=record,
+               progress=progress, **kw)
     om = np.repeat(sw.omega, record + 1)
     return om, sw.poincare[:, :, 0].ravel(), sw
 

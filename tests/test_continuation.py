@@ -156,3 +156,18 @@ def test_bad_ranges():
         hl.frequency_response(m, omega=(0.0, 1.0))
     with pytest.raises(ValueError, match="load"):
         hl.load_response(m, 1.0, load=(-1, 2))
+
+
+def test_dynamic_mesh_force_of_the_linear_limit():
+    # NI, α = 0: w = f(u) + 2ζu' = F + A cos(θ−φ) − 2ζΩA sin(θ−φ), so
+    # max w = F + A √(1 + (2ζΩ)²) (1e-9)
+    F, Fa = 0.1, 0.005
+    br = hl.frequency_response(hl.Model(zeta=Z, load=F, te=[Fa]), omega=(0.5, 1.5))
+    A = Fa * br.omega**2 / np.hypot(1 - br.omega**2, 2 * Z * br.omega)
+    w = br.mesh_force_extremes()
+    amp = A * np.sqrt(1 + (2 * Z * br.omega) ** 2)
+    # sampled on the grid of N steps per period: error ≤ amp (1 − cos(π/N)) ≤ amp π²/(2N²)
+    N = np.array([hl.default_steps(om) for om in br.omega])
+    bound = amp * np.pi**2 / (2 * N**2) + 1e-11
+    assert np.all(w[:, 0] <= F + amp + 1e-11) and np.all(F + amp - w[:, 0] <= bound)
+    assert np.all(w[:, 1] >= F - amp - 1e-11) and np.all(w[:, 1] - (F - amp) <= bound)

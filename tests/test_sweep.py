@@ -47,3 +47,13 @@ def test_sweep_bad_input():
         hl.sweep(m, [0.0, 1.0])
     with pytest.raises(ValueError, match="record"):
         hl.sweep(m, [1.0], periods=10, record=10)
+
+
+def test_sweep_in_chunks_with_progress_bar_is_the_same_sweep():
+    m = hl.Model(zeta=Z, load=0.1, stiffness=[0.3], te=[0.1])
+    grid = np.linspace(0.5, 1.5, 25)
+    a = hl.sweep(m, grid, "both", periods=50, record=5)
+    b = hl.sweep(m, grid, "both", periods=50, record=5, progress=True)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x.u_max, y.u_max)
+        np.testing.assert_array_equal(x.poincare, y.poincare)
