@@ -111,13 +111,13 @@ def _step(tau, h, reg, nv, W, tab, jrow, H, P):
     (full grid steps), else are evaluated directly (event-shortened sub-steps)."""
     omega, zeta, kc, sens_load = P[0], P[1], P[3], P[4] != 0.0
     for s in range(7):
+        # all six earlier stages, zero coefficients included: no branches in the loop
+        # (the K rows are always finite: zero-initialised, then overwritten)
+        a0, a1, a2, a3, a4, a5 = _A[s, 0], _A[s, 1], _A[s, 2], _A[s, 3], _A[s, 4], _A[s, 5]
         for i in range(nv):
-            acc = W[_Y, i]
-            for j in range(s):
-                a = _A[s, j]
-                if a != 0.0:
-                    acc += h * a * W[_K0 + j, i]
-            W[_YT, i] = acc
+            W[_YT, i] = W[_Y, i] + h * (a0 * W[_K0, i] + a1 * W[_K0 + 1, i]
+                                        + a2 * W[_K0 + 2, i] + a3 * W[_K0 + 3, i]
+                                        + a4 * W[_K0 + 4, i] + a5 * W[_K0 + 5, i])
         if jrow >= 0:
             k, force, dforce, dk = tab[jrow, s, 0], tab[jrow, s, 1], tab[jrow, s, 2], \
                 tab[jrow, s, 3]
@@ -128,13 +128,11 @@ def _step(tau, h, reg, nv, W, tab, jrow, H, P):
                  sens_load)
         for i in range(nv):
             W[_K0 + s, i] = d[i]
+    b0, b2, b3, b4, b5, b6 = _B[0], _B[2], _B[3], _B[4], _B[5], _B[6]  # _B[1] = 0
     for i in range(nv):
-        acc = W[_Y, i]
-        for s in range(7):
-            b = _B[s]
-            if b != 0.0:
-                acc += h * b * W[_K0 + s, i]
-        W[_YN, i] = acc
+        W[_YN, i] = W[_Y, i] + h * (b0 * W[_K0, i] + b2 * W[_K0 + 2, i] + b3 * W[_K0 + 3, i]
+                                    + b4 * W[_K0 + 4, i] + b5 * W[_K0 + 5, i]
+                                    + b6 * W[_K0 + 6, i])
 
 
 @numba.njit(cache=True)

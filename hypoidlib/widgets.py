@@ -190,9 +190,6 @@ class Explorer:
 
     def show_orbit(self):
         """Orbit at the picked frequency (closest branch point as the Newton guess)."""
-        from matplotlib.figure import Figure
-
-        from .plotting import plot_multipliers
         br = self.branch
         w = float(self.controls["pick"].value)
         i = int(np.argmin(np.abs(br.omega - w)))
@@ -203,24 +200,48 @@ class Explorer:
             return
         self.orbit = orb
         tau, u, du, k = orb.time_history(periods=2)
+        x = u[:-1] - u[:-1].mean()
+        amp = 2 * np.abs(np.fft.rfft(x)) / len(x)
+        if getattr(self, "_orbit_fig", None) is None:
+            self._build_orbit_figure()
+        a = self._orbit_artists
+        a["u"].set_data(tau * w / (2 * np.pi), u)
+        a["phase"].set_data(u, du)
+        a["spec"].set_data(np.arange(len(amp)) / 2, amp + 1e-16)
+        a["mu"].set_data(orb.multipliers.real, orb.multipliers.imag)
+        axs = self._orbit_axes
+        for ax in axs[:2]:
+            ax.relim()
+            ax.autoscale_view()
+        axs[0].set_title(f"Ω = {w:.3f}: {orb.regime}")
+        axs[3].set_title("stable" if orb.stable else "unstable")
+        r = max(1.1, 1.1 * float(np.max(np.abs(orb.multipliers))))
+        axs[3].set_xlim(-r, r)
+        axs[3].set_ylim(-r, r)
+        self.orbit_image.value = _png(self._orbit_fig)
+        self.redraw()
+
+    def _build_orbit_figure(self):
+        """Figure and artists of the orbit panel, created once and updated in place (a new
+        figure per update would cost most of the update time)."""
+        from matplotlib.figure import Figure
         fig = Figure(figsize=(12, 3.0))
         axs = fig.subplots(1, 4)
-        axs[0].plot(tau * w / (2 * np.pi), u)
-        axs[0].set(xlabel="mesh cycles [-]", ylabel="u [-]", title=f"Ω = {w:.3f}: {orb.regime}")
-        axs[1].plot(u, du)
+        art = {"u": axs[0].plot([], [])[0], "phase": axs[1].plot([], [])[0],
+               "spec": axs[2].semilogy([1], [1])[0]}
+        axs[0].set(xlabel="mesh cycles [-]", ylabel="u [-]")
         for b in (-1, 1):
             axs[1].axvline(b, color="k", lw=0.6, ls="--")
         axs[1].set(xlabel="u [-]", ylabel="u' [-]", title="phase portrait")
-        x = u[:-1] - u[:-1].mean()
-        amp = 2 * np.abs(np.fft.rfft(x)) / len(x)
-        axs[2].semilogy(np.arange(len(amp)) / 2, amp + 1e-16)
         axs[2].set(xlim=(0, 5), ylim=(1e-6, 10), xlabel="mesh order [-]", ylabel="|U| [-]",
                    title="spectrum")
-        plot_multipliers(orb.multipliers, ax=axs[3])
-        axs[3].set_title("stable" if orb.stable else "unstable")
+        th = np.linspace(0, 2 * np.pi, 200)
+        axs[3].plot(np.cos(th), np.sin(th), "k-", lw=0.8)
+        art["mu"] = axs[3].plot([], [], "x", ms=8)[0]
+        axs[3].set_aspect("equal")
+        axs[3].set(xlabel="Re μ", ylabel="Im μ")
         fig.subplots_adjust(left=0.05, right=0.99, bottom=0.18, top=0.88, wspace=0.35)
-        self.orbit_image.value = _png(fig)
-        self.redraw()
+        self._orbit_fig, self._orbit_axes, self._orbit_artists = fig, axs, art
 
     def _ipython_display_(self):
         from IPython.display import display
