@@ -195,15 +195,24 @@ def _integrate(theta0, nper, N, y0, nv, rec_from, want_hist, H, P):
     T = 2.0 * math.pi / omega
     h = T / N
     tau0 = theta0 / omega
-    # excitation at every stage node of the grid: identical in every period
+    # excitation at every stage node of the grid: identical in every period.  The seven
+    # stages use only the nodes 0, 1/3, 2/3, 1/2 and 1 of a step (node 1 = node 0 of the
+    # next step), so four evaluations per step fill the table.
     tab = np.empty((N, 7, 4))
-    for j in range(N):
-        for s in range(7):
-            k, force, dforce, dk = _excite(tau0 + (j + _C[s]) * h, H, P)
-            tab[j, s, 0] = k
-            tab[j, s, 1] = force
-            tab[j, s, 2] = dforce
-            tab[j, s, 3] = dk
+    for j in range(N + 1):
+        k, force, dforce, dk = _excite(tau0 + j * h, H, P)
+        for q, v in enumerate((k, force, dforce, dk)):
+            if j < N:
+                tab[j, 0, q] = v
+            if j > 0:
+                tab[j - 1, 6, q] = v
+        if j == N:
+            break
+        for node, first, second in ((_C[1], 1, 3), (_C[2], 2, 2), (_C[4], 4, 5)):
+            k, force, dforce, dk = _excite(tau0 + (j + node) * h, H, P)
+            for q, v in enumerate((k, force, dforce, dk)):
+                tab[j, first, q] = v
+                tab[j, second, q] = v
     W = np.zeros((_K0 + 7, 8))
     for i in range(nv):
         W[_Y, i] = y0[i]
