@@ -52,8 +52,13 @@ def tangent(Gx, Glam, previous=None, direction=1.0):
     """Unit null vector of [G_x G_λ], oriented along ``previous`` (or with sign(dλ) =
     ``direction`` at the start)."""
     A = np.column_stack([np.atleast_2d(Gx), np.asarray(Glam).reshape(-1, 1)])
-    _, _, vt = np.linalg.svd(A)
-    t = vt[-1]
+    if A.shape == (2, 3):  # the null vector of two rows is their cross product
+        (a0, a1, a2), (b0, b1, b2) = A.tolist()
+        t = np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+        if not np.any(t):
+            t = np.linalg.svd(A)[2][-1]
+    else:
+        t = np.linalg.svd(A)[2][-1]
     if previous is not None:
         if float(t @ previous) < 0:
             t = -t
@@ -72,11 +77,12 @@ def _correct(problem, z_pred, t0, tol, max_iter):
     for it in range(max_iter + 1):
         ev = problem(z[:m], z[m])
         G, Gx, Glam, info = ev
-        if not np.all(np.isfinite(G)):
+        g2 = float(G @ G)
+        if not math.isfinite(g2):
             return None, None, it
-        scale = tol * max(1.0, float(np.linalg.norm(z)))
+        scale = tol * max(1.0, math.sqrt(float(z @ z)))
         c = float(t0 @ (z - z_pred))
-        if np.linalg.norm(G) <= scale and abs(c) <= scale:
+        if g2 <= scale * scale and abs(c) <= scale:
             return z, ev, it
         if it == max_iter:
             break
@@ -162,11 +168,13 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, ds=0.02, ds_min=1e-6, ds_max
         reason = stop(q) if stop is not None else None
         if reason:
             return pts, special, reason
-        # step control from Newton effort and the turn of the tangent
-        if its <= 3 and angle < 0.5 * max_angle:
-            h = min(ds_max, 1.5 * h)
-        elif its >= 6:
+        # step control from Newton effort and the turn of the tangent: aim at a turn of
+        # 0.6·max_angle per step (grow at most 1.5×), halve after a hard correction
+        if its >= 6:
             h = max(ds_min, 0.5 * h)
+        elif its <= 3:
+            grow = 1.5 if angle <= 1e-12 else min(1.5, max(0.5, 0.6 * max_angle / angle))
+            h = min(ds_max, max(ds_min, grow * h))
     return pts, special, f"max_points = {max_points} reached"
 
 
