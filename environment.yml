@@ -6,7 +6,7 @@ dependencies:
   - python>=3.10
   - numpy>=1.24
   - scipy>=1.10
-  - sympy>=1.12
+  - sympy>=1.14,<1.15
   - matplotlib>=3.7
   - ipywidgets>=8
   - numba>=0.58

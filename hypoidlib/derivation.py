@@ -72,12 +72,10 @@ def dimensional_model():
         m_eq * delta.diff(t, 2) + c_m * delta.diff(t) + k * f(delta),
         sp.simplify(m_eq * (q_dd.subs(W, 0)) - m_eq * e.diff(t, 2)),
     )
-    # Check by substitution that the equation is the exact consequence of the EOMs.
-    residual = (
-        m_eq * (q_dd - e.diff(t, 2)) + mesh_force.subs(delta, delta)
-        - (F_eq - m_eq * e.diff(t, 2)) - (W - mesh_force) * m_eq * inv_m_eq
-    )
-    assert sp.simplify(residual.subs(W, mesh_force)) == 0
+    # Check that the DTE equation is the exact consequence of the EOMs: with
+    # δ'' = q'' − e'' (q'' from the EOMs, containing W),  m_eq δ'' + W = F_eq − m_eq e''.
+    assert sp.simplify(m_eq * (q_dd - e.diff(t, 2)) + W - (F_eq - m_eq * e.diff(t, 2))) == 0
+    assert sp.simplify(d_rhs := dte_equation.rhs - (F_eq - m_eq * e.diff(t, 2))) == 0, d_rhs
 
     balanced = sp.simplify(F_eq.subs(T_g, T_p * r_g / r_p))
     seed_F_eq = T_p / r_p + T_g / r_g
