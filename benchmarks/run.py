@@ -69,7 +69,7 @@ def main():
     a, b = seed_sweep()
     rows.append(("seed sweep 221 Ω × 200 periods, up + down", a, b))
     a, b, n = seed_branch()
-    rows.append((f"seed branch Ω 0.3–2.5 (SciPy: {n} points)", a, b))
+    rows.append((f"branch Ω 0.3–2.5 (SciPy: {n} points)", a, b))
     print(f"{'benchmark':<46}{'hypoidlib':>12}{'SciPy':>12}{'ratio':>9}")
     for name, ours, theirs in rows:
         print(f"{name:<46}{ours*1e3:>10.2f}ms{theirs*1e3:>10.0f}ms{theirs/ours:>8.0f}x")

@@ -91,8 +91,10 @@ def periodic_orbit(model, omega, guess, tol=1e-10, max_iter=30):
 
 
 def frequency_response(model, omega=(0.3, 2.5), ds=0.02, ds_max=0.05, max_points=3000,
-                       guess=None):
-    """Pseudo-arclength continuation of the period-1 branch (FD derivative in Ω)."""
+                       guess=None, max_angle=0.15):
+    """Pseudo-arclength continuation of the period-1 branch (FD derivative in Ω), with the
+    same step control as hypoidlib (Newton effort and the turn of the tangent) and the
+    stability of every point; special points are not located."""
     lo, hi = omega
     s, M = periodic_orbit(model, lo, guess if guess is not None else [1 + model.load, 0])
     z = np.array([s[0], s[1], lo])
@@ -124,7 +126,12 @@ def frequency_response(model, omega=(0.3, 2.5), ds=0.02, ds_max=0.05, max_points
             continue
         tn = np.linalg.svd(J)[2][-1]
         tn *= np.sign(tn @ t)
+        angle = np.arccos(min(1.0, abs(float(tn @ t))))
+        if angle > max_angle and h > 1e-6:  # same step control as hypoidlib
+            h /= 2
+            continue
         z, t = zz, tn
-        pts.append((z.copy(), M))
-        h = min(ds_max, 1.5 * h) if it <= 3 else h
+        mu = np.linalg.eigvals(M)
+        pts.append((z.copy(), M, bool(np.max(np.abs(mu)) < 1)))
+        h = min(ds_max, 1.5 * h) if it <= 3 and angle < 0.5 * max_angle else h
     return pts

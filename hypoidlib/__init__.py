@@ -11,7 +11,7 @@ period doubling (04).
     orb = hl.periodic_orbit(m, omega=0.75, period=1)
     sw = hl.sweep(m, omega=grid, direction="up")
 """
-from . import plotting, presets
+from . import plotting, presets, widgets
 from .branch import Branch, SpecialPoint
 from .continuation import ContinuationError, natural_continuation, pseudo_arclength
 from .integrate import Flow, default_steps, flow, flow_many

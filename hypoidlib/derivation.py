@@ -75,7 +75,7 @@ def dimensional_model():
     # Check that the DTE equation is the exact consequence of the EOMs: with
     # δ'' = q'' − e'' (q'' from the EOMs, containing W),  m_eq δ'' + W = F_eq − m_eq e''.
     assert sp.simplify(m_eq * (q_dd - e.diff(t, 2)) + W - (F_eq - m_eq * e.diff(t, 2))) == 0
-    assert sp.simplify(d_rhs := dte_equation.rhs - (F_eq - m_eq * e.diff(t, 2))) == 0, d_rhs
+    assert sp.simplify(dte_equation.rhs - (F_eq - m_eq * e.diff(t, 2))) == 0
 
     balanced = sp.simplify(F_eq.subs(T_g, T_p * r_g / r_p))
     seed_F_eq = T_p / r_p + T_g / r_g

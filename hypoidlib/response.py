@@ -113,13 +113,14 @@ def _check_range(name, rng, positive=True):
 
 def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=None,
                        ds=0.02, ds_max=0.05, ds_min=1e-7, max_points=5000,
-                       steps_per_period=None, tol=1e-10) -> Branch:
+                       steps_per_period=None, tol=1e-10, max_angle=0.15) -> Branch:
     """Period-``period`` branch over ``omega = (low, high)`` by pseudo-arclength
     continuation from a shooting solution at one end (``start`` = "low" or "high"),
     with stability and located folds and period-doubling points.
 
     Follows the branch through folds; stops when Ω leaves the range (or after
-    ``max_points``).  If the branch folds back and leaves through the starting end, the
+    ``max_points``).  ``max_angle`` [rad] bounds the turn of the tangent per step (it sets
+    the density of points where the branch bends).  If the branch folds back and leaves through the starting end, the
     branch through the other end is traced as well and joined as a second ``segment``.
     Raises ``ShootingError``/``ContinuationError`` saying where it failed.
     """
@@ -134,7 +135,7 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
         return pseudo_arclength(
             problem, orb.state0, end, (lo, hi), ds=ds, ds_min=ds_min, ds_max=ds_max,
             direction=1.0 if end == lo else -1.0, max_points=max_points, tol=tol,
-            tests=_TESTS)
+            tests=_TESTS, max_angle=max_angle)
 
     first, other = (lo, hi) if start == "low" else (hi, lo)
     pts, special, reason = trace(first, guess)

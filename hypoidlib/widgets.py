@@ -22,7 +22,10 @@ from .response import frequency_response
 from .shooting import ShootingError, periodic_orbit
 from .sweep import sweep
 
-__all__ = ["explore", "Explorer"]
+__all__ = ["explore", "Explorer", "WIDGET_CONTINUATION"]
+
+# coarser than the library default (fewer points, same located special points): live updates
+WIDGET_CONTINUATION = dict(ds_max=0.1, max_angle=0.3)
 
 
 def _png(fig) -> bytes:
@@ -138,7 +141,7 @@ class Explorer:
             system = self.current_system()
             model = self.model_for(system)
             lo, hi = self.controls["omega"].value
-            br = frequency_response(model, omega=(lo, hi), ds_max=0.08)
+            br = frequency_response(model, omega=(lo, hi), **WIDGET_CONTINUATION)
         except (ValueError, ShootingError, ContinuationError) as e:
             self._fail(e)
             return False
@@ -235,6 +238,9 @@ class Explorer:
         axs[1].set(xlabel="u [-]", ylabel="u' [-]", title="phase portrait")
         axs[2].set(xlim=(0, 5), ylim=(1e-6, 10), xlabel="mesh order [-]", ylabel="|U| [-]",
                    title="spectrum")
+        from matplotlib.ticker import LogLocator, NullLocator
+        axs[2].yaxis.set_major_locator(LogLocator(numticks=4))
+        axs[2].yaxis.set_minor_locator(NullLocator())  # minor log ticks cost drawing time
         th = np.linspace(0, 2 * np.pi, 200)
         axs[3].plot(np.cos(th), np.sin(th), "k-", lw=0.8)
         art["mu"] = axs[3].plot([], [], "x", ms=8)[0]

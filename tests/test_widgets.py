@@ -13,7 +13,7 @@ def test_model_explorer_plots_the_frequency_response_of_its_controls():
     ex.controls["load"].value = 0.2  # triggers the callback synchronously
     ex.controls["zeta"].value = 0.06
     want = hl.frequency_response(hl.Model(zeta=0.06, load=0.2, te=[0.02]), omega=(0.5, 1.5),
-                                 ds_max=0.08)
+                                 **hl.widgets.WIDGET_CONTINUATION)
     np.testing.assert_array_equal(ex.branch.omega, want.omega)
     np.testing.assert_array_equal(ex.branch.u_max, want.u_max)
     assert [p.omega for p in ex.branch.special_points] == [p.omega for p in want.special_points]
@@ -29,7 +29,8 @@ def test_gear_pair_explorer_units_and_torque():
     ex = hl.explore(gp, omega=(0.6, 1.2))
     ex.controls["torque"].value = 20.0
     want = hl.frequency_response(
-        hl.presets.seed_hypoid(torque_pinion=20.0).model(), omega=(0.6, 1.2), ds_max=0.08)
+        hl.presets.seed_hypoid(torque_pinion=20.0).model(), omega=(0.6, 1.2),
+        **hl.widgets.WIDGET_CONTINUATION)
     np.testing.assert_allclose(ex.branch.u_max, want.u_max, rtol=0, atol=1e-12)
     assert ex.model.load == pytest.approx(want.model.load, rel=1e-14)
     png_eng = ex.response_image.value
