@@ -27,7 +27,7 @@ from .timeresponse import TimeResponse, time_response
 from .widgets import Explorer, explore
 
 __all__ = [
-    "Model", "GearPair", "presets", "plotting",
+    "Model", "GearPair", "presets", "plotting", "widgets",
     "flow", "flow_many", "Flow", "default_steps",
     "periodic_orbit", "Orbit", "ShootingError", "multipliers_of", "regime_of",
     "pseudo_arclength", "natural_continuation", "ContinuationError",

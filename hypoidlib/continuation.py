@@ -212,7 +212,6 @@ def _locate(problem, p, q, f, tol, max_iter, locate_tol):
 
 def _land(problem, p, q, bound, tol, max_iter):
     """The point of the branch between p and q with λ exactly ``bound`` (Newton in x)."""
-    m = p.x.size
     w = (bound - p.lam) / (q.lam - p.lam)
     x = p.x + w * (q.x - p.x)
     for it in range(max_iter):

@@ -18,9 +18,31 @@ from typing import Sequence
 
 import numpy as np
 
+import numba
+
 from . import _generated as gen
 
 __all__ = ["Model", "GearPair"]
+
+
+@numba.njit(cache=True)
+def _excitation_array(tau, omega, H):
+    """The generated ``excitation`` at every τ of an array: (n, 6)."""
+    out = np.empty((tau.shape[0], 6))
+    for i in range(tau.shape[0]):
+        k, e, med, dmed, dk, ext = gen.excitation(omega * tau[i], omega, H)
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = \
+            k, e, med, dmed, dk, ext
+    return out
+
+
+@numba.njit(cache=True)
+def _backlash_array(u, kappa_c):
+    """The generated dead-zone ``backlash`` at every u of an array."""
+    out = np.empty(u.shape[0])
+    for i in range(u.shape[0]):
+        out[i] = gen.backlash(u[i], kappa_c)
+    return out
 
 
 def _finite(name: str, value) -> float:
@@ -161,15 +183,16 @@ class Model:
 
     def _exc(self, tau, omega):
         omega = _positive("omega", omega)
-        H = self.harmonic_table()
         tau = np.asarray(tau, dtype=float)
-        out = np.array([gen.excitation(omega * t, omega, H) for t in tau.reshape(-1)])
+        out = _excitation_array(np.ascontiguousarray(tau.reshape(-1)), omega,
+                                self.harmonic_table())
         return [out[:, j].reshape(tau.shape) for j in range(6)]
 
     def backlash(self, u):
         """f(u), the dead-zone of half-width 1 (vectorised)."""
         u = np.asarray(u, dtype=float)
-        return np.vectorize(lambda x: float(gen.backlash(x, self.coast_ratio)))(u)
+        return _backlash_array(np.ascontiguousarray(u.reshape(-1)),
+                               self.coast_ratio).reshape(u.shape)
 
 
 @dataclass(frozen=True)

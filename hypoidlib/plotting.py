@@ -56,7 +56,7 @@ def plot_branch(branch, ax=None, quantity="u_max", x="omega", gear_pair=None, la
     X = axis_values(branch.omega, x, gear_pair, branch.load)
     Y = _quantity(branch, quantity, gear_pair)
     st = branch.stable
-    color = color or ax._get_lines.get_next_color()
+    color = color or f"C{len(ax.get_lines()) % 10}"
     # split into runs of equal stability (each run overlaps its neighbour by one point)
     # and into separately traced segments (no line between them)
     seg = np.asarray(branch.segment)

@@ -12,7 +12,8 @@ import math
 import numpy as np
 
 from .branch import Branch, SpecialPoint
-from .continuation import ContinuationError, pseudo_arclength
+from .continuation import (ContinuationError, ContinuationPoint, _correct, pseudo_arclength,
+                           tangent)
 from .integrate import NV_SENSITIVITY, _integrate, default_steps, flow, pack
 from .shooting import multipliers_of, periodic_orbit
 
@@ -86,9 +87,9 @@ def _to_branch(model, period, parameter, omega_fixed, pts, special, reason=""):
     umin = np.array([p.info["u_min"] for p in pts])
     sps = []
     for kind, p, idx in special:
-        o = p.lam if parameter == "omega" else omega_fixed
-        l = model.load if parameter == "omega" else p.lam
-        sps.append(SpecialPoint(kind=kind, omega=float(o), load=float(l),
+        om_p = p.lam if parameter == "omega" else omega_fixed
+        load_p = model.load if parameter == "omega" else p.lam
+        sps.append(SpecialPoint(kind=kind, omega=float(om_p), load=float(load_p),
                                 u_max=p.info["u_max"], u_min=p.info["u_min"],
                                 multipliers=multipliers_of(p.info["M"]), state=p.x.copy(),
                                 period=period, index=idx))
@@ -120,8 +121,9 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
 
     Follows the branch through folds; stops when Ω leaves the range (or after
     ``max_points``).  ``max_angle`` [rad] bounds the turn of the tangent per step (it sets
-    the density of points where the branch bends).  If the branch folds back and leaves through the starting end, the
-    branch through the other end is traced as well and joined as a second ``segment``.
+    the density of points where the branch bends).  If the branch folds back and leaves
+    through the starting end, the branch through the other end is traced as well and joined
+    as a second ``segment``.
     Raises ``ShootingError``/``ContinuationError`` saying where it failed.
     """
     lo, hi = _check_range("omega", omega)
@@ -209,7 +211,6 @@ def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), ds=0.01
     v = np.real(vecs[:, int(np.argmin(np.abs(mu + 1.0)))])
     v /= np.linalg.norm(v)
     problem = shooting_problem(model, n2, "omega", steps_per_period=steps_per_period)
-    from .continuation import ContinuationPoint, _correct, tangent
     t0 = np.append(v, 0.0)
     z0 = np.append(point.state, point.omega)
     m_pd = model.replace(load=point.load)

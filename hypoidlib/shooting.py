@@ -97,7 +97,7 @@ class Orbit:
                 f" μ=({mu}))")
 
 
-def _settled_guess(model, omega, period, N, phase, settle):
+def _settled_guess(model, omega, N, phase, settle):
     """Initial guess: integrate ``settle`` periods from the static equilibrium 1 + F."""
     s = np.array([1.0 + model.load, 0.0])
     fl = flow(model, omega, s, periods=settle, phase=phase, steps_per_period=N)
@@ -122,7 +122,7 @@ def periodic_orbit(model, omega, period=1, guess=None, tol=1e-10, max_iter=30,
         raise ValueError(f"tol must be > 0, got {tol!r}")
     N = int(steps_per_period or default_steps(omega, model.harmonics))
     if guess is None:
-        s = _settled_guess(model, omega, period, N, phase, settle)
+        s = _settled_guess(model, omega, N, phase, settle)
     else:
         s = np.asarray(guess, dtype=float).reshape(2)
     residuals = []

@@ -6,7 +6,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._generated import backlash
 from .integrate import default_steps, flow
 
 __all__ = ["TimeResponse", "time_response"]
@@ -53,7 +52,7 @@ def time_response(model, omega, state=None, transient=200, periods=10,
     fl = flow(model, omega, s, periods=periods, steps_per_period=N, history=True)
     tau, u, du = fl.history.T
     k = model.stiffness_at(tau, omega)
-    f = np.array([backlash(x, model.coast_ratio) for x in u])
+    f = model.backlash(u)
     return TimeResponse(model=model, omega=float(omega), tau=tau, u=u, du=du, k=k,
                         mesh_force=k * f + 2 * model.zeta * du, poincare=fl.poincare,
                         steps_per_period=N)

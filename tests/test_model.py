@@ -1,6 +1,4 @@
 """Model and GearPair: validation, unit conversions and the presets."""
-import math
-
 import numpy as np
 import pytest
 
