@@ -51,13 +51,16 @@ class ContinuationPoint:
 def tangent(Gx, Glam, previous=None, direction=1.0):
     """Unit null vector of [G_x G_λ], oriented along ``previous`` (or with sign(dλ) =
     ``direction`` at the start)."""
-    A = np.column_stack([np.atleast_2d(Gx), np.asarray(Glam).reshape(-1, 1)])
-    if A.shape == (2, 3):  # the null vector of two rows is their cross product
-        (a0, a1, a2), (b0, b1, b2) = A.tolist()
+    Gx = np.atleast_2d(Gx)
+    t = None
+    if Gx.shape == (2, 2):  # the null vector of two rows is their cross product
+        (a0, a1), (b0, b1) = Gx.tolist()
+        a2, b2 = float(Glam[0]), float(Glam[1])
         t = np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
         if not np.any(t):
-            t = np.linalg.svd(A)[2][-1]
-    else:
+            t = None
+    if t is None:
+        A = np.column_stack([Gx, np.asarray(Glam).reshape(-1, 1)])
         t = np.linalg.svd(A)[2][-1]
     if previous is not None:
         if float(t @ previous) < 0:
@@ -65,6 +68,27 @@ def tangent(Gx, Glam, previous=None, direction=1.0):
     elif t[-1] * direction < 0:
         t = -t
     return t / np.linalg.norm(t)
+
+
+def _solve(A, b):
+    """A x = b; Cramer's rule for the 3x3 bordered systems of shooting (a plain-Python
+    product is several times faster than a LAPACK call at this size), else LAPACK.
+    None if singular."""
+    if A.shape == (3, 3):
+        (a, b_, c), (d, e, f), (g, h, i) = A.tolist()
+        x, y, z = b.tolist()
+        co0, co1, co2 = e * i - f * h, f * g - d * i, d * h - e * g
+        det = a * co0 + b_ * co1 + c * co2
+        if det == 0.0 or not math.isfinite(det):
+            return None
+        return np.array([
+            (x * co0 + b_ * (f * z - y * i) + c * (y * h - e * z)) / det,
+            (a * (y * i - f * z) + x * co1 + c * (d * z - y * g)) / det,
+            (a * (e * z - y * h) + b_ * (y * g - d * z) + x * co2) / det])
+    try:
+        return np.linalg.solve(A, b)
+    except np.linalg.LinAlgError:
+        return None
 
 
 def _correct(problem, z_pred, t0, tol, max_iter):
@@ -86,13 +110,15 @@ def _correct(problem, z_pred, t0, tol, max_iter):
             return z, ev, it
         if it == max_iter:
             break
-        J = np.zeros((m + 1, m + 1))
+        J = np.empty((m + 1, m + 1))
         J[:m, :m] = Gx
         J[:m, m] = Glam
         J[m] = t0
-        try:
-            dz = np.linalg.solve(J, -np.append(G, c))
-        except np.linalg.LinAlgError:
+        rhs = np.empty(m + 1)
+        rhs[:m] = -G
+        rhs[m] = -c
+        dz = _solve(J, rhs)
+        if dz is None:
             return None, None, it
         z = z + dz
     return None, None, max_iter

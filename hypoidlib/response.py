@@ -38,8 +38,8 @@ def shooting_problem(model, period=1, parameter="omega", omega=None, steps_per_p
 
     def run(s, om, P):
         # direct kernel call (the flow() wrapper's checks cost more than the work here)
-        y0[:2] = s
-        y0[2:] = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
+        y0[:] = 0.0
+        y0[0], y0[1], y0[2], y0[5] = s[0], s[1], 1.0, 1.0
         y, _, umax, umin, _, _, _ = _integrate(float(phase), period, steps(om), y0,
                                                NV_SENSITIVITY, 0, False, H, P)
         M = y[2:6].reshape(2, 2)
@@ -47,7 +47,7 @@ def shooting_problem(model, period=1, parameter="omega", omega=None, steps_per_p
 
     if parameter == "omega":
         def problem(s, lam):
-            if not (lam > 0 and np.all(np.isfinite(s))):
+            if not (lam > 0 and math.isfinite(s[0]) and math.isfinite(s[1])):
                 return np.full(2, np.nan), I2, np.zeros(2), {}
             P[0] = lam
             return run(s, lam, P)
@@ -56,7 +56,7 @@ def shooting_problem(model, period=1, parameter="omega", omega=None, steps_per_p
             raise ValueError(f"omega must be > 0 for load continuation, got {omega!r}")
 
         def problem(s, lam):
-            if not (lam >= 0 and np.all(np.isfinite(s))):
+            if not (lam >= 0 and math.isfinite(s[0]) and math.isfinite(s[1])):
                 return np.full(2, np.nan), I2, np.zeros(2), {}
             P[0] = omega
             P[2] = lam
@@ -64,12 +64,16 @@ def shooting_problem(model, period=1, parameter="omega", omega=None, steps_per_p
     return problem
 
 
+def _det_shift(M, s):
+    """det(M + s I) of a 2x2 matrix."""
+    return float((M[0, 0] + s) * (M[1, 1] + s) - M[0, 1] * M[1, 0])
+
+
 _TESTS = {
     # fold: λ-component of the tangent changes sign; located where det(M − I) = 0
-    "fold": (lambda p: float(p.tangent[-1]),
-             lambda p: float(np.linalg.det(p.info["M"] - np.eye(2)))),
+    "fold": (lambda p: float(p.tangent[-1]), lambda p: _det_shift(p.info["M"], -1.0)),
     # period doubling: a multiplier passes −1
-    "period-doubling": lambda p: float(np.linalg.det(p.info["M"] + np.eye(2))),
+    "period-doubling": lambda p: _det_shift(p.info["M"], 1.0),
 }
 
 

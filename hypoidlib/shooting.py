@@ -40,9 +40,15 @@ def regime_of(u_min: float) -> str:
 
 
 def multipliers_of(M: np.ndarray) -> np.ndarray:
-    """Eigenvalues of a 2x2 monodromy, sorted by decreasing modulus (complex array)."""
-    mu = np.linalg.eigvals(np.asarray(M, dtype=float)).astype(complex)
-    return mu[np.argsort(-np.abs(mu), kind="stable")]
+    """Eigenvalues of a 2x2 monodromy, μ = tr/2 ± √((tr/2)² − det), sorted by decreasing
+    modulus (complex array)."""
+    (a, b), (c, d) = np.asarray(M, dtype=float).tolist()
+    half = 0.5 * (a + d)
+    disc = complex(half * half - (a * d - b * c)) ** 0.5
+    mu = np.array([half + disc, half - disc])
+    if mu[0].imag != 0.0 and abs(mu[0].imag) < 1e-300:
+        mu = mu.real.astype(complex)
+    return mu if abs(mu[0]) >= abs(mu[1]) else mu[::-1]
 
 
 @dataclass
