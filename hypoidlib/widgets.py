@@ -176,8 +176,11 @@ class Explorer:
 
         from .plotting import plot_branch, plot_sweep
         br = self.branch
-        fig = Figure(figsize=(6.4, 4.2))
-        ax = fig.add_subplot()
+        if getattr(self, "_response_fig", None) is None:
+            self._response_fig = Figure(figsize=(6.4, 4.2))
+            self._response_ax = self._response_fig.add_subplot()
+        fig, ax = self._response_fig, self._response_ax
+        ax.cla()
         gp = self.system if isinstance(getattr(self, "system", None), GearPair) else None
         eng = self._engineering() and gp is not None
         x = "rpm" if eng else "omega"
