@@ -21,6 +21,8 @@ from .response import (frequency_response, load_response, period_doubling_branch
 from .shooting import Orbit, ShootingError, multipliers_of, periodic_orbit, regime_of
 from .basins import Basins, basins_of_attraction
 from .fourier import FourierFit, fit_mesh_series, read_mesh_curve
+from .harmonic_balance import (HarmonicBalanceResponse, describing_functions,
+                               harmonic_balance_response)
 from .lyapunov import lyapunov_exponents, lyapunov_spectrum
 from .sweep import RegimeMap, Sweep, bifurcation_diagram, detect_period, regime_map, sweep
 from .timeresponse import TimeResponse, time_response
@@ -37,5 +39,6 @@ __all__ = [
     "bifurcation_diagram", "regime_map", "RegimeMap",
     "lyapunov_exponents", "lyapunov_spectrum", "basins_of_attraction", "Basins",
     "fit_mesh_series", "FourierFit", "read_mesh_curve", "explore", "Explorer",
+    "harmonic_balance_response", "HarmonicBalanceResponse", "describing_functions",
 ]
 __version__ = "0.1.0"
