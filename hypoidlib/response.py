@@ -219,7 +219,7 @@ def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), ds=0.01
     z0 = np.append(point.state, point.omega)
     m_pd = model.replace(load=point.load)
     N = int(steps_per_period or default_steps(point.omega, model.harmonics))
-    for h in (ds, ds / 4, ds / 16):
+    for h in ds * 0.25 ** np.arange(6):  # ds down to ds/1024
         z, ev, its = _correct(problem, z0 + h * t0, t0, tol, 12)
         # genuine period 2n: the point must not close after n periods (else it fell back
         # onto the period-n branch, which also solves the doubled-period problem)
@@ -232,7 +232,7 @@ def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), ds=0.01
             f"branch switching failed at the period-doubling point Ω = {point.omega:.8g}: "
             f"no period-{n2} orbit found off the period-{point.period} branch (the corrector "
             f"did not converge, or fell back onto the period-{point.period} orbit, for "
-            f"steps {ds:g}, {ds / 4:g}, {ds / 16:g})", point.omega)
+            f"steps {ds:g} down to {ds / 1024:g})", point.omega)
     # continue in the direction of increasing distance from the period-n orbit
     t = tangent(ev[1], ev[2], previous=t0)
     start = ContinuationPoint(z[:2].copy(), float(z[2]), t, ev[3], its, h)
