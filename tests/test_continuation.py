@@ -171,3 +171,22 @@ def test_dynamic_mesh_force_of_the_linear_limit():
     bound = amp * np.pi**2 / (2 * N**2) + 1e-11
     assert np.all(w[:, 0] <= F + amp + 1e-11) and np.all(F + amp - w[:, 0] <= bound)
     assert np.all(w[:, 1] >= F - amp - 1e-11) and np.all(w[:, 1] - (F - amp) <= bound)
+
+
+def test_cascade_to_period_four_through_a_grazing_corner():
+    # α = 0.3, F = 0.1, ε = 0.2: PD of the period-2 branch at Ω ≈ 1.2299; the period-4 branch
+    # crosses a grazing point near Ω = 1.2805 and merges back onto the period-2 branch
+    m = hl.Model(zeta=Z, load=0.1, stiffness=[0.3], te=[0.2])
+    b1 = hl.frequency_response(m, omega=(0.3, 2.5))
+    pd1 = min((p for p in b1.period_doublings() if p.omega > 0.9), key=lambda p: p.omega)
+    b2 = hl.period_doubling_branch(m, pd1, omega=(0.9, 1.8), ds_max=0.02)
+    assert "merged" in b2.end_reason
+    pd2 = min(b2.period_doublings(), key=lambda p: p.omega)
+    b4 = hl.period_doubling_branch(m, pd2, omega=(0.9, 1.8), ds_max=0.02)
+    assert b4.period == 4 and b4.omega.max() > 1.5 and "merged" in b4.end_reason
+    i = int(np.argmax(b4.omega > 1.4))
+    s, w = b4.state[i], b4.omega[i]
+    assert np.linalg.norm(hl.flow(m, w, s, periods=4).state - s) < 1e-9
+    assert np.linalg.norm(hl.flow(m, w, s, periods=2).state - s) > 1e-3
+    prod = b4.multipliers[:, 0] * b4.multipliers[:, 1]
+    np.testing.assert_allclose(prod, np.exp(-2 * Z * 4 * 2 * np.pi / b4.omega), atol=1e-10)
