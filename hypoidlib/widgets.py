@@ -96,6 +96,7 @@ class Explorer:
                 c[k].observe(self._on_change, names="value")
         c["units"].observe(lambda ch: self.redraw(), names="value")
         c["pick"].observe(lambda ch: self.show_orbit(), names="value")
+        self.last_update_seconds = (0.0, 0.0)  # (response shown, orbit shown) after a change
         self.sweep_button.on_click(lambda b: self.overlay_sweep())
         left = W.VBox([c[k] for k in ("zeta", "torque", "load", "backlash", "te", "stiffness",
                                       "coast_ratio", "omega") if k in c]
@@ -153,10 +154,13 @@ class Explorer:
             pick.min, pick.max = lo, hi
         self.message.value = ""
         t1 = time.perf_counter()
-        self.show_orbit()
-        self.timing.value = (f"<small>continuation {1e3 * (t1 - t0):.0f} ms, "
-                             f"{len(br)} points, {len(br.special_points)} special points"
-                             "</small>")
+        self.redraw()  # the response reaches the browser first, the orbit panel follows
+        t2 = time.perf_counter()
+        self.show_orbit(redraw=False)
+        self.timing.value = (f"<small>continuation {1e3 * (t1 - t0):.0f} ms, response shown "
+                             f"after {1e3 * (t2 - t0):.0f} ms; {len(br)} points, "
+                             f"{len(br.special_points)} special points</small>")
+        self.last_update_seconds = (t2 - t0, time.perf_counter() - t0)
         return True
 
     def overlay_sweep(self):
@@ -194,8 +198,9 @@ class Explorer:
         fig.subplots_adjust(left=0.12, right=0.97, bottom=0.13, top=0.92)
         self.response_image.value = _png(fig)
 
-    def show_orbit(self):
-        """Orbit at the picked frequency (closest branch point as the Newton guess)."""
+    def show_orbit(self, redraw=True):
+        """Orbit at the picked frequency (closest branch point as the Newton guess); with
+        ``redraw`` also moves the frequency marker on the response."""
         br = self.branch
         w = float(self.controls["pick"].value)
         i = int(np.argmin(np.abs(br.omega - w)))
@@ -225,7 +230,8 @@ class Explorer:
         axs[3].set_xlim(-r, r)
         axs[3].set_ylim(-r, r)
         self.orbit_image.value = _png(self._orbit_fig)
-        self.redraw()
+        if redraw:
+            self.redraw()
 
     def _build_orbit_figure(self):
         """Figure and artists of the orbit panel, created once and updated in place (a new
