@@ -11,7 +11,8 @@ _XLABEL = {"omega": "frequency ratio Ω = ω_mesh/ω_n [-]", "load": "mean load 
            "rpm": "pinion speed [rpm]", "hz": "mesh frequency [Hz]"}
 _YLABEL = {"u_max": "max u [-]", "u_min": "min u [-]",
            "half_peak_to_peak": "half peak-to-peak DTE (u_max − u_min)/2 [-]",
-           "dte_pp_um": "peak-to-peak DTE [µm]", "force_max_n": "max dynamic mesh force [N]"}
+           "dte_pp_um": "peak-to-peak DTE [µm]", "force_max_n": "max dynamic mesh force [N]",
+           "mesh_force_max": "max dynamic mesh force / (k_mean b) [-]"}
 
 
 def axis_values(values_omega, x, gear_pair=None, values_load=None):
@@ -34,6 +35,10 @@ def _quantity(obj, quantity, gear_pair):
         if gear_pair is None:
             raise ValueError("quantity 'dte_pp_um' needs a gear_pair")
         return gear_pair.dte_um(np.asarray(obj.u_max) - np.asarray(obj.u_min))
+    if quantity == "mesh_force_max":
+        if not hasattr(obj, "mesh_force_extremes"):
+            raise ValueError("quantity 'mesh_force_max' is available for branches only")
+        return obj.mesh_force_extremes()[:, 0]
     if quantity == "force_max_n":
         if gear_pair is None:
             raise ValueError("quantity 'force_max_n' needs a gear_pair")
@@ -71,7 +76,7 @@ def plot_branch(branch, ax=None, quantity="u_max", x="omega", gear_pair=None, la
         first = False
     if mark_special:
         for p in branch.special_points:
-            if quantity == "force_max_n":
+            if quantity in ("force_max_n", "mesh_force_max"):
                 continue
             px = axis_values(np.array([p.omega]), x, gear_pair, np.array([p.load]))[0]
             py = _quantity(p, quantity, gear_pair) if quantity != "half_peak_to_peak" \

@@ -78,6 +78,8 @@ class Explorer:
                                      description="units", style=style)
         if self.gear_pair is None:
             c["units"].disabled = True
+        c["quantity"] = W.ToggleButtons(options=["DTE", "mesh force"], value="DTE",
+                                        description="plot", style=style)
         c["pick"] = W.FloatSlider(value=0.5 * (lo + hi), min=lo, max=hi, step=0.005,
                                   description="orbit at Ω", readout_format=".3f", **sl)
         self.controls = c
@@ -95,12 +97,14 @@ class Explorer:
             if k in c:
                 c[k].observe(self._on_change, names="value")
         c["units"].observe(lambda ch: self.redraw(), names="value")
+        c["quantity"].observe(lambda ch: self.redraw(), names="value")
         c["pick"].observe(lambda ch: self.show_orbit(), names="value")
         self.last_update_seconds = (0.0, 0.0)  # (response shown, orbit shown) after a change
         self.sweep_button.on_click(lambda b: self.overlay_sweep())
         left = W.VBox([c[k] for k in ("zeta", "torque", "load", "backlash", "te", "stiffness",
                                       "coast_ratio", "omega") if k in c]
-                      + [c["units"], self.sweep_button, self.message, self.timing])
+                      + [c["units"], c["quantity"], self.sweep_button, self.message,
+                         self.timing])
         self.widget = W.VBox([W.HBox([left, self.response_image]),
                               W.HBox([c["pick"]]), self.orbit_image])
         self.update()
@@ -188,9 +192,13 @@ class Explorer:
         gp = self.system if isinstance(getattr(self, "system", None), GearPair) else None
         eng = self._engineering() and gp is not None
         x = "rpm" if eng else "omega"
-        q = "dte_pp_um" if eng else "half_peak_to_peak"
+        force = self.controls["quantity"].value == "mesh force"
+        if force:  # dynamic mesh force from the orbits' time histories (computed on demand)
+            q = "force_max_n" if eng else "mesh_force_max"
+        else:
+            q = "dte_pp_um" if eng else "half_peak_to_peak"
         plot_branch(br, ax=ax, quantity=q, x=x, gear_pair=gp, color="C0", label="period 1")
-        for sw in self.sweeps or ():
+        for sw in () if force else (self.sweeps or ()):
             plot_sweep(sw, ax=ax, quantity=q, x=x, gear_pair=gp, color="0.5")
         ax.axvline((gp.pinion_rpm(self.controls["pick"].value) if eng
                     else self.controls["pick"].value), color="C3", lw=0.8, ls=":")

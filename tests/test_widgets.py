@@ -38,6 +38,9 @@ def test_gear_pair_explorer_units_and_torque():
     assert ex.response_image.value != png_eng
     ex.overlay_sweep()
     assert ex.sweeps is not None and len(ex.sweeps) == 2
+    png_dte = ex.response_image.value
+    ex.controls["quantity"].value = "mesh force"
+    assert ex.response_image.value != png_dte and ex.message.value == ""
 
 
 def test_invalid_value_shows_a_message_and_keeps_the_last_result():
