@@ -126,7 +126,7 @@ def _correct(problem, z_pred, t0, tol, max_iter):
 
 def pseudo_arclength(problem, x0, lam0, lam_bounds, ds=0.02, ds_min=1e-6, ds_max=0.05,
                      direction=1.0, max_points=2000, tol=1e-11, max_iter=8,
-                     max_angle=0.15, tests=None, locate_tol=1e-12, progress=None,
+                     max_angle=0.15, tests=None, locate_tol=1e-12,
                      initial_tangent=None, detect_guard=1e-9, stop=None, partial=False):
     """Trace the branch of ``problem`` through (x0, λ0) until λ leaves ``lam_bounds`` or
     ``max_points`` is reached.
@@ -187,8 +187,6 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, ds=0.02, ds_min=1e-6, ds_max
                     special.append((name, sp, len(pts)))
             psi_prev[name] = psi_q
         pts.append(q)
-        if progress is not None:
-            progress(q)
         if out:
             return pts, special, f"reached the bound λ = {q.lam:.10g}"
         reason = stop(q) if stop is not None else None

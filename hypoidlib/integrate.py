@@ -45,7 +45,6 @@ _A = np.array([
     [9 / 44, -9 / 11, 63 / 44, 18 / 11, 0, -16 / 11, 0],
 ], dtype=np.float64)
 _B = np.array([11 / 120, 0, 27 / 40, 27 / 40, -4 / 15, -4 / 15, 11 / 120])
-ORDER = 6
 H_MAX = 0.06  # default largest step in τ (error ~1e-12 per period, notebook 02)
 
 NV_STATE, NV_MONODROMY, NV_SENSITIVITY = 2, 6, 8
@@ -170,18 +169,26 @@ def _locate(tau, h, reg, nv, W, tab, H, P, comp, target, f0, f1):
 
 
 @numba.njit(cache=True)
+def _locate_extremum(tau, h, reg, W, tab, H, P):
+    """For a step W[_Y] -> W[_YN] over which u' changes sign: (sub-step length, u) at
+    u' = 0.  W[_YN] is left as it was."""
+    for i in range(8):
+        W[_KEEP, i] = W[_YN, i]
+    s_e = _locate(tau, h, reg, 2, W, tab, H, P, 1, 0.0, W[_Y, 1], W[_YN, 1])
+    ue = W[_YN, 0]
+    for i in range(8):
+        W[_YN, i] = W[_KEEP, i]
+    return s_e, ue
+
+
+@numba.njit(cache=True)
 def _extremum(tau, h, reg, W, tab, H, P, umax, umin):
-    """If u' changes sign over the step just taken (W[_Y] -> W[_YN]), locate u' = 0 and
-    return the updated (umax, umin); W[_YN] is restored."""
+    """(umax, umin) updated with the extremum inside the step just taken, if u' changes
+    sign over it."""
     v0, v1 = W[_Y, 1], W[_YN, 1]
     if v0 == 0.0 or (v0 > 0.0) == (v1 > 0.0):
         return umax, umin
-    for i in range(8):
-        W[_KEEP, i] = W[_YN, i]
-    _locate(tau, h, reg, 2, W, tab, H, P, 1, 0.0, v0, v1)
-    u = W[_YN, 0]
-    for i in range(8):
-        W[_YN, i] = W[_KEEP, i]
+    s_e, u = _locate_extremum(tau, h, reg, W, tab, H, P)
     return max(umax, u), min(umin, u)
 
 
@@ -258,20 +265,14 @@ def _integrate(theta0, nper, N, y0, nv, rec_from, want_hist, H, P):
                 elif locate and W[_Y, 1] != 0.0 and (W[_Y, 1] > 0.0) != (W[_YN, 1] > 0.0):
                     # u' changes sign: locate the extremum; if it lies in another region the
                     # step hides a crossing and return (grazing excursion), else record it
-                    for i in range(8):
-                        W[_KEEP, i] = W[_YN, i]
-                    s_e = _locate(t, hs, reg, 2, W, tab, H, P, 1, 0.0, W[_Y, 1], W[_YN, 1])
-                    ue = W[_YN, 0]
+                    s_e, ue = _locate_extremum(t, hs, reg, W, tab, H, P)
                     re = 1 if ue > 1.0 else (-1 if ue < -1.0 else 0)
                     if re != reg and nloc < 8:
                         c = 1.0 if (reg == 1 or (reg == 0 and ue > 1.0)) else -1.0
                         s_end, f1 = s_e, ue - c
-                    else:
-                        if record:
-                            umax = max(umax, ue)
-                            umin = min(umin, ue)
-                        for i in range(8):
-                            W[_YN, i] = W[_KEEP, i]
+                    elif record:
+                        umax = max(umax, ue)
+                        umin = min(umin, ue)
                 if c == 0.0:  # no crossing: accept the step
                     if r1 != reg:
                         reg = region_of(W[_YN, 0], W[_YN, 1])
@@ -427,7 +428,6 @@ def flow_many(model, omega, states, periods=100, record_from=None, steps_per_per
         Ns = np.array([default_steps(w, model.harmonics) for w in om], dtype=np.int64)
     else:
         Ns = np.full(n, int(steps_per_period), dtype=np.int64)
-    rec = int(periods if record_from is None else record_from)
-    rec = min(rec, int(periods) - 1) if record_from is None else rec
+    rec = int(periods) - 1 if record_from is None else int(record_from)
     H, P = pack(model, 1.0)
     return _many(om, states, int(periods), Ns, rec, H, P)

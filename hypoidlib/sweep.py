@@ -15,7 +15,7 @@ import numpy as np
 from numba import prange
 
 from .integrate import _integrate, default_steps, pack
-from .shooting import regime_of
+from .shooting import REGIMES, regime_of
 
 __all__ = ["Sweep", "sweep", "detect_period", "SWEEP_H_MAX", "bifurcation_diagram",
            "regime_map", "RegimeMap"]
@@ -187,7 +187,7 @@ class RegimeMap:
     u_max: np.ndarray
     u_min: np.ndarray
 
-    NAMES = ("no-impact", "single-sided", "double-sided")
+    NAMES = REGIMES
 
 
 def regime_map(model, omega, load, periods=150, record=10, progress=True,
@@ -220,6 +220,6 @@ def regime_map(model, omega, load, periods=150, record=10, progress=True,
                                        np.array([Ns] * len(b)), H, Ps)
         for j, row in enumerate(b):
             umax[row], umin[row] = ext[j, :, 0], ext[j, :, 1]
-            code[row] = np.where(umin[row] > 1, 0, np.where(umin[row] >= -1, 1, 2))
+            code[row] = [REGIMES.index(regime_of(u)) for u in umin[row]]
             per[row] = [detect_period(pc) for pc in poinc[j]]
     return RegimeMap(omega=om, load=loads, code=code, period=per, u_max=umax, u_min=umin)
