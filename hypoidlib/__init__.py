@@ -16,8 +16,8 @@ from .branch import Branch, SpecialPoint
 from .continuation import ContinuationError, natural_continuation, pseudo_arclength
 from .integrate import Flow, default_steps, flow, flow_many
 from .model import GearPair, Model
-from .response import (frequency_response, load_response, period_doubling_branch,
-                       shooting_problem)
+from .response import (continue_orbit, frequency_response, load_response,
+                       period_doubling_branch, shooting_problem)
 from .shooting import Orbit, ShootingError, multipliers_of, periodic_orbit, regime_of
 from .basins import Basins, basins_of_attraction
 from .fourier import FourierFit, fit_mesh_series, read_mesh_curve
@@ -26,6 +26,7 @@ from .harmonic_balance import (HarmonicBalanceResponse, describing_functions,
 from .lyapunov import lyapunov_exponents, lyapunov_spectrum
 from .sweep import RegimeMap, Sweep, bifurcation_diagram, detect_period, regime_map, sweep
 from .timeresponse import TimeResponse, time_response
+from .diagram import Diagram, Envelope, NonPeriodic, response_diagram
 from .widgets import Explorer, explore
 
 __all__ = [
@@ -34,6 +35,7 @@ __all__ = [
     "periodic_orbit", "Orbit", "ShootingError", "multipliers_of", "regime_of",
     "pseudo_arclength", "natural_continuation", "ContinuationError",
     "frequency_response", "load_response", "period_doubling_branch", "shooting_problem",
+    "continue_orbit", "response_diagram", "Diagram", "Envelope", "NonPeriodic",
     "Branch", "SpecialPoint",
     "sweep", "Sweep", "detect_period", "time_response", "TimeResponse",
     "bifurcation_diagram", "regime_map", "RegimeMap",

@@ -17,7 +17,12 @@ __all__ = ["Branch", "SpecialPoint"]
 
 @dataclass
 class SpecialPoint:
-    """A located special point: ``kind`` is "fold" or "period-doubling"."""
+    """A located special point on a branch.
+
+    ``kind``: "fold" (a multiplier passes +1), "period-doubling" (−1), "grazing" (u_min or
+    u_max of the orbit crosses ±1; ``note`` says which) or "peak" (a local maximum of u_max
+    along the branch: the resonance peak).  ``branch``: its branch number in a
+    ``Diagram`` (None on a lone Branch)."""
 
     kind: str
     omega: float
@@ -28,6 +33,8 @@ class SpecialPoint:
     state: np.ndarray
     period: int = 1
     index: int = 0  # position in the branch arrays (the point after it)
+    note: str = ""
+    branch: int | None = None
 
     @property
     def regime(self) -> str:
@@ -40,7 +47,10 @@ class SpecialPoint:
     def as_dict(self, gear_pair=None, model=None):
         d = dict(kind=self.kind, period=self.period, omega=self.omega, load=self.load,
                  u_max=self.u_max, u_min=self.u_min, regime=self.regime,
-                 mu1=str(complex(self.multipliers[0])), mu2=str(complex(self.multipliers[1])))
+                 mu1=str(complex(self.multipliers[0])), mu2=str(complex(self.multipliers[1])),
+                 note=self.note)
+        if self.branch is not None:
+            d["branch"] = self.branch
         if gear_pair is not None:
             force = self.mesh_force(model) if model is not None else None
             d.update(_engineering(gear_pair, self.omega, self.u_max, self.u_min, force))
@@ -88,6 +98,7 @@ class Branch:
     steps: np.ndarray = None
     segment: np.ndarray = None  # separately traced pieces (see frequency_response)
     end_reason: str = ""  # why the continuation ended (bound, merge, stall, max_points)
+    origin: str = ""  # how the branch was found ("period-1", "period doubling of …", …)
 
     def __post_init__(self):
         if self.segment is None:
@@ -133,6 +144,19 @@ class Branch:
 
     def period_doublings(self):
         return [p for p in self.special_points if p.kind == "period-doubling"]
+
+    def grazings(self):
+        return [p for p in self.special_points if p.kind == "grazing"]
+
+    def peaks(self):
+        return [p for p in self.special_points if p.kind == "peak"]
+
+    def __repr__(self):
+        st = self.stable
+        return (f"Branch(period={self.period}, {len(self)} points, {self.parameter} in "
+                f"[{self.values.min():.6g}, {self.values.max():.6g}], "
+                f"{int(st.sum())} stable, {len(self.special_points)} special points, "
+                f"origin={self.origin!r}, end_reason={self.end_reason!r})")
 
     # -- reporting -----------------------------------------------------------------------
     def summary(self, gear_pair=None) -> str:

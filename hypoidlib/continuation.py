@@ -23,7 +23,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize_scalar
 
 __all__ = ["ContinuationError", "ContinuationPoint", "pseudo_arclength",
            "natural_continuation", "tangent"]
@@ -127,14 +127,20 @@ def _correct(problem, z_pred, t0, tol, max_iter):
 def pseudo_arclength(problem, x0, lam0, lam_bounds, ds=0.02, ds_min=1e-6, ds_max=0.05,
                      direction=1.0, max_points=2000, tol=1e-11, max_iter=8,
                      max_angle=0.15, tests=None, locate_tol=1e-12,
-                     initial_tangent=None, detect_guard=1e-9, stop=None, partial=False):
+                     initial_tangent=None, detect_guard=1e-9, stop=None, partial=False,
+                     maxima=None, reject=None):
     """Trace the branch of ``problem`` through (x0, λ0) until λ leaves ``lam_bounds`` or
     ``max_points`` is reached.
 
     ``tests``: {name: ψ(point) -> float, or (detect, locate)}: a sign change of ``detect``
     between two points (both |detect| > ``detect_guard``) is located as a root of
     ``locate`` (the same function by default).
+    ``maxima``: {name: v(point) -> float}: an interior local maximum of ``v`` along the
+    branch (v rises then falls over three consecutive points) is located by bounded Brent
+    minimisation of −v over the arclength between the outer two (to ``locate_tol``).
     ``stop(point) -> str | None``: ends the branch with that reason (e.g. a closed loop).
+    ``reject(point) -> bool``: a corrected point to refuse (the step is halved and retried,
+    as after a failed correction), e.g. one that jumped onto another branch.
     ``partial=True``: a stalled corrector ends the branch (reason recorded) instead of
     raising ``ContinuationError``.
     Returns (points, special, reason) with special a list of (name, ContinuationPoint,
@@ -163,6 +169,9 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, ds=0.02, ds_min=1e-6, ds_max
             t_new = tangent(ev[1], ev[2], previous=p.tangent)
             angle = math.acos(min(1.0, abs(float(t_new @ p.tangent))))
             ok = angle <= max_angle or 0.5 * h < ds_min  # a corner (grazing): accept
+            if ok and reject is not None:
+                ok = not reject(ContinuationPoint(z[:m].copy(), float(z[m]), t_new, ev[3],
+                                                  its, h))
         if not ok:
             h *= 0.5
             if h < ds_min:
@@ -187,6 +196,12 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, ds=0.02, ds_min=1e-6, ds_max
                     special.append((name, sp, len(pts)))
             psi_prev[name] = psi_q
         pts.append(q)
+        for name, value in (maxima or {}).items():
+            if len(pts) >= 3:
+                sp = _locate_maximum(problem, pts[-3], pts[-2], pts[-1], value, tol,
+                                     max_iter, locate_tol)
+                if sp is not None:
+                    special.append((name, sp, len(pts) - 1))
         if out:
             return pts, special, f"reached the bound λ = {q.lam:.10g}"
         reason = stop(q) if stop is not None else None
@@ -232,6 +247,33 @@ def _locate(problem, p, q, f, tol, max_iter, locate_tol):
     except (ValueError, ContinuationError):
         return None
     return cache.get(sigma) or _point_at(problem, p, sigma, tol, max_iter)
+
+
+def _locate_maximum(problem, a, b, c, value, tol, max_iter, locate_tol):
+    """The point of largest ``value`` between a and c when v(b) exceeds both (Brent's
+    bounded minimisation on the arclength σ along a's tangent), else None."""
+    va, vb, vc = value(a), value(b), value(c)
+    if not (vb > va and vb >= vc and vb - max(va, vc) > 1e-13 * max(1.0, abs(vb))):
+        return None
+    z0 = np.append(a.x, a.lam)
+    s_c = float(a.tangent @ (np.append(c.x, c.lam) - z0))
+    if not s_c > 0:
+        return None
+    cache = {}
+
+    def neg(sigma):
+        pt = _point_at(problem, a, sigma, tol, max_iter)
+        if pt is None:
+            return -vb  # corrector failed here: never better than the sampled maximum
+        cache[sigma] = pt
+        return -value(pt)
+
+    res = minimize_scalar(neg, bounds=(0.0, s_c), method="bounded",
+                          options=dict(xatol=max(locate_tol, 1e-14 * s_c)))
+    best = cache.get(res.x)
+    if best is None or value(best) < vb:
+        return b  # the sampled point is the best found (flat top, or corrector failures)
+    return best
 
 
 def _land(problem, p, q, bound, tol, max_iter):

@@ -18,7 +18,7 @@ from .integrate import NV_SENSITIVITY, _integrate, default_steps, flow, pack
 from .shooting import multipliers_of, periodic_orbit
 
 __all__ = ["frequency_response", "load_response", "period_doubling_branch",
-           "shooting_problem"]
+           "shooting_problem", "continue_orbit"]
 
 
 def shooting_problem(model, period=1, parameter="omega", omega=None, steps_per_period=None,
@@ -74,10 +74,24 @@ _TESTS = {
     "fold": (lambda p: float(p.tangent[-1]), lambda p: _det_shift(p.info["M"], -1.0)),
     # period doubling: a multiplier passes −1
     "period-doubling": lambda p: _det_shift(p.info["M"], 1.0),
+    # grazing: a located extreme of u crosses a flank boundary u = ±1
+    "grazing:u_min=1": lambda p: p.info["u_min"] - 1.0,
+    "grazing:u_min=-1": lambda p: p.info["u_min"] + 1.0,
+    "grazing:u_max=1": lambda p: p.info["u_max"] - 1.0,
+    "grazing:u_max=-1": lambda p: p.info["u_max"] + 1.0,
+}
+# resonance peak: a local maximum of u_max along the branch
+_MAXIMA = {"peak": lambda p: p.info["u_max"]}
+
+GRAZING_NOTES = {
+    "u_min=1": "u_min = 1: onset or end of tooth separation (contact loss)",
+    "u_min=-1": "u_min = -1: onset or end of back-flank (coast-side) contact",
+    "u_max=1": "u_max = 1: the orbit no longer reaches drive-flank contact",
+    "u_max=-1": "u_max = -1: the orbit stays in back-flank contact throughout",
 }
 
 
-def _to_branch(model, period, parameter, omega_fixed, pts, special, reason=""):
+def _to_branch(model, period, parameter, omega_fixed, pts, special, reason="", origin=""):
     n = len(pts)
     lam = np.array([p.lam for p in pts])
     if parameter == "omega":
@@ -90,18 +104,21 @@ def _to_branch(model, period, parameter, omega_fixed, pts, special, reason=""):
     umax = np.array([p.info["u_max"] for p in pts])
     umin = np.array([p.info["u_min"] for p in pts])
     sps = []
-    for kind, p, idx in special:
+    for name, p, idx in special:
+        kind, _, which = name.partition(":")
         om_p = p.lam if parameter == "omega" else omega_fixed
         load_p = model.load if parameter == "omega" else p.lam
         sps.append(SpecialPoint(kind=kind, omega=float(om_p), load=float(load_p),
                                 u_max=p.info["u_max"], u_min=p.info["u_min"],
                                 multipliers=multipliers_of(p.info["M"]), state=p.x.copy(),
-                                period=period, index=idx))
+                                period=period, index=idx,
+                                note=GRAZING_NOTES.get(which, "")))
+    sps.sort(key=lambda sp: sp.index)
     return Branch(model=model, period=period, parameter=parameter, omega=om, load=ld,
                   state=states, u_max=umax, u_min=umin, multipliers=mus,
                   special_points=sps,
                   newton_iterations=np.array([p.newton_iterations for p in pts]),
-                  steps=np.array([p.step for p in pts]), end_reason=reason)
+                  steps=np.array([p.step for p in pts]), end_reason=reason, origin=origin)
 
 
 def _check_range(name, rng, positive=True):
@@ -141,16 +158,18 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
         return pseudo_arclength(
             problem, orb.state0, end, (lo, hi), ds=ds, ds_min=ds_min, ds_max=ds_max,
             direction=1.0 if end == lo else -1.0, max_points=max_points, tol=tol,
-            tests=_TESTS, max_angle=max_angle)
+            tests=_TESTS, maxima=_MAXIMA, max_angle=max_angle)
 
     first, other = (lo, hi) if start == "low" else (hi, lo)
     pts, special, reason = trace(first, guess)
-    br = _to_branch(model, period, "omega", None, pts, special, reason)
+    origin = f"period-{period}" if period == 1 else f"period-{period} from Ω = {first:.6g}"
+    br = _to_branch(model, period, "omega", None, pts, special, reason, origin)
     if abs(pts[-1].lam - first) < 1e-12 * max(1.0, first) and len(pts) > 1:
         # the branch folded back and left through the starting end: the orbit settled on
         # there was not on the branch that reaches the other end; trace that one too
         pts2, special2, reason2 = trace(other, None)
-        br = _join(br, _to_branch(model, period, "omega", None, pts2, special2, reason2))
+        br = _join(br, _to_branch(model, period, "omega", None, pts2, special2, reason2,
+                                  origin))
     return br
 
 
@@ -170,7 +189,8 @@ def _join(a: Branch, b: Branch) -> Branch:
                   newton_iterations=cat([a.newton_iterations, b.newton_iterations]),
                   steps=cat([a.steps, b.steps]),
                   segment=cat([a.segment, b.segment + a.segment.max() + 1]),
-                  end_reason=f"{a.end_reason}; second segment: {b.end_reason}")
+                  end_reason=f"{a.end_reason}; second segment: {b.end_reason}",
+                  origin=a.origin)
 
 
 def load_response(model, omega, load=(0.05, 3.0), period=1, start="high", guess=None,
@@ -191,21 +211,25 @@ def load_response(model, omega, load=(0.05, 3.0), period=1, start="high", guess=
     pts, special, reason = pseudo_arclength(
         problem, orb.state0, F0, (lo, hi), ds=ds, ds_max=ds_max,
         direction=-1.0 if start == "high" else 1.0, max_points=max_points, tol=tol,
-        tests=_TESTS)
-    return _to_branch(model, period, "load", omega, pts, special, reason)
+        tests=_TESTS, maxima=_MAXIMA)
+    return _to_branch(model, period, "load", omega, pts, special, reason,
+                      f"period-{period} against load at Ω = {omega:.6g}")
 
 
 def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), ds=0.01,
                            ds_max=0.03, max_points=3000, steps_per_period=None,
-                           tol=1e-10) -> Branch:
+                           tol=1e-10, max_amplitude=None, origin=None) -> Branch:
     """Switch at a period-doubling point onto the period-2n branch and continue it in Ω.
 
     At the point, M has the multiplier −1 with eigenvector v; the doubled-period map has a
     pitchfork there whose new arm leaves along (v, 0).  The first point is corrected on the
     hyperplane orthogonal to that direction, then the branch is continued until it merges
-    with the period-n branch again (often at another period doubling), leaves the Ω range,
+    with the period-n branch again (at another period doubling, or at this one after a
+    closed loop: detected as a branch point of the doubled-period map, where the tangent's
+    Ω-component changes sign while det(M − I) does not), leaves the Ω range,
     or the corrector stalls (then the branch traced so far is returned and
-    ``end_reason`` says where and why).
+    ``end_reason`` says where and why).  ``max_amplitude``: end the branch where the
+    orbit's half peak-to-peak (u_max − u_min)/2 exceeds it (a branch growing without bound).
     """
     if point.kind != "period-doubling":
         raise ValueError(f"point must be a period-doubling point, got kind {point.kind!r}")
@@ -236,29 +260,126 @@ def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), ds=0.01
     # continue in the direction of increasing distance from the period-n orbit
     t = tangent(ev[1], ev[2], previous=t0)
     start = ContinuationPoint(z[:2].copy(), float(z[2]), t, ev[3], its, h)
-    m_ref = model.replace(load=point.load)
-    gap0 = np.linalg.norm(flow(m_ref, start.lam, start.x, periods=point.period,
-                               steps_per_period=N).state - start.x)
-    left = [False]
+    too_large = _amplitude_stop(max_amplitude)
+    crossed = _branch_point_watch()
 
     def merged(q):
-        """End where the branch falls back onto the period-n branch (at another period
-        doubling, or back at this one after going round a closed loop): the distance
-        ‖φ(nT; s) − s‖ that grew away from the start shrinks back below its start value."""
+        """End just past the branch point where the branch rejoins the period-n branch
+        (at another period doubling, or at this one after a closed loop)."""
+        if crossed(q):
+            return (f"merged with the period-{point.period} branch at a period doubling "
+                    f"near Ω = {q.lam:.8g}")
+        return too_large(q)
+
+    def fell_back(q):
+        """A point that closes after n periods lies on the period-n branch (whose orbits
+        also solve the doubled-period problem): the step jumped across the branch point
+        onto it; refuse it so that a shorter step stays on the period-2n branch."""
         N_q = int(steps_per_period or default_steps(q.lam, model.harmonics))
-        gap = np.linalg.norm(flow(m_ref, q.lam, q.x, periods=point.period,
+        gap = np.linalg.norm(flow(model, q.lam, q.x, periods=point.period,
                                   steps_per_period=N_q).state - q.x)
-        if gap > 4 * gap0:
-            left[0] = True
-        elif left[0] and gap < gap0:
-            return f"merged with the period-{point.period} branch near Ω = {q.lam:.8g}"
-        return None
+        return gap <= FALL_TOL * max(1.0, float(np.linalg.norm(q.x)))
 
     pts, special, reason = pseudo_arclength(
         problem, start.x, start.lam, (lo, hi), ds=ds, ds_max=ds_max,
         direction=float(np.sign(t[-1]) or 1.0), max_points=max_points, tol=tol,
-        tests=_TESTS, initial_tangent=t, stop=merged, partial=True)
-    return _to_branch(model, n2, "omega", None, pts, special, reason)
+        tests=_TESTS, maxima=_MAXIMA, initial_tangent=t, stop=merged, reject=fell_back,
+        partial=True)
+    if origin is None:
+        origin = f"period doubling of the period-{point.period} branch at Ω = {point.omega:.6f}"
+    return _to_branch(model, n2, "omega", None, pts, special, reason, origin)
+
+
+FALL_TOL = 1e-7  # ‖φ(nT; s) − s‖ below this (relative): a period-n orbit, not period 2n
+
+
+def _branch_point_watch():
+    """check(point) -> True when the tangent's λ-component changed sign since the previous
+    point while det(M − I) did not: the branch passed through a branch point along the
+    arm of a pitchfork (on the arm det(M − I) touches 0 without crossing; at a fold it
+    crosses).  On a period-2n branch that is where it meets the period-n branch, at a
+    period doubling of the period-n orbits."""
+    prev = {}
+
+    def check(q):
+        dm, tl = _det_shift(q.info["M"], -1.0), float(q.tangent[-1])
+        hit = bool(prev) and np.sign(tl) != np.sign(prev["tl"]) and \
+            np.sign(dm) == np.sign(prev["det"]) and min(abs(dm), abs(prev["det"])) > 1e-12
+        prev.update(det=dm, tl=tl)
+        return hit
+    return check
+
+
+def _amplitude_stop(max_amplitude):
+    """stop(point) ending a branch whose half peak-to-peak exceeds ``max_amplitude``."""
+    if max_amplitude is None:
+        return lambda q: None
+    if not (float(max_amplitude) > 0 and math.isfinite(max_amplitude)):
+        raise ValueError(f"max_amplitude must be finite and > 0, got {max_amplitude!r}")
+
+    def too_large(q):
+        half = 0.5 * (q.info["u_max"] - q.info["u_min"])
+        if half > max_amplitude:
+            return (f"amplitude bound: (u_max − u_min)/2 = {half:.4g} > max_amplitude = "
+                    f"{max_amplitude:g} at Ω = {q.lam:.8g} (the branch grows without bound)")
+        return None
+    return too_large
+
+
+def continue_orbit(orbit, omega=(0.3, 2.5), ds=0.01, ds_max=0.03, max_points=3000,
+                   tol=1e-10, max_angle=0.15, max_amplitude=None, origin=None) -> Branch:
+    """Continue the branch through a periodic ``Orbit`` both ways in Ω, joined into one
+    Branch ordered along the arclength.
+
+    Ends at the Ω bounds, where the amplitude exceeds ``max_amplitude``, after
+    ``max_points`` per direction, where the branch closes on itself (an isolated branch:
+    a closed loop, traced once), or, for period > 1, at a branch point (where it meets the
+    branch of half its period at a period doubling).  A stalled corrector ends that direction with its
+    ``end_reason`` (the part traced is kept).
+    """
+    from .shooting import Orbit
+    if not isinstance(orbit, Orbit):
+        raise ValueError(f"orbit must be an Orbit (from periodic_orbit), got "
+                         f"{type(orbit).__name__}")
+    lo, hi = _check_range("omega", omega)
+    if not lo <= orbit.omega <= hi:
+        raise ValueError(f"the orbit's Ω = {orbit.omega:.8g} lies outside omega = {omega!r}")
+    model, n = orbit.model, orbit.period
+    problem = shooting_problem(model, n, "omega", phase=orbit.phase)
+    too_large = _amplitude_stop(max_amplitude)
+    z_start = np.append(orbit.state0, orbit.omega)
+
+    def trace(direction):
+        far = [False]
+        crossed = _branch_point_watch() if n > 1 else (lambda q: False)
+
+        def closed(q):
+            if crossed(q):
+                return (f"branch point near Ω = {q.lam:.8g} (a period doubling of "
+                        f"period-{n // 2 if n % 2 == 0 else n} orbits)")
+            d = float(np.linalg.norm(np.append(q.x, q.lam) - z_start))
+            if d > 20 * ds:
+                far[0] = True
+            elif far[0] and d < 1.5 * max(q.step, ds_min_loop):
+                return f"closed loop: back at the start Ω = {orbit.omega:.8g}"
+            return too_large(q)
+
+        return pseudo_arclength(
+            problem, orbit.state0, orbit.omega, (lo, hi), ds=ds, ds_max=ds_max,
+            direction=direction, max_points=max_points, tol=tol, tests=_TESTS,
+            maxima=_MAXIMA, max_angle=max_angle, stop=closed, partial=True)
+
+    ds_min_loop = ds_max
+    pf, sf, rf = trace(1.0)
+    origin = origin or f"period-{n} orbit at Ω = {orbit.omega:.6f}"
+    if rf.startswith("closed loop"):
+        return _to_branch(model, n, "omega", None, pf, sf, rf, origin)
+    pb, sb, rb = trace(-1.0)
+    nb = len(pb)
+    pts = pb[::-1] + pf[1:]
+    special = [(k, p, nb - i) for k, p, i in sb] + [(k, p, i + nb - 1) for k, p, i in sf]
+    return _to_branch(model, n, "omega", None, pts, special,
+                      f"decreasing Ω: {rb}; increasing Ω: {rf}", origin)
 
 
 def _monodromy(model, point, steps_per_period):

@@ -76,7 +76,11 @@ def test_linear_limit_branch_equals_closed_form():
     A = Fa * br.omega**2 / np.hypot(1 - br.omega**2, 2 * Z * br.omega)
     np.testing.assert_allclose(br.u_max, 1 + F + A, atol=1e-9)
     np.testing.assert_allclose(br.u_min, 1 + F - A, atol=1e-9)
-    assert br.stable.all() and not br.special_points
+    assert br.stable.all() and [p.kind for p in br.special_points] == ["peak"]
+    # the located resonance peak: Ω* = 1/√(1 − 2ζ²), A* = F_a/(2ζ√(1 − ζ²)) (§6.1; 1e-9)
+    pk = br.peaks()[0]
+    assert pk.omega == pytest.approx(1 / np.sqrt(1 - 2 * Z**2), abs=1e-7)
+    assert pk.u_max == pytest.approx(1 + F + Fa / (2 * Z * np.sqrt(1 - Z**2)), abs=1e-9)
     assert br.omega[0] == 0.3 and br.omega[-1] == 2.5
 
 
@@ -140,7 +144,8 @@ def test_summary_and_exports(tmp_path, fold_branch):
     lines = csv.read_text().splitlines()
     assert len(lines) == len(fold_branch) + 1 and "pinion_rpm" in lines[0]
     doc = json.loads(fold_branch.to_json(tmp_path / "b.json").read_text())
-    assert len(doc["special_points"]) == 2 and doc["model"]["zeta"] == Z
+    kinds = sorted(p["kind"] for p in doc["special_points"])
+    assert kinds == ["fold", "fold", "grazing", "grazing", "peak"] and doc["model"]["zeta"] == Z
     import matplotlib
     matplotlib.use("Agg")
     ax = fold_branch.plot()

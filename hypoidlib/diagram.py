@@ -1,0 +1,634 @@
+"""The complete response over a frequency range: every branch and every attractor found.
+
+``response_diagram`` assembles (notebooks 05 and 07):
+
+1. the period-1 branch (pseudo-arclength continuation of shooting solutions);
+2. at every period-doubling point of every branch, the period-2n branch, recursively up to
+   ``max_period``;
+3. an attractor search: up and down sweeps on a fine grid and a multi-start probe (a few
+   initial states at each frequency of a coarse grid).  Every periodic attractor of period
+   ≤ ``max_period`` that lies on no known branch is refined by shooting and continued both
+   ways into a branch of its own (isolated branches and closed loops included), whose
+   period doublings are followed in turn;
+4. the attractors that are not periodic (no period ≤ ``record // 2`` in the stroboscopic
+   samples): their two Lyapunov exponents with an error estimate and a verdict — chaotic
+   where λ₁ exceeds its error, otherwise long-period or not yet settled.  In this
+   single-degree-of-freedom model a periodic orbit's multipliers satisfy μ₁μ₂ = e^{−2ζnT},
+   so no Neimark–Sacker bifurcation (and no quasi-periodic attractor born from one) exists.
+
+``Diagram.envelope()`` is what a run-up on a rig shows: per Ω the largest response over
+the stable attractors found (stable branch parts and non-periodic attractors).
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .branch import Branch, _engineering, _model_dict
+from .continuation import ContinuationError
+from .integrate import default_steps, flow, flow_many
+from .lyapunov import lyapunov_spectrum
+from .model import GearPair, Model
+from .response import (_check_range, continue_orbit, frequency_response,
+                       period_doubling_branch)
+from .shooting import ShootingError, periodic_orbit, regime_of
+from .sweep import detect_period, sweep
+from .timeresponse import time_response
+
+__all__ = ["Diagram", "Envelope", "NonPeriodic", "response_diagram"]
+
+ESCAPE = 1e3        # |u| beyond this after the transient: the trajectory escapes
+SETTLED_RTOL = 1e-6  # stroboscopic samples repeat to this: a settled periodic attractor
+MATCH_RTOL = 1e-4    # two orbits are the same when their phase-0 states agree to this
+
+
+@dataclass
+class NonPeriodic:
+    """A bounded attractor without a period ≤ ``record // 2``, found at ``omega``.
+
+    ``lyapunov`` = (λ₁, λ₂) per unit τ over the run, ``error`` the estimated error of λ₁
+    (|λ₁(n) − λ₁(n/2)|, the change over the second half of the run), ``verdict``
+    "chaotic" when λ₁ > 2·error and λ₁ > 0, else "not chaotic"."""
+
+    omega: float
+    u_max: float
+    u_min: float
+    lyapunov: tuple
+    error: float
+    verdict: str
+    source: str
+    state: np.ndarray
+    force_max: float = float("nan")
+
+    @property
+    def chaotic(self) -> bool:
+        return self.verdict == "chaotic"
+
+    @property
+    def regime(self) -> str:
+        return regime_of(self.u_min)
+
+
+@dataclass
+class Envelope:
+    """Per Ω the largest response over the stable attractors found: peak-to-peak DTE
+    ``dte_pp`` = max(u_max − u_min) [-], ``u_max``, largest dynamic mesh force
+    ``force_max`` [k_mean b], and which attractor gave it (``source``).  With a gear pair:
+    ``rpm``, ``dte_pp_um`` [µm], ``force_max_n`` [N]."""
+
+    omega: np.ndarray
+    dte_pp: np.ndarray
+    u_max: np.ndarray
+    force_max: np.ndarray
+    source: list
+    rpm: np.ndarray | None = None
+    dte_pp_um: np.ndarray | None = None
+    force_max_n: np.ndarray | None = None
+
+    def plot(self, ax=None, quantity="dte_pp", x="omega", label="envelope (stable)", **kw):
+        """Draw ``quantity`` ("dte_pp", "dte_pp_um", "force_max", "force_max_n") against
+        ``x`` ("omega" or "rpm")."""
+        import matplotlib.pyplot as plt
+        if ax is None:
+            _, ax = plt.subplots(figsize=(8, 4))
+        X = self.rpm if x == "rpm" else self.omega
+        Y = getattr(self, quantity)
+        if X is None or Y is None:
+            raise ValueError(f"x={x!r} and quantity={quantity!r} need a gear_pair: "
+                             "call envelope(gear_pair)")
+        kw.setdefault("color", "k")
+        kw.setdefault("lw", 2.2)
+        kw.setdefault("alpha", 0.35)
+        ax.plot(X, Y, label=label, **kw)
+        ax.set_xlabel({"omega": "frequency ratio Ω = ω_mesh/ω_n [-]",
+                       "rpm": "pinion speed [rpm]"}[x])
+        ax.set_ylabel({"dte_pp": "peak-to-peak DTE (u_max − u_min) [-]",
+                       "dte_pp_um": "peak-to-peak DTE [µm]",
+                       "force_max": "max dynamic mesh force / (k_mean b) [-]",
+                       "force_max_n": "max dynamic mesh force [N]"}.get(quantity, quantity))
+        return ax
+
+
+@dataclass
+class Diagram:
+    """Every branch and attractor of a frequency range (see ``response_diagram``).
+
+    ``branches``: list of Branch (``.period``, ``.origin``, ``.end_reason``); the branch
+    number is its index.  ``nonperiodic``: list of NonPeriodic; ``sweeps``: (up, down)
+    Sweep or (); ``notes``: what could not be done and why (failed branch switching,
+    refinements that did not converge, escaping trajectories)."""
+
+    model: Model
+    omega_range: tuple
+    max_period: int
+    branches: list
+    nonperiodic: list = field(default_factory=list)
+    sweeps: tuple = ()
+    tested_omega: np.ndarray = field(default_factory=lambda: np.empty(0))
+    notes: list = field(default_factory=list)
+
+    @property
+    def special_points(self) -> list:
+        """Special points of all branches, each with ``.branch`` set to its branch number."""
+        out = []
+        for i, b in enumerate(self.branches):
+            for p in b.special_points:
+                p.branch = i
+                out.append(p)
+        return out
+
+    @property
+    def chaotic(self) -> list:
+        """(omega_lo, omega_hi) intervals of tested frequencies at which a chaotic
+        attractor was found (bounds are tested frequencies: resolution = the grid)."""
+        return _intervals(self.tested_omega, [p.omega for p in self.nonperiodic if p.chaotic])
+
+    @property
+    def exponents(self) -> np.ndarray:
+        """(n, 4) rows Ω, λ₁, λ₂, error of λ₁ for the non-periodic attractors."""
+        if not self.nonperiodic:
+            return np.empty((0, 4))
+        return np.array([(p.omega, *p.lyapunov, p.error) for p in self.nonperiodic])
+
+    def __repr__(self):
+        per = sorted({b.period for b in self.branches})
+        return (f"Diagram(Ω in {self.omega_range}, {len(self.branches)} branches of periods "
+                f"{per}, {len(self.nonperiodic)} non-periodic attractors, chaotic "
+                f"{[(round(a, 4), round(b, 4)) for a, b in self.chaotic]})")
+
+    # -- envelope ------------------------------------------------------------------------
+    def envelope(self, gear_pair=None, n=801) -> Envelope:
+        """Largest peak-to-peak DTE and dynamic mesh force over the stable attractors at
+        each Ω of a grid of ``n`` points (plus the located peaks and tested frequencies).
+
+        Stable branch parts are interpolated linearly between branch points; a
+        non-periodic attractor counts at the tested frequency where it was found and,
+        between two neighbouring tested frequencies that both have one, by interpolation.
+        """
+        lo, hi = self.omega_range
+        peaks = [p.omega for p in self.special_points if p.kind == "peak"]
+        grid = np.unique(np.concatenate([np.linspace(lo, hi, int(n)), peaks,
+                                         self.tested_omega]))
+        grid = grid[(grid >= lo) & (grid <= hi)]
+        best = np.full(len(grid), -np.inf)
+        umax = np.full(len(grid), np.nan)
+        fmax = np.full(len(grid), np.nan)
+        src = [""] * len(grid)
+
+        def offer(mask, pp, um, fm, name):
+            for j in np.flatnonzero(mask):
+                if pp[j] > best[j]:
+                    best[j], umax[j], fmax[j], src[j] = pp[j], um[j], fm[j], name
+
+        for k, b in enumerate(self.branches):
+            if len(b) < 2:
+                continue
+            force = b.mesh_force_extremes()[:, 0]
+            st = b.stable
+            for i in range(len(b) - 1):
+                if not (st[i] and st[i + 1]) or b.segment[i] != b.segment[i + 1]:
+                    continue
+                w0, w1 = b.omega[i], b.omega[i + 1]
+                a, c = min(w0, w1), max(w0, w1)
+                mask = (grid >= a) & (grid <= c)
+                if not mask.any():
+                    continue
+                t = np.zeros(len(grid)) if w1 == w0 else (grid - w0) / (w1 - w0)
+
+                def lerp(y):
+                    return y[i] + t * (y[i + 1] - y[i])
+                pp = lerp(b.u_max - b.u_min)
+                offer(mask, pp, lerp(b.u_max), lerp(force), f"branch {k} (period {b.period})")
+        npa = sorted(self.nonperiodic, key=lambda p: p.omega)
+        tested = np.sort(self.tested_omega)
+        by_omega = {}
+        for p in npa:
+            cur = by_omega.get(p.omega)
+            if cur is None or p.u_max - p.u_min > cur.u_max - cur.u_min:
+                by_omega[p.omega] = p
+        for w, p in by_omega.items():
+            mask = np.isclose(grid, w, rtol=0, atol=1e-12)
+            one = np.array([p.u_max - p.u_min])
+            offer(mask, np.broadcast_to(one, grid.shape), np.full(len(grid), p.u_max),
+                  np.full(len(grid), p.force_max), f"non-periodic ({p.verdict})")
+            k = int(np.searchsorted(tested, w))
+            if k + 1 < len(tested) and tested[k + 1] in by_omega:
+                q = by_omega[tested[k + 1]]
+                mask = (grid > w) & (grid < q.omega)
+                t = (grid - w) / (q.omega - w)
+                offer(mask, (p.u_max - p.u_min) + t * ((q.u_max - q.u_min) - (p.u_max - p.u_min)),
+                      p.u_max + t * (q.u_max - p.u_max), p.force_max + t * (q.force_max - p.force_max),
+                      f"non-periodic ({p.verdict})")
+        found = np.isfinite(best)
+        env = Envelope(omega=grid[found], dte_pp=best[found], u_max=umax[found],
+                       force_max=fmax[found], source=[s for s, f in zip(src, found) if f])
+        if gear_pair is not None:
+            env.rpm = gear_pair.pinion_rpm(env.omega)
+            env.dte_pp_um = gear_pair.dte_um(env.dte_pp)
+            env.force_max_n = gear_pair.force_scale * env.force_max
+        return env
+
+    # -- reporting -----------------------------------------------------------------------
+    def summary(self, gear_pair=None) -> str:
+        """One table of the branches, one of all special points (with the branch number),
+        and the non-periodic intervals with their Lyapunov exponents."""
+        lines = [f"response diagram, Ω in [{self.omega_range[0]:g}, {self.omega_range[1]:g}]"
+                 f", periods up to {self.max_period}: {len(self.branches)} branches"]
+        if gear_pair is not None:
+            lo, hi = gear_pair.pinion_rpm(np.array(self.omega_range))
+            lines[0] += f" ({lo:.0f}–{hi:.0f} rpm)"
+        lines.append(f"{'#':>3} {'period':>6} {'points':>7} {'Omega range':>21} "
+                     f"{'stable pts':>10}  origin; end")
+        for i, b in enumerate(self.branches):
+            lines.append(f"{i:>3} {b.period:>6} {len(b):>7} {b.omega.min():>10.5f}–"
+                         f"{b.omega.max():<10.5f} {int(b.stable.sum()):>10}  {b.origin}; "
+                         f"ended: {b.end_reason}")
+        head = (f"{'#':>3} {'kind':<16}{'period':>6}{'Omega':>13}{'u_max':>11}{'u_min':>11}"
+                f"  {'regime':<13}")
+        if gear_pair is not None:
+            head += f"{'rpm':>9}{'DTE p-p um':>12}{'W max N':>10}"
+        lines += ["", "special points", head, "-" * len(head)]
+        for p in self.special_points:
+            row = (f"{p.branch:>3} {p.kind:<16}{p.period:>6}{p.omega:>13.8f}{p.u_max:>11.6f}"
+                   f"{p.u_min:>11.6f}  {p.regime:<13}")
+            if gear_pair is not None:
+                e = _engineering(gear_pair, p.omega, p.u_max, p.u_min,
+                                 p.mesh_force(self.model))
+                row += (f"{e['pinion_rpm']:>9.0f}{e['dte_pp_um']:>12.3f}"
+                        f"{e['mesh_force_max_n']:>10.0f}")
+            if p.note:
+                row += f"  ({p.note.split(':')[0]})"
+            lines.append(row)
+        lines += ["", "attractors that are not periodic (period > "
+                  f"{self.max_period} or none found in the record)"]
+        if not self.nonperiodic:
+            lines.append("(none)")
+        for lo, hi, verdict, pts in self._np_intervals():
+            l1 = np.array([p.lyapunov[0] for p in pts])
+            err = max(p.error for p in pts)
+            rng = f"Ω {lo:.4f}–{hi:.4f}"
+            if gear_pair is not None:
+                r0, r1 = gear_pair.pinion_rpm(np.array([lo, hi]))
+                rng += f" ({r0:.0f}–{r1:.0f} rpm)"
+            lines.append(f"  {rng}: {verdict}, λ₁ from {l1.min():+.4f} to {l1.max():+.4f} "
+                         f"(error ≤ {err:.1e}), {len(pts)} samples")
+        if self.notes:
+            lines += ["", "notes:"] + [f"  {n}" for n in self.notes]
+        return "\n".join(lines)
+
+    def _np_intervals(self):
+        """(lo, hi, verdict, attractors) runs of tested frequencies with one verdict."""
+        out = []
+        for verdict in ("chaotic", "not chaotic"):
+            pts = [p for p in self.nonperiodic if p.verdict == verdict]
+            for lo, hi in _intervals(self.tested_omega, [p.omega for p in pts]):
+                out.append((lo, hi, verdict, [p for p in pts if lo <= p.omega <= hi]))
+        return sorted(out, key=lambda r: r[0])
+
+    def rows(self, gear_pair=None):
+        """Branch points of every branch with a ``branch`` column (Branch.rows layout)."""
+        out = []
+        for i, b in enumerate(self.branches):
+            for r in b.rows(gear_pair):
+                out.append(dict(branch=i, period=b.period, **r))
+        return out
+
+    def to_csv(self, path, gear_pair=None) -> Path:
+        path = Path(path)
+        rows = self.rows(gear_pair)
+        with path.open("w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        return path
+
+    def to_json(self, path, gear_pair=None) -> Path:
+        path = Path(path)
+        doc = dict(omega_range=list(self.omega_range), max_period=self.max_period,
+                   model=_model_dict(self.model),
+                   branches=[dict(branch=i, period=b.period, origin=b.origin,
+                                  end_reason=b.end_reason) for i, b in enumerate(self.branches)],
+                   points=self.rows(gear_pair),
+                   special_points=[p.as_dict(gear_pair, self.model)
+                                   for p in self.special_points],
+                   nonperiodic=[dict(omega=p.omega, u_max=p.u_max, u_min=p.u_min,
+                                     lambda1=p.lyapunov[0], lambda2=p.lyapunov[1],
+                                     error=p.error, verdict=p.verdict, source=p.source)
+                                for p in self.nonperiodic],
+                   chaotic=[list(c) for c in self.chaotic], notes=list(self.notes))
+        path.write_text(json.dumps(doc, indent=1))
+        return path
+
+    def plot(self, ax=None, quantity="u_max", x="omega", gear_pair=None, sweeps=True,
+             legend=True):
+        """All branches (colour by branch, stable solid, unstable dashed, special points
+        marked), non-periodic attractors (×) and, in the background, the sweeps' Poincaré
+        samples of u (grey dots)."""
+        import matplotlib.pyplot as plt
+
+        from .plotting import axis_values, plot_branch
+        if ax is None:
+            _, ax = plt.subplots(figsize=(9, 5))
+        if sweeps and quantity in ("u_max", "u_min"):
+            for sw in self.sweeps:
+                X = axis_values(np.repeat(sw.omega, sw.poincare.shape[1]), x, gear_pair)
+                ax.plot(X, sw.poincare[:, :, 0].ravel(), ",", color="0.6", zorder=0)
+        for i, b in enumerate(self.branches):
+            plot_branch(b, ax=ax, quantity=quantity, x=x, gear_pair=gear_pair,
+                        color=f"C{i % 10}", label=f"{i}: period {b.period}")
+        if self.nonperiodic and quantity in ("u_max", "u_min", "half_peak_to_peak"):
+            om = np.array([p.omega for p in self.nonperiodic])
+            val = np.array([getattr(p, quantity) if quantity != "half_peak_to_peak"
+                            else 0.5 * (p.u_max - p.u_min) for p in self.nonperiodic])
+            ch = np.array([p.chaotic for p in self.nonperiodic])
+            X = axis_values(om, x, gear_pair)
+            if ch.any():
+                ax.plot(X[ch], val[ch], "x", color="crimson", ms=5, label="chaotic")
+            if (~ch).any():
+                ax.plot(X[~ch], val[~ch], "+", color="0.3", ms=5, label="non-periodic, λ₁ ≤ 0")
+        if legend:
+            ax.legend(fontsize=7, ncol=2, loc="best")
+        return ax
+
+
+def _intervals(tested, omegas):
+    """Maximal runs of consecutive tested frequencies that are in ``omegas``."""
+    tested = np.unique(np.asarray(tested, dtype=float))
+    hit = np.isin(tested, np.asarray(omegas, dtype=float))
+    out, start = [], None
+    for i, h in enumerate(hit):
+        if h and start is None:
+            start = i
+        if start is not None and (not h or i == len(hit) - 1):
+            end = i if h else i - 1
+            out.append((float(tested[start]), float(tested[end])))
+            start = None
+    return out
+
+
+def _stroboscopic(orbit):
+    """The ``period`` phase-0 states of a periodic orbit."""
+    pts = [orbit.state0]
+    s = orbit.state0
+    for _ in range(orbit.period - 1):
+        s = flow(orbit.model, orbit.omega, s, periods=1,
+                 steps_per_period=orbit.steps_per_period).state
+        pts.append(s)
+    return np.array(pts)
+
+
+def _minimal_period(orbit):
+    """Smallest divisor q of the orbit's period with φ(qT; s) = s (to MATCH_RTOL)."""
+    n = orbit.period
+    for q in range(1, n):
+        if n % q == 0:
+            s = flow(orbit.model, orbit.omega, orbit.state0, periods=q,
+                     steps_per_period=orbit.steps_per_period).state
+            if _same(orbit.state0[None, :], s):
+                return q
+    return n
+
+
+def _same(points, state):
+    d = np.min(np.linalg.norm(points - state, axis=1))
+    return d <= MATCH_RTOL * max(1.0, float(np.linalg.norm(state)))
+
+
+def _check_int(name, value, lo, hi):
+    if isinstance(value, bool) or not float(value).is_integer() or not lo <= value <= hi:
+        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
+    return int(value)
+
+
+def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progress=True,
+                     sweep_step=0.01, probe_frequencies=45, probe_states=8, periods=400,
+                     record=48, max_amplitude=20.0, lyapunov_periods=800) -> Diagram:
+    """Every branch and attractor of ``model`` over ``omega = (low, high)``.
+
+    Branches: period 1, its period doublings (and theirs) up to ``max_period``, and with
+    ``search=True`` every periodic attractor (period ≤ ``max_period``) found by the up and
+    down sweeps (grid step ``sweep_step``) and by a probe of ``probe_states`` initial
+    states at each of ``probe_frequencies`` frequencies that lies on no known branch,
+    continued both ways.  Each integration runs ``periods`` excitation periods and keeps
+    the last ``record``.  Branches end where (u_max − u_min)/2 > ``max_amplitude``.
+    Non-periodic attractors get Lyapunov exponents over ``lyapunov_periods`` periods.
+    ``model`` may be a GearPair (its nondimensional model is used).
+    """
+    if isinstance(model, GearPair):
+        model = model.model()
+    if not isinstance(model, Model):
+        raise ValueError(f"model must be a Model or GearPair, got {type(model).__name__}")
+    lo, hi = _check_range("omega", omega)
+    max_period = _check_int("max_period", max_period, 1, 64)
+    periods = _check_int("periods", periods, 20, 100000)
+    if periods <= 2 * max_period:
+        raise ValueError(f"periods must exceed 2·max_period = {2 * max_period}, got {periods}")
+    record = _check_int("record", record, 2 * max_period, periods - 1)
+    probe_frequencies = _check_int("probe_frequencies", probe_frequencies, 0, 10000)
+    probe_states = _check_int("probe_states", probe_states, 1, 1000)
+    lyapunov_periods = _check_int("lyapunov_periods", lyapunov_periods, 20, 10 ** 6)
+    if not (math.isfinite(sweep_step) and 0 < sweep_step <= hi - lo):
+        raise ValueError(f"sweep_step must be in (0, {hi - lo:g}] (the omega range), got "
+                         f"{sweep_step!r}")
+    if not (math.isfinite(max_amplitude) and max_amplitude > 0):
+        raise ValueError(f"max_amplitude must be finite and > 0, got {max_amplitude!r}")
+    bar = _progress(progress)
+    d = Diagram(model=model, omega_range=(lo, hi), max_period=max_period, branches=[])
+    opts = dict(omega=(lo, hi), max_amplitude=max_amplitude)
+
+    def add(branch):
+        d.branches.append(branch)
+        bar(f"branch {len(d.branches) - 1}: period {branch.period}")
+        _follow_doublings(d, len(d.branches) - 1, opts, bar)
+
+    add(frequency_response(model, omega=(lo, hi)))
+    if not search:
+        bar(None)
+        return d
+    grid = np.linspace(lo, hi, int(round((hi - lo) / sweep_step)) + 1)
+    bar("sweeps up and down")
+    d.sweeps = sweep(model, grid, "both", periods=periods, record=record)
+    cands = []
+    for sw in d.sweeps:
+        for i, w in enumerate(sw.omega):
+            cands.append((float(w), sw.poincare[i], float(sw.u_max[i]), float(sw.u_min[i]),
+                          f"sweep {sw.direction}"))
+    probe_grid = np.linspace(lo, hi, probe_frequencies) if probe_frequencies else np.empty(0)
+    if probe_frequencies:
+        bar("multi-start probe")
+        cands += _probe(model, probe_grid, probe_states, periods, record)
+    d.tested_omega = np.unique(np.concatenate([grid, probe_grid]))
+    periodic, other = [], []
+    for c in cands:
+        w, samples, umax, umin, src = c
+        if not (np.all(np.isfinite(samples)) and np.max(np.abs(samples)) < ESCAPE):
+            d.notes.append(f"Ω = {w:.5f} ({src}): the trajectory escapes (|u| > {ESCAPE:g}):"
+                           " unbounded motion")
+            continue
+        p = detect_period(samples, SETTLED_RTOL, max_period=max(max_period, record // 2))
+        if 1 <= p <= max_period:
+            periodic.append((w, p, samples, src))
+        else:
+            other.append(c)
+    bar(f"checking {len(periodic)} periodic attractors")
+    _adopt_periodic(d, model, periodic, add, max_amplitude)
+    bar(f"Lyapunov exponents of {len(other)} non-periodic attractors")
+    d.nonperiodic = _classify(model, other, lyapunov_periods, record)
+    bar(None)
+    return d
+
+
+def _progress(progress):
+    """A callable taking a stage name (None closes): a tqdm bar over stages, or silence."""
+    if not progress:
+        return lambda msg: None
+    from tqdm.auto import tqdm
+    bar = tqdm(desc="response diagram", bar_format="{desc}: {elapsed} {postfix}",
+               leave=False)
+
+    def step(msg):
+        if msg is None:
+            bar.close()
+        else:
+            bar.set_postfix_str(msg)
+    return step
+
+
+PD_DS_MAX = 0.03  # ds_max of period_doubling_branch (its default)
+
+
+def _follow_doublings(d, k, opts, bar):
+    """Period-doubled branches at the period-doubling points of branch ``k``."""
+    b = d.branches[k]
+    if 2 * b.period > d.max_period:
+        return
+    for pd in b.period_doublings():
+        if _covered(d, pd, 2 * b.period):
+            continue
+        bar(f"period doubling of branch {k} at Ω = {pd.omega:.4f}")
+        try:
+            nb = period_doubling_branch(
+                d.model, pd, origin=f"period doubling of branch {k} at Ω = {pd.omega:.6f}",
+                **opts)
+        except (ContinuationError, ShootingError) as e:
+            d.notes.append(f"branch {k}, Ω = {pd.omega:.6f}: {e}")
+            continue
+        d.branches.append(nb)
+        _follow_doublings(d, len(d.branches) - 1, opts, bar)
+
+
+def _covered(d, pd, period):
+    """Whether a period-``period`` branch already starts at the point ``pd`` or ends just
+    past it (a period-2n branch joins the period-n branch at both its period doublings,
+    and ``period_doubling_branch`` ends one step past the one where it rejoins)."""
+    z = np.append(pd.state, pd.omega)
+    for b in d.branches:
+        if b.period != period or len(b) < 2:
+            continue
+        first = np.append(b.state[0], b.omega[0])
+        last = np.append(b.state[-1], b.omega[-1])
+        if np.linalg.norm(first - z) < 0.05 * PD_DS_MAX:
+            return True
+        if "merged" in b.end_reason and np.linalg.norm(last - z) < 2.0 * b.steps[-1]:
+            return True
+    return False
+
+
+def _probe(model, omegas, n_states, periods, record):
+    """Integrate ``n_states`` initial states at every frequency (one parallel batch)."""
+    rng = np.random.default_rng(20261213)  # fixed: the probe is reproducible
+    u_c = 1.0 + model.load
+    base = np.array([[u_c + 3.0, 0.0], [u_c - 3.0, 0.0], [u_c, 3.0], [u_c, -3.0],
+                     [-1.5, 0.0], [u_c + 6.0, 0.0], [u_c + 1.0, -1.0], [u_c - 1.5, 1.5]])
+    if n_states > len(base):
+        base = np.vstack([base, np.column_stack([u_c + rng.uniform(-4, 6, n_states - len(base)),
+                                                 rng.uniform(-4, 4, n_states - len(base))])])
+    states = np.tile(base[:n_states], (len(omegas), 1))
+    om = np.repeat(omegas, n_states)
+    ends, ext, poinc = flow_many(model, om, states, periods=periods,
+                                 record_from=periods - record)
+    return [(float(w), poinc[i, periods - record:], float(ext[i, 0]), float(ext[i, 1]),
+             "probe") for i, w in enumerate(om)]
+
+
+def _adopt_periodic(d, model, periodic, add, max_amplitude):
+    """Refine every periodic attractor that lies on no known branch and continue it."""
+    seen = []  # (Ω, period, stroboscopic points) of attractors already accounted for
+    for w, p, samples, src in sorted(periodic, key=lambda c: (c[1], c[0])):
+        pts = samples[-p:]
+        if any(abs(w - w2) < 1e-12 and p == p2 and _same(P2, pts[-1]) for w2, p2, P2 in seen):
+            continue
+        if _on_branch(d, model, w, p, pts):
+            seen.append((w, p, pts))
+            continue
+        try:
+            orb = periodic_orbit(model, w, period=p, guess=pts[-1])
+        except ShootingError as e:
+            d.notes.append(f"Ω = {w:.5f} ({src}): period-{p} attractor not refined: {e}")
+            seen.append((w, p, pts))
+            continue
+        strobe = _stroboscopic(orb)
+        seen.append((w, p, strobe))
+        q = _minimal_period(orb)
+        if q < p:  # a period-q orbit taken p/q times (a slow transient looked like period p)
+            orb = periodic_orbit(model, w, period=q, guess=orb.state0)
+            strobe, p = _stroboscopic(orb), q
+            seen.append((w, p, strobe))
+        if _on_branch(d, model, w, p, strobe):
+            continue
+        try:
+            br = continue_orbit(orb, omega=d.omega_range, max_amplitude=max_amplitude,
+                                origin=f"attractor found at Ω = {w:.6f} ({src})")
+        except (ContinuationError, ShootingError) as e:
+            d.notes.append(f"Ω = {w:.5f} ({src}): period-{p} attractor not continued: {e}")
+            continue
+        add(br)
+
+
+def _on_branch(d, model, w, p, points):
+    """Whether the period-``p`` orbit through ``points`` at Ω = ``w`` lies on a known
+    period-``p`` branch: shooting from the branch state interpolated at ``w`` must land on
+    one of ``points``."""
+    for b in d.branches:
+        if b.period != p or len(b) < 2:
+            continue
+        om = b.omega
+        s = (om[:-1] - w) * (om[1:] - w)
+        for i in np.flatnonzero((s <= 0) & (b.segment[:-1] == b.segment[1:])):
+            t = 0.0 if om[i + 1] == om[i] else (w - om[i]) / (om[i + 1] - om[i])
+            guess = b.state[i] + t * (b.state[i + 1] - b.state[i])
+            if np.min(np.linalg.norm(points - guess, axis=1)) > 0.5 * max(1.0, np.linalg.norm(guess)):
+                continue
+            try:
+                orb = periodic_orbit(model, w, period=p, guess=guess, max_iter=12)
+            except ShootingError:
+                continue
+            if _same(points, orb.state0):
+                return True
+    return False
+
+
+def _classify(model, other, n_periods, record):
+    """Lyapunov exponents and a verdict for each non-periodic attractor."""
+    if not other:
+        return []
+    om = np.array([c[0] for c in other])
+    states = np.array([c[1][-1] for c in other])
+    full = lyapunov_spectrum(model, om, states, transient=0, periods=n_periods)
+    half = lyapunov_spectrum(model, om, states, transient=0, periods=n_periods // 2)
+    out = []
+    for (w, samples, umax, umin, src), l12, lh in zip(other, full, half):
+        err = abs(l12[0] - lh[0])
+        verdict = "chaotic" if (l12[0] > 0 and l12[0] > 2 * err) else "not chaotic"
+        tr = time_response(model, w, state=samples[-1], transient=0, periods=record,
+                           steps_per_period=default_steps(w, model.harmonics))
+        out.append(NonPeriodic(omega=w, u_max=umax, u_min=umin,
+                               lyapunov=(float(l12[0]), float(l12[1])), error=float(err),
+                               verdict=verdict, source=src, state=samples[-1].copy(),
+                               force_max=float(tr.mesh_force.max())))
+    return out
