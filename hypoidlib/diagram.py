@@ -331,13 +331,14 @@ class Diagram:
         samples of u (grey dots)."""
         import matplotlib.pyplot as plt
 
-        from .plotting import axis_values, plot_branch
+        from .plotting import axis_values, plot_branch, special_point_legend
         if ax is None:
             _, ax = plt.subplots(figsize=(9, 5))
         if sweeps and quantity in ("u_max", "u_min"):
-            for sw in self.sweeps:
+            for j, sw in enumerate(self.sweeps):
                 X = axis_values(np.repeat(sw.omega, sw.poincare.shape[1]), x, gear_pair)
-                ax.plot(X, sw.poincare[:, :, 0].ravel(), ",", color="0.6", zorder=0)
+                ax.plot(X, sw.poincare[:, :, 0].ravel(), ".", ms=1.0, color="0.7", zorder=0,
+                        label="sweeps: u at phase 0 (Poincaré)" if j == 0 else None)
         for i, b in enumerate(self.branches):
             plot_branch(b, ax=ax, quantity=quantity, x=x, gear_pair=gear_pair,
                         color=f"C{i % 10}", label=f"{i}: period {b.period}")
@@ -352,7 +353,11 @@ class Diagram:
             if (~ch).any():
                 ax.plot(X[~ch], val[~ch], "+", color="0.3", ms=5, label="non-periodic, λ₁ ≤ 0")
         if legend:
-            ax.legend(fontsize=7, ncol=2, loc="best")
+            handles, _ = ax.get_legend_handles_labels()
+            kinds = [k for k in ("fold", "period-doubling", "grazing", "peak")
+                     if any(p.kind == k for p in self.special_points)]
+            ax.legend(handles=handles + special_point_legend(ax, kinds), fontsize=7, ncol=3,
+                      loc="best")
         return ax
 
 

@@ -1,11 +1,11 @@
-"""Matplotlib figures: branches (stable solid, unstable dashed, folds and period doublings
-marked), sweeps, excitations, time histories and multipliers."""
+"""Matplotlib figures: branches (stable solid, unstable dashed, folds ○, period doublings □,
+grazing points △ and resonance peaks ☆ marked), sweeps, excitations and multipliers."""
 from __future__ import annotations
 
 import numpy as np
 
 __all__ = ["plot_branch", "plot_sweep", "plot_multipliers", "plot_excitation",
-           "axis_values"]
+           "axis_values", "special_point_legend", "SPECIAL_MARKERS"]
 
 _XLABEL = {"omega": "frequency ratio Ω = ω_mesh/ω_n [-]", "load": "mean load F [-]",
            "rpm": "pinion speed [rpm]", "hz": "mesh frequency [Hz]"}
@@ -13,6 +13,21 @@ _YLABEL = {"u_max": "max u [-]", "u_min": "min u [-]",
            "half_peak_to_peak": "half peak-to-peak DTE (u_max − u_min)/2 [-]",
            "dte_pp_um": "peak-to-peak DTE [µm]", "force_max_n": "max dynamic mesh force [N]",
            "mesh_force_max": "max dynamic mesh force / (k_mean b) [-]"}
+
+
+SPECIAL_MARKERS = {"fold": "o", "period-doubling": "s", "grazing": "^", "peak": "*"}
+SPECIAL_SIZES = {"fold": 7, "period-doubling": 7, "grazing": 6, "peak": 9}
+
+
+def special_point_legend(ax, kinds=None, **kw):
+    """Legend entries (proxy artists) for the special-point markers and line styles."""
+    from matplotlib.lines import Line2D
+    kinds = kinds or list(SPECIAL_MARKERS)
+    handles = [Line2D([], [], color="0.3", ls="-", label="stable"),
+               Line2D([], [], color="0.3", ls="--", label="unstable")]
+    handles += [Line2D([], [], ls="none", marker=SPECIAL_MARKERS[k], mfc="none", mec="k",
+                       ms=SPECIAL_SIZES[k], label=k) for k in kinds]
+    return handles
 
 
 def axis_values(values_omega, x, gear_pair=None, values_load=None):
@@ -81,8 +96,8 @@ def plot_branch(branch, ax=None, quantity="u_max", x="omega", gear_pair=None, la
             px = axis_values(np.array([p.omega]), x, gear_pair, np.array([p.load]))[0]
             py = _quantity(p, quantity, gear_pair) if quantity != "half_peak_to_peak" \
                 else 0.5 * (p.u_max - p.u_min)
-            ax.plot(px, py, "o" if p.kind == "fold" else "s", mfc="none", mec="k", ms=7,
-                    zorder=5)
+            ax.plot(px, py, SPECIAL_MARKERS.get(p.kind, "d"), mfc="none", mec="k",
+                    ms=SPECIAL_SIZES.get(p.kind, 7), zorder=5)
     ax.set_xlabel(_XLABEL.get(x, x))
     ax.set_ylabel(_YLABEL.get(quantity, quantity))
     return ax
