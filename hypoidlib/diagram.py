@@ -164,7 +164,8 @@ class Diagram:
     # -- envelope ------------------------------------------------------------------------
     def envelope(self, gear_pair=None, n=801) -> Envelope:
         """Largest peak-to-peak DTE and dynamic mesh force over the stable attractors at
-        each Ω of a grid of ``n`` points (plus the located peaks and tested frequencies).
+        each Ω of a grid of ``n`` points plus the located peaks, the tested frequencies and
+        every stable branch point (so that the ends of attractors, at folds, are sharp).
 
         Stable branch parts are interpolated linearly between branch points; a
         non-periodic attractor counts at the tested frequency where it was found and,
@@ -172,8 +173,9 @@ class Diagram:
         """
         lo, hi = self.omega_range
         peaks = [p.omega for p in self.special_points if p.kind == "peak"]
+        stable_pts = [b.omega[b.stable] for b in self.branches]
         grid = np.unique(np.concatenate([np.linspace(lo, hi, int(n)), peaks,
-                                         self.tested_omega]))
+                                         self.tested_omega, *stable_pts]))
         grid = grid[(grid >= lo) & (grid <= hi)]
         best = np.full(len(grid), -np.inf)
         umax = np.full(len(grid), np.nan)

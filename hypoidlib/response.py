@@ -285,6 +285,13 @@ def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), ds=0.01
         direction=float(np.sign(t[-1]) or 1.0), max_points=max_points, tol=tol,
         tests=_TESTS, maxima=_MAXIMA, initial_tangent=t, stop=merged, reject=fell_back,
         partial=True)
+    # the branch starts at the period-doubling point itself (the period-n orbit taken
+    # twice solves the doubled problem there; its multipliers are the squares, one is +1)
+    pts[0].step = float(h)  # the switching step from the period-doubling point
+    ev0 = problem(point.state, point.omega)
+    first = ContinuationPoint(point.state.copy(), float(point.omega), t0, ev0[3], 0, 0.0)
+    pts = [first] + pts
+    special = [(k, sp, i + 1) for k, sp, i in special]
     if origin is None:
         origin = f"period doubling of the period-{point.period} branch at Ω = {point.omega:.6f}"
     return _to_branch(model, n2, "omega", None, pts, special, reason, origin)

@@ -1,15 +1,20 @@
 """Interactive explorer for JupyterLab (notebook 08): ``explore(model_or_gear_pair)``.
 
 Sliders for damping, mean load (or pinion torque), stiffness variation, TE, backlash, coast
-ratio and the frequency range; the frequency response is recomputed by continuation when a
-slider is released (``continuous_update=False`` debounces dragging); a button overlays the
+ratio and the frequency range; when a slider is released (``continuous_update=False``
+debounces dragging) the response diagram is recomputed by continuation: the period-1 branch
+and the period-2 branches born at its period doublings (``response_diagram`` with
+``WIDGET_DIAGRAM``), drawn above the envelope of the stable attractors.  A button overlays the
 up/down swept response; a frequency slider picks the orbit shown below (time history, phase
-portrait with the contact boundaries, spectrum, multipliers).  Invalid values or a failed
-continuation show a message in the widget and keep the last good result on screen.
-Figures are rendered to PNG ``Image`` widgets, so no interactive matplotlib backend is needed.
+portrait with the contact boundaries, spectrum, multipliers), taken from the branch of the
+largest stable response at that frequency.  Branches that end before the frequency bound are
+reported in the message area; invalid values or a failed continuation show a message there
+and keep the last good result on screen.  Figures are rendered to PNG ``Image`` widgets, so
+no interactive matplotlib backend is needed.
 """
 from __future__ import annotations
 
+import html
 import io
 import time
 from dataclasses import replace
@@ -17,15 +22,18 @@ from dataclasses import replace
 import numpy as np
 
 from .continuation import ContinuationError
+from .diagram import response_diagram
 from .model import GearPair, Model
-from .response import frequency_response
 from .shooting import ShootingError, periodic_orbit
 from .sweep import sweep
 
-__all__ = ["explore", "Explorer", "WIDGET_CONTINUATION"]
+__all__ = ["explore", "Explorer", "WIDGET_DIAGRAM", "WIDGET_CONTINUATION"]
 
-# coarser than the library default (fewer points, same located special points): live updates
-WIDGET_CONTINUATION = dict(ds_max=0.1, max_angle=0.3)
+# live updates: period 1 and the period-2 branches of its period doublings, no attractor search
+WIDGET_DIAGRAM = dict(max_period=2, search=False, progress=False)
+# response_diagram continues with the library defaults, so the explorer's period-1 branch is
+# frequency_response(model, omega, **WIDGET_CONTINUATION)
+WIDGET_CONTINUATION = {}
 
 
 def _png(fig) -> bytes:
@@ -88,9 +96,9 @@ class Explorer:
         self.timing = W.HTML(value="")
         self.response_image = W.Image(format="png")
         self.orbit_image = W.Image(format="png")
-        self.branch = None
+        self.diagram = self.envelope = self.branch = None
         self.sweeps = None
-        self.orbit = None
+        self.orbit = self.orbit_branch = None
         self.model = m
         for k in ("zeta", "torque", "backlash", "load", "te", "stiffness", "coast_ratio",
                   "omega"):
@@ -140,30 +148,35 @@ class Explorer:
                               " — showing the last good result.")
 
     def update(self):
-        """Recompute the frequency response for the current controls."""
+        """Recompute the response diagram and its envelope for the current controls."""
         t0 = time.perf_counter()
         try:
             system = self.current_system()
             model = self.model_for(system)
             lo, hi = self.controls["omega"].value
-            br = frequency_response(model, omega=(lo, hi), **WIDGET_CONTINUATION)
+            d = response_diagram(model, omega=(lo, hi), **WIDGET_DIAGRAM)
         except (ValueError, ShootingError, ContinuationError) as e:
             self._fail(e)
             return False
-        self.system, self.model, self.branch, self.sweeps = system, model, br, None
+        env = d.envelope(system if isinstance(system, GearPair) else None)
+        self.system, self.model, self.diagram, self.envelope = system, model, d, env
+        self.branch, self.sweeps = d.branches[0], None
         pick = self.controls["pick"]
         with pick.hold_trait_notifications():
             pick.min, pick.max = min(lo, pick.min), max(hi, pick.max)
             pick.value = min(max(pick.value, lo), hi)
             pick.min, pick.max = lo, hi
-        self.message.value = ""
+        self.message.value = _early_ends(d)
         t1 = time.perf_counter()
         self.redraw()  # the response reaches the browser first, the orbit panel follows
         t2 = time.perf_counter()
         self.show_orbit(redraw=False)
-        self.timing.value = (f"<small>continuation {1e3 * (t1 - t0):.0f} ms, response shown "
-                             f"after {1e3 * (t2 - t0):.0f} ms; {len(br)} points, "
-                             f"{len(br.special_points)} special points</small>")
+        periods = ", ".join(str(b.period) for b in d.branches)
+        self.timing.value = (f"<small>continuation and envelope {1e3 * (t1 - t0):.0f} ms, "
+                             f"response shown after {1e3 * (t2 - t0):.0f} ms; "
+                             f"{len(d.branches)} branches (periods {periods}), "
+                             f"{sum(len(b) for b in d.branches)} points, "
+                             f"{len(d.special_points)} special points</small>")
         self.last_update_seconds = (t2 - t0, time.perf_counter() - t0)
         return True
 
@@ -180,45 +193,71 @@ class Explorer:
         return self.controls["units"].value == "engineering" and self.gear_pair is not None
 
     def redraw(self):
+        """Every branch of the diagram (top) and the envelope of the stable attractors."""
         from matplotlib.figure import Figure
 
-        from .plotting import plot_branch, plot_sweep
-        br = self.branch
+        from .plotting import plot_sweep
         if getattr(self, "_response_fig", None) is None:
-            self._response_fig = Figure(figsize=(6.4, 4.2))
-            self._response_ax = self._response_fig.add_subplot()
-        fig, ax = self._response_fig, self._response_ax
+            self._response_fig = Figure(figsize=(6.4, 5.6))
+            self._response_axes = self._response_fig.subplots(
+                2, 1, sharex=True, gridspec_kw=dict(height_ratios=[2.2, 1]))
+        fig, (ax, ax_env) = self._response_fig, self._response_axes
         ax.cla()
+        ax_env.cla()
         gp = self.system if isinstance(getattr(self, "system", None), GearPair) else None
         eng = self._engineering() and gp is not None
         x = "rpm" if eng else "omega"
         force = self.controls["quantity"].value == "mesh force"
         if force:  # dynamic mesh force from the orbits' time histories (computed on demand)
-            q = "force_max_n" if eng else "mesh_force_max"
+            q, q_env = ("force_max_n", "force_max_n") if eng else ("mesh_force_max",
+                                                                     "force_max")
         else:
-            q = "dte_pp_um" if eng else "half_peak_to_peak"
-        plot_branch(br, ax=ax, quantity=q, x=x, gear_pair=gp, color="C0", label="period 1")
+            q, q_env = ("dte_pp_um", "dte_pp_um") if eng else ("half_peak_to_peak", "dte_pp")
+        self.diagram.plot(ax=ax, quantity=q, x=x, gear_pair=gp, sweeps=False)
         for sw in () if force else (self.sweeps or ()):
             plot_sweep(sw, ax=ax, quantity=q, x=x, gear_pair=gp, color="0.5")
-        ax.axvline((gp.pinion_rpm(self.controls["pick"].value) if eng
-                    else self.controls["pick"].value), color="C3", lw=0.8, ls=":")
-        ax.set_title("solid stable, dashed unstable, ○ fold, □ period doubling", fontsize=9)
-        fig.subplots_adjust(left=0.12, right=0.97, bottom=0.13, top=0.92)
+        self.envelope.plot(ax=ax_env, quantity=q_env, x=x, label="envelope of stable attractors",
+                           alpha=0.8)
+        ax_env.legend(fontsize=7, loc="best")
+        w = self.controls["pick"].value
+        for a in (ax, ax_env):
+            a.axvline(gp.pinion_rpm(w) if eng else w, color="C3", lw=0.8, ls=":")
+        ax.set_xlabel("")
+        ax.set_title("branches by colour: solid stable, dashed unstable", fontsize=9)
+        fig.subplots_adjust(left=0.12, right=0.97, bottom=0.09, top=0.94, hspace=0.08)
         self.response_image.value = _png(fig)
 
+    def stable_guess(self, omega):
+        """(branch number, state) of the largest stable branch point at ``omega``
+        (interpolated between branch points), else of the closest period-1 point."""
+        best = (-np.inf, 0, None)
+        for k, b in enumerate(self.diagram.branches):
+            om, st = b.omega, b.stable
+            brackets = (((om[:-1] - omega) * (om[1:] - omega) <= 0) & st[:-1] & st[1:]
+                        & (b.segment[:-1] == b.segment[1:]))
+            for i in np.flatnonzero(brackets):
+                t = 0.0 if om[i + 1] == om[i] else (omega - om[i]) / (om[i + 1] - om[i])
+                pp = (1 - t) * (b.u_max[i] - b.u_min[i]) + t * (b.u_max[i + 1] - b.u_min[i + 1])
+                if pp > best[0]:
+                    best = (pp, k, (1 - t) * b.state[i] + t * b.state[i + 1])
+        if best[2] is not None:
+            return best[1:]
+        return 0, self.branch.state[int(np.argmin(np.abs(self.branch.omega - omega)))]
+
     def show_orbit(self, redraw=True):
-        """Orbit at the picked frequency (closest branch point as the Newton guess); with
-        ``redraw`` also moves the frequency marker on the response."""
-        br = self.branch
+        """Orbit at the picked frequency (Newton from ``stable_guess``); with ``redraw``
+        also moves the frequency marker on the response."""
         w = float(self.controls["pick"].value)
-        i = int(np.argmin(np.abs(br.omega - w)))
+        k, guess = self.stable_guess(w)
+        period = self.diagram.branches[k].period
         try:
-            orb = periodic_orbit(self.model, w, guess=br.state[i])
+            orb = periodic_orbit(self.model, w, period=period, guess=guess)
         except (ValueError, ShootingError) as e:
             self._fail(e)
             return
-        self.orbit = orb
-        tau, u, du, k = orb.time_history(periods=2)
+        self.orbit, self.orbit_branch = orb, k
+        n = 2 * period  # excitation periods shown: two orbit periods
+        tau, u, du, _ = orb.time_history(periods=n)
         x = u[:-1] - u[:-1].mean()
         amp = 2 * np.abs(np.fft.rfft(x)) / len(x)
         if getattr(self, "_orbit_fig", None) is None:
@@ -226,13 +265,13 @@ class Explorer:
         a = self._orbit_artists
         a["u"].set_data(tau * w / (2 * np.pi), u)
         a["phase"].set_data(u, du)
-        a["spec"].set_data(np.arange(len(amp)) / 2, amp + 1e-16)
+        a["spec"].set_data(np.arange(len(amp)) / n, amp + 1e-16)
         a["mu"].set_data(orb.multipliers.real, orb.multipliers.imag)
         axs = self._orbit_axes
         for ax in axs[:2]:
             ax.relim()
             ax.autoscale_view()
-        axs[0].set_title(f"Ω = {w:.3f}: {orb.regime}")
+        axs[0].set_title(f"Ω = {w:.3f}: branch {k}, period {period}, {orb.regime}")
         axs[3].set_title("stable" if orb.stable else "unstable")
         r = max(1.1, 1.1 * float(np.max(np.abs(orb.multipliers))))
         axs[3].set_xlim(-r, r)
@@ -269,6 +308,15 @@ class Explorer:
     def _ipython_display_(self):
         from IPython.display import display
         display(self.widget)
+
+
+def _early_ends(diagram):
+    """Message-area HTML: branches that ended before the frequency bound (and why) and the
+    diagram's notes (failed branch switching); empty when there are none."""
+    lines = [f"branch {i} (period {b.period}) ended early: {b.end_reason}"
+             for i, b in enumerate(diagram.branches)
+             if not b.end_reason.startswith("reached the bound")] + list(diagram.notes)
+    return "<br>".join(f"<small>{html.escape(s)}</small>" for s in lines)
 
 
 def explore(system, omega=(0.3, 2.5)) -> Explorer:

@@ -14,8 +14,9 @@ Z = 0.05
 class PiecewiseLinear:
     """u'' + 2ζu' + f(u) = F + ε Ω² cos Ωτ, f = u − 1 in contact, 0 in the gap."""
 
-    def __init__(self, F, eps, om, zeta=Z):
-        self.F, self.om, self.z = F, om, zeta
+    def __init__(self, F, eps, om, zeta=Z, periods=1):
+        """``periods``: the orbit's period in excitation periods (one gap excursion in it)."""
+        self.F, self.om, self.z, self.n = F, om, zeta, periods
         self.wd = np.sqrt(1 - zeta**2)
         self.G = eps * om**2
         self.Hc = self.G / (1 - om**2 + 2j * zeta * om)   # contact: y_p = F + Re(Hc e^{iΩτ})
@@ -45,8 +46,8 @@ class PiecewiseLinear:
 
     def reentry(self, t1, v1):
         """First time after t1 at which the gap solution from (1, v1) returns to u = 1."""
-        T = 2 * np.pi / self.om
-        ts = t1 + np.linspace(1e-9, T, 4001)
+        T = 2 * np.pi / self.om * self.n
+        ts = t1 + np.linspace(1e-9, T, 4001 * self.n)
         u, _ = self.gap(t1, 1.0, v1, ts)
         i = np.flatnonzero(u[1:] >= 1.0)[0] + 1
         return brentq(lambda t: self.gap(t1, 1.0, v1, t)[0] - 1.0, ts[i - 1], ts[i],
@@ -54,14 +55,14 @@ class PiecewiseLinear:
 
     def residual(self, p):
         t1, v1 = p
-        T = 2 * np.pi / self.om
+        T = 2 * np.pi / self.om * self.n
         t2 = self.reentry(t1, v1)
         _, v2 = self.gap(t1, 1.0, v1, t2)
         u, v = self.contact(t2, 1.0, v2, t1 + T)
         return [u - 1.0, v - v1]
 
     def state_at(self, t1, v1, t):
-        """(u, u') of the orbit at time t in [t1, t1 + T)."""
+        """(u, u') of the orbit at time t in [t1, t1 + nT)."""
         t2 = self.reentry(t1, v1)
         if t <= t2:
             return self.gap(t1, 1.0, v1, t)

@@ -1,0 +1,195 @@
+"""The complete response (response_diagram), located grazing and peak points.
+
+References: closed forms of the linear in-contact limit (docs/validation.md §linear limit:
+grazing where A(Ω) = F), Liouville's identity μ₁μ₂ = exp(−2ζnT), the exact Lyapunov sum
+λ₁ + λ₂ = −2ζ, the semi-analytic piecewise-linear oracle (tests/test_piecewise_oracle.py)
+and direct root finding on shooting solutions computed on a fine grid."""
+import json
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq, fsolve
+
+import hypoidlib as hl
+from test_piecewise_oracle import PiecewiseLinear
+
+Z = 0.05
+
+
+@pytest.fixture(scope="module")
+def constant_family():
+    """α = 0, F = 0.1, ε = 0.1: period-1 unstable by PD on (1.226701, 1.952685), a cascade
+    and chaos above Ω ≈ 1.55 (≈ 5 s)."""
+    m = hl.Model(zeta=Z, load=0.1, te=[0.1])
+    return m, hl.response_diagram(m, (0.3, 2.5), max_period=8, progress=False)
+
+
+@pytest.fixture(scope="module")
+def seed_diagram():
+    gp = hl.presets.seed_hypoid()
+    return gp, hl.response_diagram(gp, (0.3, 2.5), max_period=4, progress=False)
+
+
+def test_period_doubled_branches_start_at_their_parents_period_doubling(constant_family):
+    m, d = constant_family
+    doubled = [b for b in d.branches if b.origin.startswith("period doubling")]
+    assert {b.period for b in doubled} == {2, 4, 8}
+    for b in doubled:
+        k = int(b.origin.split("branch ")[1].split()[0])
+        parent = d.branches[k]
+        assert parent.period * 2 == b.period
+        pd = min(parent.period_doublings(), key=lambda p: abs(p.omega - b.omega[0]))
+        assert abs(pd.omega - b.omega[0]) < 1e-8
+        np.testing.assert_allclose(b.state[0], pd.state, atol=1e-8)
+        # the first point solves the doubled problem (1e-8) and has a multiplier +1 (1e-6)
+        fl = hl.flow(m, b.omega[0], b.state[0], periods=b.period, variational=True)
+        assert np.linalg.norm(fl.state - b.state[0]) < 1e-8
+        assert np.min(np.abs(b.multipliers[0] - 1.0)) < 1e-6
+        # continuous from there: the next point is one step away
+        dz = np.linalg.norm(np.append(b.state[1] - b.state[0], b.omega[1] - b.omega[0]))
+        assert 0 < dz < 3 * b.steps[1]
+        # a genuine period-2n branch away from its ends: it does not close after n periods
+        mid = len(b) // 2
+        gap = hl.flow(m, b.omega[mid], b.state[mid], periods=parent.period).state
+        assert np.linalg.norm(gap - b.state[mid]) > 1e-4
+
+
+def test_liouville_on_every_branch(constant_family, seed_diagram):
+    for m, d in (constant_family, (seed_diagram[0].model(), seed_diagram[1])):
+        for b in d.branches:
+            prod = b.multipliers[:, 0] * b.multipliers[:, 1]
+            expect = np.exp(-2 * m.zeta * b.period * 2 * np.pi / b.omega)
+            np.testing.assert_allclose(prod, expect, rtol=1e-8, atol=1e-12)
+
+
+def test_grazing_points_equal_the_closed_form_of_the_linear_limit():
+    # α = 0, F = 0.1, F_a = 0.02: the NI orbit u = 1 + F + A cos(...) grazes where A = F,
+    # (1 − (F_a/F)²) s² − (2 − 4ζ²) s + 1 = 0, s = Ω² (1e-8)
+    F, Fa = 0.1, 0.02
+    br = hl.frequency_response(hl.Model(zeta=Z, load=F, te=[Fa]), omega=(0.3, 2.5))
+    a, b, c = 1 - (Fa / F) ** 2, -(2 - 4 * Z**2), 1.0
+    roots = np.sqrt(np.sort(np.roots([a, b, c]).real))
+    g = sorted(p.omega for p in br.grazings())
+    np.testing.assert_allclose(g, roots, atol=1e-8)
+    assert all(abs(p.u_min - 1) < 1e-9 and "tooth separation" in p.note for p in br.grazings())
+
+
+def test_grazing_point_equals_a_root_of_u_min_on_a_fine_grid():
+    # time-varying stiffness: no closed form; Brent on Ω ↦ u_min(Ω) − 1 of shooting
+    # solutions on 4x the default grid (agrees with the default to 1e-10 here) (1e-8)
+    m = hl.Model(zeta=Z, load=0.5, stiffness=[0.3], te=[0.1])
+    br = hl.frequency_response(m, omega=(0.3, 2.5))
+    for p in br.grazings():
+        guess = p.state
+
+        def umin(w):
+            N = 4 * hl.default_steps(w, m.harmonics)
+            return hl.periodic_orbit(m, w, guess=guess, steps_per_period=N).u_min - 1.0
+        root = brentq(umin, p.omega - 2e-4, p.omega + 2e-4, xtol=1e-13)
+        assert abs(root - p.omega) < 1e-8
+
+
+def test_located_peak_is_not_below_any_orbit_near_it():
+    m = hl.Model(zeta=Z, load=0.5, stiffness=[0.3], te=[0.1])
+    br = hl.frequency_response(m, omega=(0.3, 2.5))
+    top = max(br.peaks(), key=lambda p: p.u_max)
+    assert top.u_max >= br.u_max.max()  # never below a sampled point
+    assert top.u_max - br.u_max.max() > 1e-6  # the sampled maximum was below the peak
+    for dw in (-5e-4, -1e-4, 1e-4, 5e-4):  # inside the fold interval (0.94599, 0.95016)
+        orb = hl.periodic_orbit(m, top.omega + dw, guess=top.state)
+        if np.linalg.norm(orb.state0 - top.state) < 0.05:  # the same branch
+            assert orb.u_max <= top.u_max + 1e-10
+
+
+def test_a_branch_found_only_by_the_search_is_confirmed_by_the_oracle(constant_family):
+    m, d = constant_family
+    found = [b for b in d.branches if b.origin.startswith("attractor found")]
+    assert found, "the search found no branch of its own"
+    b = next(b for b in found if b.period == 3)
+    assert "closed loop" in b.end_reason  # an isolated branch
+    i = np.flatnonzero(b.stable)[len(np.flatnonzero(b.stable)) // 2]
+    w, s, n = b.omega[i], b.state[i], b.period
+    tau, u, du = hl.flow(m, w, s, periods=n, history=True).history.T
+    down = np.flatnonzero((u[:-1] > 1) & (u[1:] <= 1))
+    assert len(down) == 1  # one gap excursion per 3 periods: the oracle applies
+    pw = PiecewiseLinear(0.1, 0.1, w, periods=n)
+    t1, v1 = fsolve(pw.residual, [tau[down[0]], du[down[0]]], xtol=1e-14)
+    assert np.max(np.abs(pw.residual([t1, v1]))) < 1e-11
+    j = int(np.ceil(t1 / (2 * np.pi / w)))  # phase 0 at τ = jT, inside [t1, t1 + nT)
+    np.testing.assert_allclose(pw.state_at(t1, v1, j * 2 * np.pi / w),
+                               hl.flow(m, w, s, periods=j).state, atol=1e-9)
+    # genuinely period 3: not closed after one period
+    assert np.linalg.norm(hl.flow(m, w, s, periods=1).state - s) > 1e-3
+
+
+def test_chaotic_interval_and_lyapunov_sum(constant_family):
+    m, d = constant_family
+    assert d.chaotic, "no chaotic interval found"
+    lo, hi = max(d.chaotic, key=lambda c: c[1] - c[0])
+    assert 1.5 < lo < 1.6 and 1.75 < hi < 1.85  # inside the PD band of period 1
+    ch = [p for p in d.nonperiodic if p.chaotic]
+    for p in ch:
+        assert p.lyapunov[0] > 2 * p.error > 0
+        assert p.lyapunov[0] + p.lyapunov[1] == pytest.approx(-2 * Z, abs=1e-8)
+    # no stable periodic orbit of period ≤ 8 on the branches at a chaotic frequency seen
+    # by both sweeps is also what the sweeps sat on: the sweeps' samples there are aperiodic
+    for sw in d.sweeps:
+        mid = np.flatnonzero((sw.omega > lo + 0.02) & (sw.omega < hi - 0.02))
+        assert np.all(sw.period[mid] == 0) or np.all(sw.period[mid] > 8)
+
+
+def test_envelope_covers_every_stable_attractor(constant_family):
+    m, d = constant_family
+    env = d.envelope()
+    for b in d.branches:  # every stable branch point is on the envelope's grid
+        st = np.flatnonzero(b.stable)
+        j = np.searchsorted(env.omega, b.omega[st])
+        np.testing.assert_array_equal(env.omega[j], b.omega[st])
+        assert np.all(env.dte_pp[j] >= (b.u_max - b.u_min)[st] - 1e-12)
+    for p in d.nonperiodic:
+        j = int(np.argmin(np.abs(env.omega - p.omega)))
+        assert env.omega[j] == pytest.approx(p.omega) and env.dte_pp[j] >= p.u_max - p.u_min
+
+
+def test_seed_example_high_speed_region(seed_diagram):
+    # the period-1 branch is unstable between its period doublings (Hill band of the
+    # in-contact equation, 1.883144 and 2.106392 for α = 0.3, ζ = 0.05); period-2 branches
+    # are born there; the envelope is far above the unstable period-1 curve
+    gp, d = seed_diagram
+    pds = sorted(p.omega for p in d.branches[0].period_doublings())
+    np.testing.assert_allclose(pds, [1.883144, 2.106392], atol=1e-6)
+    two = [b for b in d.branches if b.period == 2]
+    assert len(two) == 2 and all(b.stable.any() for b in two)
+    env = d.envelope(gp)
+    band = (env.omega > 1.9) & (env.omega < 2.1)
+    p1 = d.branches[0]
+    assert env.dte_pp[band].min() > 10 * (p1.u_max - p1.u_min)[(p1.omega > 1.9) & (p1.omega < 2.1)].max()
+    assert np.all(env.dte_pp_um == pytest.approx(gp.dte_um(env.dte_pp)))
+    assert env.rpm[0] == pytest.approx(gp.pinion_rpm(env.omega[0]))
+
+
+def test_summary_and_exports(seed_diagram, tmp_path):
+    gp, d = seed_diagram
+    text = d.summary(gp)
+    assert "rpm" in text and "period doubling of branch 0" in text and "peak" in text
+    rows = d.to_csv(tmp_path / "d.csv", gp).read_text().splitlines()
+    assert rows[0].startswith("branch,period") and len(rows) == 1 + sum(map(len, d.branches))
+    doc = json.loads(d.to_json(tmp_path / "d.json", gp).read_text())
+    assert len(doc["branches"]) == len(d.branches)
+    assert {p["branch"] for p in doc["special_points"]} <= set(range(len(d.branches)))
+    assert "Diagram(" in repr(d) and "Branch(" in repr(d.branches[0])
+
+
+@pytest.mark.parametrize("kw, name", [
+    (dict(omega=(0, 1)), "omega"), (dict(omega=(2, 1)), "omega"),
+    (dict(max_period=0), "max_period"), (dict(max_period=2.5), "max_period"),
+    (dict(periods=10), "periods"), (dict(record=1), "record"),
+    (dict(sweep_step=-0.1), "sweep_step"), (dict(max_amplitude=float("nan")), "max_amplitude"),
+    (dict(probe_states=0), "probe_states"),
+])
+def test_bad_input_names_the_parameter(kw, name):
+    m = hl.Model(zeta=Z, load=0.1, te=[0.1])
+    with pytest.raises(ValueError, match=name):
+        hl.response_diagram(m, **kw)
+    with pytest.raises(ValueError, match="model"):
+        hl.response_diagram("seed")
