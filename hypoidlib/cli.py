@@ -1,4 +1,5 @@
-"""The ``hypoid`` command: the seed example's frequency response, or any model's.
+"""The ``hypoid`` command: the complete response (every branch and attractor found,
+``response_diagram``) of the seed example, or of any nondimensional model.
 
     hypoid example [--out DIR] [--torque N_m]   seed hypoid final drive (presets.seed_hypoid)
     hypoid response --zeta 0.05 --load 0.1 --stiffness 0.3 --te 0.1 [--omega 0.3 2.5]
@@ -13,31 +14,39 @@ from pathlib import Path
 import numpy as np
 
 
-def _write_outputs(gp, model, br, sweeps, out: Path, name: str):
+def _write_outputs(gp, model, d, out: Path, name: str):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .plotting import plot_branch, plot_excitation, plot_sweep
+    from .plotting import plot_branch, plot_excitation
     out.mkdir(parents=True, exist_ok=True)
-    csv = br.to_csv(out / f"{name}_frequency_response.csv", gp)
-    js = br.to_json(out / f"{name}_frequency_response.json", gp)
-    fig, axes = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    csv = d.to_csv(out / f"{name}_response_diagram.csv", gp)
+    js = d.to_json(out / f"{name}_response_diagram.json", gp)
+    fig, axes = plt.subplots(2, 1, figsize=(9, 8), sharex=True)
     x = "rpm" if gp is not None else "omega"
-    qty = "dte_pp_um" if gp is not None else "half_peak_to_peak"
-    plot_branch(br, ax=axes[0], quantity="u_max", x=x, gear_pair=gp, label="max u (branch)")
-    plot_branch(br, ax=axes[0], quantity="u_min", x=x, gear_pair=gp, label="min u (branch)")
-    for sw in sweeps:
-        plot_sweep(sw, ax=axes[0], quantity="u_max", x=x, gear_pair=gp, color="0.4")
-    axes[0].axhline(1.0, color="k", lw=0.5)
-    axes[0].axhline(-1.0, color="k", lw=0.5)
-    axes[0].set_ylabel("DTE u = δ/b [-] (contact for |u| > 1)")
-    axes[0].legend(fontsize=8, loc="upper right")
-    plot_branch(br, ax=axes[1], quantity=qty, x=x, gear_pair=gp)
-    axes[0].set_title("frequency response: solid stable, dashed unstable, "
-                      "○ fold, □ period doubling; ▲▼ swept integration", fontsize=9)
+    d.plot(ax=axes[0], quantity="u_max", x=x, gear_pair=gp)
+    top = max(b.u_max[b.stable].max() for b in d.branches if b.stable.any())
+    axes[0].set_ylim(-1.5, 1.15 * max(top, 2.0))
+    for c in (1.0, -1.0):
+        axes[0].axhline(c, color="k", lw=0.5)
+    axes[0].set_ylabel("max DTE u = δ/b [-] (contact for |u| > 1)")
+    axes[0].set_title("every branch found: solid stable, dashed unstable", fontsize=9)
+    env = d.envelope(gp)
+    qty = "dte_pp_um" if gp is not None else "dte_pp"
+    env.plot(ax=axes[1], quantity=qty, x=x, label="envelope: largest stable response")
+    for i, b in enumerate(d.branches):
+        plot_branch(b, ax=axes[1], x=x, gear_pair=gp, color=f"C{i % 10}",
+                    quantity="dte_pp_um" if gp is not None else "half_peak_to_peak",
+                    mark_special=False, label=f"{i}: period {b.period}")
+    if gp is None:
+        axes[1].set_ylabel("(u_max − u_min) [-] (envelope) / half of it (branches)")
+    axes[1].set_ylim(0, 1.15 * max(getattr(env, qty).max(), 1e-9))
+    axes[1].legend(fontsize=7, ncol=3, loc="upper left")
+    axes[1].set_title("what a run-up or run-down can show: the envelope over the stable "
+                      "attractors (grey)", fontsize=9)
     fig.tight_layout()
-    fig_path = out / f"{name}_frequency_response.png"
+    fig_path = out / f"{name}_response_diagram.png"
     fig.savefig(fig_path, dpi=120)
     plt.close(fig)
     axes = plot_excitation(model, omega=1.0)
@@ -48,23 +57,33 @@ def _write_outputs(gp, model, br, sweeps, out: Path, name: str):
     return [csv, js, fig_path, exc_path]
 
 
-def _run(gp, model, omega, out, name, do_sweep):
-    from .response import frequency_response
-    from .sweep import sweep
+def _jump_lines(d, gp):
+    lines = []
+    for j in d.jumps():
+        where = f"Ω {j['omega_from']:.3f} → {j['omega_to']:.3f}"
+        if gp is not None:
+            r0, r1 = gp.pinion_rpm(np.array([j["omega_from"], j["omega_to"]]))
+            where += f" ({r0:.0f} → {r1:.0f} rpm)"
+        lines.append(f"  sweep {j['direction']:<4} {where}: {j['from']} → {j['to']} "
+                     f"(max u {j['u_max_from']:.3f} → {j['u_max_to']:.3f})")
+    return lines or ["  (none)"]
+
+
+def _run(gp, model, omega, out, name, search, max_period):
+    from .diagram import response_diagram
     t0 = time.perf_counter()
-    br = frequency_response(model, omega=omega)
+    d = response_diagram(model, omega=omega, max_period=max_period, search=search,
+                         progress=sys.stderr.isatty())
     t1 = time.perf_counter()
-    sweeps = sweep(model, np.linspace(omega[0], omega[1], 111), "both") if do_sweep else ()
-    t2 = time.perf_counter()
     if gp is not None:
         print(gp.summary())
         print()
-    print(br.summary(gp))
-    for sw in sweeps:
-        js = ", ".join(f"{a:.3f}→{b:.3f}" for a, b, _ in sw.jumps())
-        print(f"sweep {sw.direction}: jumps between Ω = {js or 'none'}")
-    paths = _write_outputs(gp, model, br, sweeps, Path(out), name)
-    print(f"\ncontinuation {1e3*(t1-t0):.0f} ms, sweeps {1e3*(t2-t1):.0f} ms; wrote:")
+    print(d.summary(gp))
+    if search:
+        print("\njumps seen by the sweeps (between distinct stable attractors):")
+        print("\n".join(_jump_lines(d, gp)))
+    paths = _write_outputs(gp, model, d, Path(out), name)
+    print(f"\nresponse diagram {t1 - t0:.1f} s; wrote:")
     for p in paths:
         print(f"  {p}")
 
@@ -76,7 +95,11 @@ def main(argv=None) -> int:
     ex.add_argument("--out", default="results")
     ex.add_argument("--torque", type=float, default=50.0, help="pinion torque [N m]")
     ex.add_argument("--omega", type=float, nargs=2, default=(0.3, 2.5))
-    ex.add_argument("--no-sweep", action="store_true")
+    ex.add_argument("--no-search", action="store_true",
+                    help="only the period-1 branch and its period doublings (no sweeps or "
+                         "multi-start attractor search)")
+    ex.add_argument("--max-period", type=int, default=8,
+                    help="longest period followed, in excitation periods (default 8)")
     rs = sub.add_parser("response", help="frequency response of a nondimensional model")
     rs.add_argument("--zeta", type=float, default=0.05)
     rs.add_argument("--load", type=float, default=0.1)
@@ -85,18 +108,20 @@ def main(argv=None) -> int:
     rs.add_argument("--coast-ratio", type=float, default=1.0)
     rs.add_argument("--omega", type=float, nargs=2, default=(0.3, 2.5))
     rs.add_argument("--out", default="results")
-    rs.add_argument("--no-sweep", action="store_true")
+    rs.add_argument("--no-search", action="store_true")
+    rs.add_argument("--max-period", type=int, default=8)
     a = ap.parse_args(argv)
     from .model import Model
     from .presets import seed_hypoid
     try:
         if a.cmd == "example":
             gp = seed_hypoid(torque_pinion=a.torque)
-            _run(gp, gp.model(), tuple(a.omega), a.out, "seed_hypoid", not a.no_sweep)
+            _run(gp, gp.model(), tuple(a.omega), a.out, "seed_hypoid", not a.no_search,
+                 a.max_period)
         else:
             m = Model(zeta=a.zeta, load=a.load, stiffness=a.stiffness, te=a.te,
                       coast_ratio=a.coast_ratio)
-            _run(None, m, tuple(a.omega), a.out, "model", not a.no_sweep)
+            _run(None, m, tuple(a.omega), a.out, "model", not a.no_search, a.max_period)
     except (ValueError, RuntimeError) as e:
         print(f"hypoid: error: {e}", file=sys.stderr)
         return 2

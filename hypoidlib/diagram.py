@@ -235,6 +235,55 @@ class Diagram:
             env.force_max_n = gear_pair.force_scale * env.force_max
         return env
 
+    # -- jumps ---------------------------------------------------------------------------
+    def attractor_of(self, omega, period, u_max, u_min):
+        """Which stable attractor a settled sample lies on: (branch, stable run) — a run is
+        a maximal stretch of consecutive stable points of a branch — or "non-periodic"
+        (period 0 or above ``max_period``), or None when no stable branch part matches
+        (u_max and u_min within 2 % of the branch, interpolated at ``omega``)."""
+        if not 1 <= period <= self.max_period:
+            return "non-periodic"
+        best, label = 0.02 * (1.0 + abs(u_max)), None
+        for k, b in enumerate(self.branches):
+            if b.period != period or len(b) < 2:
+                continue
+            st = b.stable
+            run = np.cumsum(np.r_[st[0], st[1:] & ~st[:-1]])
+            om = b.omega
+            for i in np.flatnonzero(st[:-1] & st[1:] & (b.segment[:-1] == b.segment[1:])
+                                    & ((om[:-1] - omega) * (om[1:] - omega) <= 0)):
+                t = 0.0 if om[i + 1] == om[i] else (omega - om[i]) / (om[i + 1] - om[i])
+                err = (abs(b.u_max[i] + t * (b.u_max[i + 1] - b.u_max[i]) - u_max)
+                       + abs(b.u_min[i] + t * (b.u_min[i + 1] - b.u_min[i]) - u_min))
+                if err < best:
+                    best, label = err, (k, int(run[i]))
+        return label
+
+    def jumps(self):
+        """Jumps seen by the sweeps: consecutive settled samples on different attractors.
+
+        Returns dicts with ``direction``, ``omega_from``, ``omega_to``, ``u_max_from``,
+        ``u_max_to`` and ``from``/``to`` ("branch k, stable part j", or "chaotic").
+        Unsettled samples (aperiodic outside the chaotic intervals) are skipped."""
+        out, chaotic = [], self.chaotic
+        for sw in self.sweeps:
+            prev = None
+            for i, w in enumerate(sw.omega):
+                lab = self.attractor_of(w, int(sw.period[i]), sw.u_max[i], sw.u_min[i])
+                if lab == "non-periodic" and not any(lo <= w <= hi for lo, hi in chaotic):
+                    lab = None  # not settled (slow transient near a bifurcation)
+                if lab is None:
+                    continue
+                if prev is not None and lab != prev[1]:
+                    j = prev[0]
+                    out.append(dict(direction=sw.direction, omega_from=float(sw.omega[j]),
+                                    omega_to=float(w), u_max_from=float(sw.u_max[j]),
+                                    u_max_to=float(sw.u_max[i]),
+                                    **{"from": _attractor_name(prev[1]),
+                                       "to": _attractor_name(lab)}))
+                prev = (i, lab)
+        return out
+
     # -- reporting -----------------------------------------------------------------------
     def summary(self, gear_pair=None) -> str:
         """One table of the branches, one of all special points (with the branch number),
@@ -277,6 +326,8 @@ class Diagram:
             if gear_pair is not None:
                 r0, r1 = gear_pair.pinion_rpm(np.array([lo, hi]))
                 rng += f" ({r0:.0f}–{r1:.0f} rpm)"
+            verdict = verdict if verdict == "chaotic" else "not chaotic (long period or not " \
+                "yet settled)"
             lines.append(f"  {rng}: {verdict}, λ₁ from {l1.min():+.4f} to {l1.max():+.4f} "
                          f"(error ≤ {err:.1e}), {len(pts)} samples")
         if self.notes:
@@ -361,6 +412,10 @@ class Diagram:
             ax.legend(handles=handles + special_point_legend(ax, kinds), fontsize=7, ncol=3,
                       loc="best")
         return ax
+
+
+def _attractor_name(label):
+    return "chaotic" if isinstance(label, str) else f"branch {label[0]}, stable part {label[1]}"
 
 
 def _intervals(tested, omegas):

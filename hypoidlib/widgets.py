@@ -34,6 +34,9 @@ WIDGET_DIAGRAM = dict(max_period=2, search=False, progress=False)
 # response_diagram continues with the library defaults, so the explorer's period-1 branch is
 # frequency_response(model, omega, **WIDGET_CONTINUATION)
 WIDGET_CONTINUATION = {}
+# short y labels of the envelope panel
+_ENVELOPE_YLABEL = {"dte_pp": "p-p DTE [-]", "dte_pp_um": "p-p DTE [µm]",
+                    "force_max": "max force [k b]", "force_max_n": "max force [N]"}
 
 
 def _png(fig) -> bytes:
@@ -218,6 +221,7 @@ class Explorer:
             plot_sweep(sw, ax=ax, quantity=q, x=x, gear_pair=gp, color="0.5")
         self.envelope.plot(ax=ax_env, quantity=q_env, x=x, label="envelope of stable attractors",
                            alpha=0.8)
+        ax_env.set_ylabel(_ENVELOPE_YLABEL[q_env])
         ax_env.legend(fontsize=7, loc="best")
         w = self.controls["pick"].value
         for a in (ax, ax_env):
@@ -271,7 +275,8 @@ class Explorer:
         for ax in axs[:2]:
             ax.relim()
             ax.autoscale_view()
-        axs[0].set_title(f"Ω = {w:.3f}: branch {k}, period {period}, {orb.regime}")
+        axs[0].set_title(f"Ω = {w:.3f}: branch {k}, period {period}", fontsize=10)
+        axs[1].set_title(f"phase portrait ({orb.regime})", fontsize=10)
         axs[3].set_title("stable" if orb.stable else "unstable")
         r = max(1.1, 1.1 * float(np.max(np.abs(orb.multipliers))))
         axs[3].set_xlim(-r, r)
@@ -291,7 +296,7 @@ class Explorer:
         axs[0].set(xlabel="mesh cycles [-]", ylabel="u [-]")
         for b in (-1, 1):
             axs[1].axvline(b, color="k", lw=0.6, ls="--")
-        axs[1].set(xlabel="u [-]", ylabel="u' [-]", title="phase portrait")
+        axs[1].set(xlabel="u [-]", ylabel="u' [-]")
         axs[2].set(xlim=(0, 5), ylim=(1e-6, 10), xlabel="mesh order [-]", ylabel="|U| [-]",
                    title="spectrum")
         from matplotlib.ticker import LogLocator, NullLocator
@@ -313,7 +318,7 @@ class Explorer:
 def _early_ends(diagram):
     """Message-area HTML: branches that ended before the frequency bound (and why) and the
     diagram's notes (failed branch switching); empty when there are none."""
-    lines = [f"branch {i} (period {b.period}) ended early: {b.end_reason}"
+    lines = [f"branch {i} (period {b.period}) ended before the Ω bound: {b.end_reason}"
              for i, b in enumerate(diagram.branches)
              if not b.end_reason.startswith("reached the bound")] + list(diagram.notes)
     return "<br>".join(f"<small>{html.escape(s)}</small>" for s in lines)

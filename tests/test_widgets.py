@@ -1,4 +1,6 @@
 """The explorer driven programmatically: controls -> callbacks -> plotted branch."""
+import html
+
 import numpy as np
 import pytest
 
@@ -57,3 +59,32 @@ def test_invalid_value_shows_a_message_and_keeps_the_last_result():
 def test_explore_rejects_other_objects():
     with pytest.raises(ValueError, match="Model or a GearPair"):
         hl.explore("not a model")
+
+
+def test_seed_pair_explorer_draws_the_period_2_branches_and_reports_early_ends():
+    ex = hl.explore(hl.presets.seed_hypoid())
+    assert "amplitude bound" in ex.message.value  # period-2 branches leave the amplitude bound
+    ex.controls["torque"].value = 30.0
+    want = hl.response_diagram(hl.presets.seed_hypoid(torque_pinion=30.0).model(),
+                               omega=(0.3, 2.5), **hl.widgets.WIDGET_DIAGRAM)
+    assert [b.period for b in ex.diagram.branches] == [b.period for b in want.branches]
+    assert 2 in [b.period for b in ex.diagram.branches] and ex.branch is ex.diagram.branches[0]
+    early = [b.end_reason for b in ex.diagram.branches
+             if not b.end_reason.startswith("reached the bound")]
+    assert early and all(html.escape(r) in ex.message.value for r in early)
+    assert "Not updated" not in ex.message.value
+    assert ex.envelope.dte_pp_um is not None and np.all(ex.envelope.dte_pp_um > 0)
+
+
+def test_orbit_pick_takes_the_stable_period_2_orbit_where_period_1_is_unstable():
+    ex = hl.explore(hl.presets.seed_hypoid())
+    ex.controls["pick"].value = 2.0
+    o = ex.orbit
+    assert o.period == 2 and ex.diagram.branches[ex.orbit_branch].period == 2
+    assert o.stable and np.all(np.abs(o.multipliers) < 1)
+    ref = hl.periodic_orbit(ex.model, 2.0, period=2, guess=o.state0)
+    np.testing.assert_allclose(o.state0, ref.state0, rtol=0, atol=1e-8)
+    assert "period 2" in ex._orbit_axes[0].get_title()
+    p1 = ex.branch
+    i = int(np.argmin(np.abs(p1.omega - 2.0)))
+    assert not hl.periodic_orbit(ex.model, 2.0, guess=p1.state[i]).stable
