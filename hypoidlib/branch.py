@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .shooting import regime_of
+from .shooting import NEUTRAL, regime_of
 
 __all__ = ["Branch", "SpecialPoint"]
 
@@ -106,7 +106,8 @@ class Branch:
 
     @property
     def stable(self) -> np.ndarray:
-        return np.max(np.abs(self.multipliers), axis=1) < 1.0
+        """max |μ| < 1 − NEUTRAL at each point (bifurcation points are not stable)."""
+        return np.max(np.abs(self.multipliers), axis=1) < 1.0 - NEUTRAL
 
     @property
     def half_peak_to_peak(self) -> np.ndarray:

@@ -561,9 +561,6 @@ def _progress(progress):
     return step
 
 
-PD_DS_MAX = 0.03  # ds_max of period_doubling_branch (its default)
-
-
 def _follow_doublings(d, k, opts, bar):
     """Period-doubled branches at the period-doubling points of branch ``k``."""
     b = d.branches[k]
@@ -585,18 +582,21 @@ def _follow_doublings(d, k, opts, bar):
 
 
 def _covered(d, pd, period):
-    """Whether a period-``period`` branch already starts at the point ``pd`` or ends just
-    past it (a period-2n branch joins the period-n branch at both its period doublings,
-    and ``period_doubling_branch`` ends one step past the one where it rejoins)."""
+    """Whether a known period-``period`` branch passes through the point ``pd`` (a
+    period-2n branch joins the period-n branch at both its period doublings): the
+    distance from (state, Ω) of ``pd`` to the branch's polyline is below 1e-3 (relative).
+    In permanent contact the equation is linear and the branch crosses the period
+    doubling on a vertical segment, so its ends need not be there."""
     z = np.append(pd.state, pd.omega)
+    tol = 1e-3 * max(1.0, float(np.linalg.norm(z)))
     for b in d.branches:
         if b.period != period or len(b) < 2:
             continue
-        first = np.append(b.state[0], b.omega[0])
-        last = np.append(b.state[-1], b.omega[-1])
-        if np.linalg.norm(first - z) < 0.05 * PD_DS_MAX:
-            return True
-        if "merged" in b.end_reason and np.linalg.norm(last - z) < 2.0 * b.steps[-1]:
+        Z = np.column_stack([b.state, b.omega])
+        a, e = Z[:-1], np.diff(Z, axis=0)
+        t = np.clip(np.einsum("ij,ij->i", z - a, e) / np.maximum(
+            np.einsum("ij,ij->i", e, e), 1e-300), 0.0, 1.0)
+        if np.min(np.linalg.norm(a + t[:, None] * e - z, axis=1)) < tol:
             return True
     return False
 

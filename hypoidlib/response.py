@@ -113,12 +113,25 @@ def _to_branch(model, period, parameter, omega_fixed, pts, special, reason="", o
                                 multipliers=multipliers_of(p.info["M"]), state=p.x.copy(),
                                 period=period, index=idx,
                                 note=GRAZING_NOTES.get(which, "")))
-    sps.sort(key=lambda sp: sp.index)
+    sps = _distinct(sorted(sps, key=lambda sp: sp.index))
     return Branch(model=model, period=period, parameter=parameter, omega=om, load=ld,
                   state=states, u_max=umax, u_min=umin, multipliers=mus,
                   special_points=sps,
                   newton_iterations=np.array([p.newton_iterations for p in pts]),
                   steps=np.array([p.step for p in pts]), end_reason=reason, origin=origin)
+
+
+def _distinct(points):
+    """Special points without repeats (a closed loop traced past its start, or a period-2n
+    branch that visits each orbit once per stroboscopic point, meets them twice)."""
+    out = []
+    for p in points:
+        if not any(q.kind == p.kind and abs(q.omega - p.omega) <= 1e-9 * max(1.0, p.omega)
+                   and abs(q.u_max - p.u_max) <= 1e-9 * max(1.0, abs(p.u_max))
+                   and abs(q.u_min - p.u_min) <= 1e-9 * max(1.0, abs(p.u_min))
+                   for q in out):
+            out.append(p)
+    return out
 
 
 def _check_range(name, rng, positive=True):

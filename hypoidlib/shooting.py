@@ -17,6 +17,8 @@ from .integrate import default_steps, flow
 __all__ = ["Orbit", "ShootingError", "periodic_orbit", "regime_of", "multipliers_of"]
 
 REGIMES = ("no-impact", "single-sided", "double-sided")
+# |μ| within this of 1 is neutral (a bifurcation point itself), not asymptotically stable
+NEUTRAL = 1e-9
 
 
 class ShootingError(RuntimeError):
@@ -72,7 +74,8 @@ class Orbit:
 
     @property
     def stable(self) -> bool:
-        return bool(np.max(np.abs(self.multipliers)) < 1.0)
+        """max |μ| < 1 − NEUTRAL (a point at a bifurcation, |μ| = 1, is not stable)."""
+        return bool(np.max(np.abs(self.multipliers)) < 1.0 - NEUTRAL)
 
     @property
     def regime(self) -> str:

@@ -36,7 +36,7 @@ WIDGET_DIAGRAM = dict(max_period=2, search=False, progress=False)
 WIDGET_CONTINUATION = {}
 # short y labels of the envelope panel
 _ENVELOPE_YLABEL = {"dte_pp": "p-p DTE [-]", "dte_pp_um": "p-p DTE [µm]",
-                    "force_max": "max force [k b]", "force_max_n": "max force [N]"}
+                    "force_max": "max force / (k b) [-]", "force_max_n": "max force [N]"}
 
 
 def _png(fig) -> bytes:
