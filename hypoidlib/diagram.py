@@ -296,8 +296,12 @@ class Diagram:
         lines.append(f"{'#':>3} {'period':>6} {'points':>7} {'Omega range':>21} "
                      f"{'stable pts':>10}  origin; end")
         for i, b in enumerate(self.branches):
+            rpm = ""
+            if gear_pair is not None:
+                r0, r1 = gear_pair.pinion_rpm(np.array([b.omega.min(), b.omega.max()]))
+                rpm = f" ({r0:.0f}–{r1:.0f} rpm)"
             lines.append(f"{i:>3} {b.period:>6} {len(b):>7} {b.omega.min():>10.5f}–"
-                         f"{b.omega.max():<10.5f} {int(b.stable.sum()):>10}  {b.origin}; "
+                         f"{b.omega.max():<10.5f} {int(b.stable.sum()):>10}  {b.origin}{rpm}; "
                          f"ended: {b.end_reason}")
         head = (f"{'#':>3} {'kind':<16}{'period':>6}{'Omega':>13}{'u_max':>11}{'u_min':>11}"
                 f"  {'regime':<13}")
