@@ -200,13 +200,7 @@ class Branch:
         return out
 
     def to_csv(self, path, gear_pair=None) -> Path:
-        path = Path(path)
-        rows = self.rows(gear_pair)
-        with path.open("w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-            w.writeheader()
-            w.writerows(rows)
-        return path
+        return write_rows_csv(path, self.rows(gear_pair))
 
     def to_json(self, path, gear_pair=None) -> Path:
         path = Path(path)
@@ -225,6 +219,16 @@ class Branch:
         from .plotting import plot_branch
         return plot_branch(self, ax=ax, quantity=quantity, x=x, gear_pair=gear_pair,
                            label=label, color=color, mark_special=mark_special)
+
+
+def write_rows_csv(path, rows) -> Path:
+    """Write a list of equal-keyed dicts as a CSV table with a header line."""
+    path = Path(path)
+    with path.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    return path
 
 
 def _model_dict(m):

@@ -21,7 +21,6 @@ the stable attractors found (stable branch parts and non-periodic attractors).
 """
 from __future__ import annotations
 
-import csv
 import json
 import math
 from dataclasses import dataclass, field
@@ -29,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .branch import Branch, _engineering, _model_dict
+from .branch import _engineering, _model_dict, write_rows_csv
 from .continuation import ContinuationError
 from .integrate import default_steps, flow, flow_many
 from .lyapunov import lyapunov_spectrum
@@ -356,13 +355,7 @@ class Diagram:
         return out
 
     def to_csv(self, path, gear_pair=None) -> Path:
-        path = Path(path)
-        rows = self.rows(gear_pair)
-        with path.open("w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-            w.writeheader()
-            w.writerows(rows)
-        return path
+        return write_rows_csv(path, self.rows(gear_pair))
 
     def to_json(self, path, gear_pair=None) -> Path:
         path = Path(path)
