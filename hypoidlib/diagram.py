@@ -173,6 +173,8 @@ class Diagram:
         lo, hi = self.omega_range
         peaks = [p.omega for p in self.special_points if p.kind == "peak"]
         stable_pts = [b.omega[b.stable] for b in self.branches]
+        stable_pts.append([p.omega for p in self.special_points
+                           if p.kind in ("fold", "period-doubling")])
         grid = np.unique(np.concatenate([np.linspace(lo, hi, int(n)), peaks,
                                          self.tested_omega, *stable_pts]))
         grid = grid[(grid >= lo) & (grid <= hi)]
@@ -191,10 +193,19 @@ class Diagram:
                 continue
             force = b.mesh_force_extremes()[:, 0]
             st = b.stable
+            bounds = {p.index: p for p in b.special_points
+                      if p.kind in ("fold", "period-doubling")}
             for i in range(len(b) - 1):
-                if not (st[i] and st[i + 1]) or b.segment[i] != b.segment[i + 1]:
+                if b.segment[i] != b.segment[i + 1] or not (st[i] or st[i + 1]):
                     continue
                 w0, w1 = b.omega[i], b.omega[i + 1]
+                if not (st[i] and st[i + 1]):  # stable up to the located stability boundary
+                    sp = bounds.get(i + 1)
+                    if sp is None:
+                        continue
+                    j = i if st[i] else i + 1
+                    _offer_part(grid, offer, b, j, sp, force[j], k)
+                    continue
                 a, c = min(w0, w1), max(w0, w1)
                 mask = (grid >= a) & (grid <= c)
                 if not mask.any():
@@ -411,6 +422,20 @@ class Diagram:
         return ax
 
 
+def _offer_part(grid, offer, b, j, sp, force_j, k):
+    """Offer the stable stretch from branch point ``j`` to the stability boundary ``sp``
+    (a located fold or period doubling), linear in Ω; the force is held at point j's."""
+    w0, w1 = b.omega[j], sp.omega
+    a, c = min(w0, w1), max(w0, w1)
+    mask = (grid >= a) & (grid <= c)
+    if not mask.any():
+        return
+    t = np.zeros(len(grid)) if w1 == w0 else (grid - w0) / (w1 - w0)
+    pp0, pp1 = b.u_max[j] - b.u_min[j], sp.u_max - sp.u_min
+    offer(mask, pp0 + t * (pp1 - pp0), b.u_max[j] + t * (sp.u_max - b.u_max[j]),
+          np.full(len(grid), force_j), f"branch {k} (period {b.period})")
+
+
 def _attractor_name(label):
     return "chaotic" if isinstance(label, str) else f"branch {label[0]}, stable part {label[1]}"
 
@@ -507,6 +532,7 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
 
     add(frequency_response(model, omega=(lo, hi)))
     if not search:
+        _note_amplitude_bounds(d)
         bar(None)
         return d
     grid = np.linspace(lo, hi, int(round((hi - lo) / sweep_step)) + 1)
@@ -538,8 +564,17 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
     _adopt_periodic(d, model, periodic, add, max_amplitude)
     bar(f"Lyapunov exponents of {len(other)} non-periodic attractors")
     d.nonperiodic = _classify(model, other, lyapunov_periods, record)
+    _note_amplitude_bounds(d)
     bar(None)
     return d
+
+
+def _note_amplitude_bounds(d):
+    for k, b in enumerate(d.branches):
+        if b.end_reason and "amplitude bound" in b.end_reason:
+            d.notes.append(f"branch {k} (period {b.period}) was cut at the amplitude bound "
+                           f"(it grows without bound): its stable part, and the envelope, are "
+                           f"truncated there")
 
 
 def _progress(progress):

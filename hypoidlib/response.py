@@ -370,7 +370,7 @@ def continue_orbit(orbit, omega=(0.3, 2.5), ds=0.01, ds_max=0.03, max_points=300
     z_start = np.append(orbit.state0, orbit.omega)
 
     def trace(direction):
-        far = [False]
+        far, near = [False], [np.inf]
         crossed = _branch_point_watch() if n > 1 else (lambda q: False)
 
         def closed(q):
@@ -380,8 +380,10 @@ def continue_orbit(orbit, omega=(0.3, 2.5), ds=0.01, ds_max=0.03, max_points=300
             d = float(np.linalg.norm(np.append(q.x, q.lam) - z_start))
             if d > 20 * ds:
                 far[0] = True
-            elif far[0] and d < 1.5 * max(q.step, ds_min_loop):
-                return f"closed loop: back at the start Ω = {orbit.omega:.8g}"
+            elif far[0] and d < 3 * ds_max:
+                if d > near[0]:  # one step past the start: the loop is closed, no gap
+                    return f"closed loop: back past the start Ω = {orbit.omega:.8g}"
+                near[0] = d
             return too_large(q)
 
         return pseudo_arclength(
@@ -389,7 +391,6 @@ def continue_orbit(orbit, omega=(0.3, 2.5), ds=0.01, ds_max=0.03, max_points=300
             direction=direction, max_points=max_points, tol=tol, tests=_TESTS,
             maxima=_MAXIMA, max_angle=max_angle, stop=closed, partial=True)
 
-    ds_min_loop = ds_max
     pf, sf, rf = trace(1.0)
     origin = origin or f"period-{n} orbit at Ω = {orbit.omega:.6f}"
     if rf.startswith("closed loop"):
