@@ -394,6 +394,9 @@ def continue_orbit(orbit, omega=(0.3, 2.5), ds=0.01, ds_max=0.03, max_points=300
     pf, sf, rf = trace(1.0)
     origin = origin or f"period-{n} orbit at Ω = {orbit.omega:.6f}"
     if rf.startswith("closed loop"):
+        # the last step went just past the start (its test functions were checked); end the
+        # loop exactly on the start point, so that no stretch of it is listed twice
+        pf[-1] = pf[0]
         return _to_branch(model, n, "omega", None, pf, sf, rf, origin)
     pb, sb, rb = trace(-1.0)
     nb = len(pb)
