@@ -3,6 +3,8 @@
 
     python3 tasks.py demo    # install into .venv (first time), run the seed example
     python3 tasks.py test    # install into .venv (first time), unit tests + nbval notebooks
+    python3 tasks.py bench   # timing ratios against plain SciPy -> benchmarks/results.json
+    python3 tasks.py lab     # JupyterLab on the notebooks
 
 Needs only Python >= 3.10 and access to PyPI.
 """
@@ -52,6 +54,10 @@ def main(argv) -> None:
     elif what == "test":
         ensure_env()
         run([PY, "-m", "pytest", "tests", "--nbval-lax", "notebooks", "-q", *extra])
+    elif what == "bench":
+        ensure_env()
+        run([PY, ROOT / "benchmarks" / "run.py", "--json",
+             ROOT / "benchmarks" / "results.json", *extra])
     elif what == "lab":
         ensure_env()
         run([BIN / "jupyter", "lab", "notebooks", *extra])

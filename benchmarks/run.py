@@ -1,18 +1,33 @@
 """Timing ratios of hypoidlib against the plain-SciPy reference, in one process.
 
-    python benchmarks/run.py            # all benchmarks (about a minute)
+    python3 tasks.py bench                        # installs .venv if needed, runs this
+    .venv/bin/python benchmarks/run.py [--json F] # the same, with the project's interpreter
 
 Every hypoidlib figure is after compilation (numba caches to disk; the first run of a new
-install compiles for ~30 s).  Reported: best of several repeats.
+install compiles for a minute or so).  Reported: best of several repeats.  ``--json``
+writes the figures with the machine they ran on (the README's speed table is that file).
 """
 from __future__ import annotations
 
+import argparse
+import json
+import os
+import platform
+import sys
 import time
+from pathlib import Path
 
-import numpy as np
+try:
+    import numba
+    import numpy as np
 
-import hypoidlib as hl
-import scipy_reference as ref
+    import hypoidlib as hl
+except ModuleNotFoundError as e:  # not the project's interpreter
+    sys.exit(f"benchmarks/run.py: {e}; run it as `python3 tasks.py bench` (or with "
+             f".venv/bin/python after `python3 tasks.py test`)")
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import scipy_reference as ref  # noqa: E402
 
 
 def best(fn, repeat=5):
@@ -33,46 +48,88 @@ def one_period_with_monodromy():
     return ours, theirs
 
 
-def seed_sweep():
-    """221 frequencies 0.3–2.5, up then down, 200 periods each (seed example)."""
-    m = hl.presets.seed_hypoid().model()
-    grid = np.linspace(0.3, 2.5, 221)
-    hl.sweep(m, grid[:3], "both", periods=20, record=5)
-    ours = best(lambda: hl.sweep(m, grid, "both", periods=200, record=20), repeat=3)
-    # SciPy: 4 frequencies × 200 periods, scaled to 2 × 221 frequencies
-    sub = grid[::55][:4]
+SEED_GRID = np.linspace(0.3, 2.5, 221)
+
+
+def _scipy_sweep_time(m):
+    """SciPy: 4 frequencies × 200 periods, scaled to 2 × 221 frequencies."""
+    sub = SEED_GRID[::55][:4]
 
     def scipy_sub():
         s = np.array([1 + m.load, 0.0])
         for w in sub:
             s = ref.flow(m, w, s, periods=200, rtol=1e-10, atol=1e-12)
-    t = best(scipy_sub, repeat=1)
-    return ours, t * (2 * 221) / len(sub)
+    return best(scipy_sub, repeat=1) * (2 * len(SEED_GRID)) / len(sub)
+
+
+def seed_sweeps():
+    """221 frequencies 0.3–2.5, up and down, 200 periods each (seed example): serial (up,
+    then down) and in parallel ("both", one sweep per core)."""
+    m = hl.presets.seed_hypoid().model()
+    hl.sweep(m, SEED_GRID[:3], "both", periods=20, record=5)
+    serial = best(lambda: (hl.sweep(m, SEED_GRID, "up", periods=200, record=20),
+                           hl.sweep(m, SEED_GRID, "down", periods=200, record=20)), repeat=3)
+    both = best(lambda: hl.sweep(m, SEED_GRID, "both", periods=200, record=20), repeat=3)
+    return serial, both, _scipy_sweep_time(m)
 
 
 def seed_branch():
     """Period-1 branch of Model(zeta=0.05, load=0.1, stiffness=[0.3], te=[0.1]), Ω 0.3–2.5,
     with stability and special points."""
     m = hl.Model(zeta=0.05, load=0.1, stiffness=[0.3], te=[0.1])
-    hl.frequency_response(m, omega=(0.3, 2.5))
-    ours = best(lambda: hl.frequency_response(m, omega=(0.3, 2.5)), repeat=5)
+    br = hl.frequency_response(m, omega=(0.3, 2.5))
+    ours = best(lambda: hl.frequency_response(m, omega=(0.3, 2.5)), repeat=7)
     t0 = time.perf_counter()
     pts = ref.frequency_response(m, omega=(0.3, 2.5))
     theirs = time.perf_counter() - t0
-    return ours, theirs, len(pts)
+    return ours, theirs, len(br), len(pts)
 
 
-def main():
+def machine():
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return dict(cpu=cpu, cores=os.cpu_count(), python=platform.python_version(),
+                numpy=np.__version__, numba=numba.__version__, hypoidlib=hl.__version__,
+                system=f"{platform.system()} {platform.release()}",
+                date=time.strftime("%Y-%m-%d"))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", type=Path, help="write the figures and the machine here")
+    a = ap.parse_args(argv)
     rows = []
-    a, b = one_period_with_monodromy()
-    rows.append(("one period + monodromy (Ω = 1, impacting)", a, b))
-    a, b = seed_sweep()
-    rows.append(("seed sweep 221 Ω × 200 periods, up + down", a, b))
-    a, b, n = seed_branch()
-    rows.append((f"branch Ω 0.3–2.5 (SciPy: {n} points)", a, b))
-    print(f"{'benchmark':<46}{'hypoidlib':>12}{'SciPy':>12}{'ratio':>9}")
-    for name, ours, theirs in rows:
-        print(f"{name:<46}{ours*1e3:>10.2f}ms{theirs*1e3:>10.0f}ms{theirs/ours:>8.0f}x")
+    ours, theirs = one_period_with_monodromy()
+    rows.append(dict(name="one period + monodromy (Ω = 1, impacting)", hypoidlib_s=ours,
+                     scipy_s=theirs))
+    serial, both, theirs = seed_sweeps()
+    rows.append(dict(name="seed sweeps 221 Ω × 200 periods, up then down (serial)",
+                     hypoidlib_s=serial, scipy_s=theirs))
+    rows.append(dict(name="the same, up and down in parallel (2 cores)", hypoidlib_s=both,
+                     scipy_s=theirs))
+    ours, theirs, n_ours, n_ref = seed_branch()
+    rows.append(dict(name=f"branch Ω 0.3–2.5 ({n_ours} points; SciPy {n_ref})",
+                     hypoidlib_s=ours, scipy_s=theirs))
+    for r in rows:
+        r["ratio"] = r["scipy_s"] / r["hypoidlib_s"]
+    mach = machine()
+    lines = [f"{'benchmark':<56}{'hypoidlib':>12}{'SciPy':>12}{'ratio':>9}"]
+    for r in rows:
+        lines.append(f"{r['name']:<56}{r['hypoidlib_s'] * 1e3:>10.2f}ms"
+                     f"{r['scipy_s'] * 1e3:>10.0f}ms{r['ratio']:>8.0f}x")
+    lines.append(f"machine: {mach['cpu']}, {mach['cores']} cores, Python {mach['python']}, "
+                 f"numba {mach['numba']}, {mach['date']}")
+    print("\n".join(lines))
+    if a.json:
+        a.json.write_text(json.dumps(dict(machine=mach, benchmarks=rows, table=lines),
+                                     indent=1, ensure_ascii=False) + "\n")
+        print(f"wrote {a.json}")
 
 
 if __name__ == "__main__":

@@ -13,33 +13,40 @@ period doubling (04).
 """
 from . import plotting, presets, widgets
 from .branch import Branch, SpecialPoint
-from .continuation import ContinuationError, natural_continuation, pseudo_arclength
-from .integrate import Flow, default_steps, flow, flow_many
-from .model import GearPair, Model
+from .branch import orbit_mesh_force as mesh_force_of_orbit
+from .continuation import (DEFAULT_SETTINGS, FINE_SETTINGS, ContinuationError,
+                           ContinuationPoint, ContinuationResult, ContinuationSettings,
+                           Evaluation, Status, natural_continuation, pseudo_arclength)
+from .engine import Flow, FlowBatch, PeriodMap, default_steps, flow, flow_many
+from .model import GearPair, Model, regime_of
 from .response import (continue_orbit, frequency_response, load_response,
                        period_doubling_branch, shooting_problem)
-from .shooting import Orbit, ShootingError, multipliers_of, periodic_orbit, regime_of
+from .shooting import Orbit, ShootingError, multipliers_of, periodic_orbit
 from .basins import Basins, basins_of_attraction
 from .fourier import FourierFit, fit_mesh_series, read_mesh_curve
 from .harmonic_balance import (HarmonicBalanceResponse, describing_functions,
                                harmonic_balance_response)
-from .lyapunov import lyapunov_exponents, lyapunov_spectrum
-from .sweep import RegimeMap, Sweep, bifurcation_diagram, detect_period, regime_map, sweep
+from .lyapunov import LyapunovExponents, lyapunov_exponents, lyapunov_spectrum
+from .sweep import (RegimeMap, Sweep, SweepPair, bifurcation_diagram, detect_period,
+                    regime_map, sweep)
 from .timeresponse import TimeResponse, time_response
 from .diagram import Diagram, Envelope, NonPeriodic, response_diagram
 from .widgets import Explorer, explore
 
 __all__ = [
     "Model", "GearPair", "presets", "plotting", "widgets",
-    "flow", "flow_many", "Flow", "default_steps",
+    "flow", "flow_many", "Flow", "FlowBatch", "PeriodMap", "default_steps",
     "periodic_orbit", "Orbit", "ShootingError", "multipliers_of", "regime_of",
-    "pseudo_arclength", "natural_continuation", "ContinuationError",
+    "pseudo_arclength", "natural_continuation", "ContinuationError", "ContinuationSettings",
+    "ContinuationResult", "ContinuationPoint", "Evaluation", "Status", "DEFAULT_SETTINGS",
+    "FINE_SETTINGS",
     "frequency_response", "load_response", "period_doubling_branch", "shooting_problem",
     "continue_orbit", "response_diagram", "Diagram", "Envelope", "NonPeriodic",
-    "Branch", "SpecialPoint",
-    "sweep", "Sweep", "detect_period", "time_response", "TimeResponse",
+    "Branch", "SpecialPoint", "mesh_force_of_orbit",
+    "sweep", "Sweep", "SweepPair", "detect_period", "time_response", "TimeResponse",
     "bifurcation_diagram", "regime_map", "RegimeMap",
-    "lyapunov_exponents", "lyapunov_spectrum", "basins_of_attraction", "Basins",
+    "lyapunov_exponents", "lyapunov_spectrum", "LyapunovExponents",
+    "basins_of_attraction", "Basins",
     "fit_mesh_series", "FourierFit", "read_mesh_curve", "explore", "Explorer",
     "harmonic_balance_response", "HarmonicBalanceResponse", "describing_functions",
 ]

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .integrate import flow, flow_many
+from .engine import flow, flow_many
 
 __all__ = ["Basins", "basins_of_attraction"]
 

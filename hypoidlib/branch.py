@@ -10,9 +10,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .shooting import NEUTRAL, regime_of
+from .continuation import Status
+from .engine import flow, steps_for
+from .model import regime_of
+from .plotting import plot_branch
+from .shooting import NEUTRAL
 
-__all__ = ["Branch", "SpecialPoint"]
+__all__ = ["Branch", "SpecialPoint", "orbit_mesh_force"]
 
 
 @dataclass
@@ -22,7 +26,8 @@ class SpecialPoint:
     ``kind``: "fold" (a multiplier passes +1), "period-doubling" (−1), "grazing" (u_min or
     u_max of the orbit crosses ±1; ``note`` says which) or "peak" (a local maximum of u_max
     along the branch: the resonance peak).  ``branch``: its branch number in a
-    ``Diagram`` (None on a lone Branch)."""
+    ``Diagram`` (None on a lone Branch).  ``model`` (at the point's load) and
+    ``monodromy`` are what branch switching needs (``switch``)."""
 
     kind: str
     omega: float
@@ -35,14 +40,51 @@ class SpecialPoint:
     index: int = 0  # position in the branch arrays (the point after it)
     note: str = ""
     branch: int | None = None
+    model: object = field(default=None, repr=False)
+    monodromy: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def regime(self) -> str:
         return regime_of(self.u_min)
 
-    def mesh_force(self, model):
-        """(max, min) of the dynamic mesh force over this orbit (units of k_mean b)."""
-        return _orbit_force(model.replace(load=self.load), self.omega, self.state, self.period)
+    @property
+    def critical_vector(self) -> np.ndarray:
+        """Unit eigenvector of M for the critical multiplier (−1 at a period doubling, +1
+        at a fold; the one nearest the unit circle otherwise)."""
+        if self.monodromy is None:
+            raise ValueError("this special point carries no monodromy")
+        mu, vecs = np.linalg.eig(self.monodromy)
+        target = {"period-doubling": -1.0, "fold": 1.0}.get(self.kind)
+        i = int(np.argmin(np.abs(mu - target)) if target is not None
+                else np.argmin(np.abs(np.abs(mu) - 1.0)))
+        v = np.real(vecs[:, i])
+        return v / np.linalg.norm(v)
+
+    def switch(self, omega=(0.3, 2.5), **options):
+        """At a period doubling: the period-2n branch born here, continued in Ω over
+        ``omega`` (options as in ``period_doubling_branch``)."""
+        if self.kind != "period-doubling":
+            raise ValueError(f"switch needs a period-doubling point, this one is a "
+                             f"{self.kind!r} point")
+        from .response import switch_at_period_doubling  # response builds on this module
+        return switch_at_period_doubling(self, omega, **options)
+
+    def mesh_force(self, model=None):
+        """(max, min) of the dynamic mesh force over this orbit (units of k_mean b),
+        computed once (one integration of the orbit) and kept."""
+        cached = self.__dict__.get("_force")
+        if cached is None:
+            m = model.replace(load=self.load) if model is not None else self.model
+            if m is None:
+                raise ValueError("mesh_force needs the model (this point carries none)")
+            cached = orbit_mesh_force(m, self.omega, self.state, self.period)
+            self.__dict__["_force"] = cached
+        return cached
+
+    @property
+    def mesh_force_known(self):
+        """The cached (max, min) mesh force, or None when not computed."""
+        return self.__dict__.get("_force")
 
     def as_dict(self, gear_pair=None, model=None):
         d = dict(kind=self.kind, period=self.period, omega=self.omega, load=self.load,
@@ -52,8 +94,8 @@ class SpecialPoint:
         if self.branch is not None:
             d["branch"] = self.branch
         if gear_pair is not None:
-            force = self.mesh_force(model) if model is not None else None
-            d.update(_engineering(gear_pair, self.omega, self.u_max, self.u_min, force))
+            d.update(_engineering(gear_pair, self.omega, self.u_max, self.u_min,
+                                  self.mesh_force_known))
         return d
 
 
@@ -67,13 +109,14 @@ def _engineering(gp, omega, u_max, u_min, force=None):
     return d
 
 
-def _orbit_force(model, omega, state, period):
-    """(max, min) over the orbit of w = k f(u) + 2ζ u' (units of k_mean b)."""
-    from .integrate import default_steps
-    from .timeresponse import time_response
-    tr = time_response(model, omega, state=state, transient=0, periods=period,
-                       steps_per_period=default_steps(omega, model.harmonics))
-    return float(tr.mesh_force.max()), float(tr.mesh_force.min())
+def orbit_mesh_force(model, omega, state, period):
+    """(max, min) over a periodic orbit of the dynamic mesh force w = k(τ) f(u) + 2ζ u'
+    (units of k_mean b), sampled on the integration grid of the default step policy."""
+    fl = flow(model, omega, state, periods=period, history=True,
+              steps_per_period=steps_for(model, omega))
+    tau, u, du = fl.history.T
+    w = model.stiffness_at(tau, omega) * model.backlash(u) + 2 * model.zeta * du
+    return float(w.max()), float(w.min())
 
 
 @dataclass
@@ -98,6 +141,7 @@ class Branch:
     steps: np.ndarray = None
     segment: np.ndarray = None  # separately traced pieces (see frequency_response)
     end_reason: str = ""  # why the continuation ended (bound, merge, stall, max_points)
+    status: Status | None = None  # the same as a Status (BOUND, STOPPED, STALLED, …)
     origin: str = ""  # how the branch was found ("period-1", "period doubling of …", …)
 
     def __post_init__(self):
@@ -128,17 +172,46 @@ class Branch:
     def mesh_force_extremes(self) -> np.ndarray:
         """(n, 2) max and min over each orbit of the dynamic mesh force
         w = k(τ) f(u) + 2ζ u' (in units of k_mean b), sampled on the orbit's integration
-        grid of N steps per period (relative error ≤ π²/(2N²), about 4e-4)."""
+        grid of N steps per period (relative error ≤ π²/(2N²), about 4e-4).  Computed
+        once (one integration per point), then kept (``mesh_force``); the special points'
+        forces are filled too."""
         cached = self.__dict__.get("_force")
         if cached is not None:
             return cached
         out = np.empty((len(self), 2))
         for i in range(len(self)):
-            m = self.model if self.parameter == "omega" else self.model.replace(
-                load=self.load[i])
-            out[i] = _orbit_force(m, self.omega[i], self.state[i], self.period)
+            out[i] = orbit_mesh_force(self.model_at(i), self.omega[i], self.state[i],
+                                      self.period)
         self.__dict__["_force"] = out
+        for p in self.special_points:
+            p.mesh_force(self.model)
         return out
+
+    @property
+    def mesh_force(self) -> np.ndarray | None:
+        """The (n, 2) mesh-force extremes if ``mesh_force_extremes()`` has run, else None
+        (results and plots never integrate behind the caller's back)."""
+        return self.__dict__.get("_force")
+
+    def model_at(self, i):
+        """The model at point i (the load varies along a load branch)."""
+        if self.parameter == "omega":
+            return self.model
+        return self.model.replace(load=float(self.load[i]))
+
+    def switch(self, point, omega=None, **options):
+        """The period-2n branch born at ``point`` (a period-doubling SpecialPoint of this
+        branch, or its index in ``period_doublings()``), over ``omega`` (default this
+        branch's Ω range)."""
+        if isinstance(point, (int, np.integer)):
+            pds = self.period_doublings()
+            if not 0 <= point < len(pds):
+                raise ValueError(f"point index must be in [0, {len(pds)}) (this branch has "
+                                 f"{len(pds)} period-doubling points), got {point}")
+            point = pds[point]
+        if omega is None:
+            omega = (float(self.omega.min()), float(self.omega.max()))
+        return point.switch(omega, **options)
 
     def folds(self):
         return [p for p in self.special_points if p.kind == "fold"]
@@ -173,10 +246,10 @@ class Branch:
             row = (f"{p.kind:<16}{p.period:>6}{p.omega:>13.8f}{p.load:>10.5g}{p.u_max:>11.6f}"
                    f"{p.u_min:>11.6f}  {p.regime:<13}{np.max(np.abs(p.multipliers)):>9.5f}")
             if gear_pair is not None:
-                e = _engineering(gear_pair, p.omega, p.u_max, p.u_min,
-                                 p.mesh_force(self.model))
+                e = _engineering(gear_pair, p.omega, p.u_max, p.u_min, p.mesh_force_known)
+                w = e.get("mesh_force_max_n")
                 row += (f"{e['pinion_rpm']:>9.0f}{e['mesh_hz']:>10.1f}{e['dte_pp_um']:>12.3f}"
-                        f"{e['mesh_force_max_n']:>10.0f}")
+                        + (f"{w:>10.0f}" if w is not None else f"{'-':>10}"))
             lines.append(row)
         if not self.special_points:
             lines.append("(none)")
@@ -184,7 +257,7 @@ class Branch:
 
     def rows(self, gear_pair=None):
         out = []
-        force = self.mesh_force_extremes() if gear_pair is not None else None
+        force = self.mesh_force if gear_pair is not None else None
         for i in range(len(self)):
             mu = self.multipliers[i]
             d = dict(omega=float(self.omega[i]), load=float(self.load[i]),
@@ -195,7 +268,7 @@ class Branch:
                      mu2_im=mu[1].imag)
             if gear_pair is not None:
                 d.update(_engineering(gear_pair, self.omega[i], self.u_max[i], self.u_min[i],
-                                      force[i]))
+                                      None if force is None else force[i]))
             out.append(d)
         return out
 
@@ -216,7 +289,6 @@ class Branch:
         """Plot ``quantity`` (an array name, e.g. "u_max", "u_min", "half_peak_to_peak")
         against ``x`` ("omega", "load", or with a gear pair "rpm"/"hz"); stable solid,
         unstable dashed, folds (o) and period doublings (s) marked."""
-        from .plotting import plot_branch
         return plot_branch(self, ax=ax, quantity=quantity, x=x, gear_pair=gear_pair,
                            label=label, color=color, mark_special=mark_special)
 

@@ -76,6 +76,7 @@ def _run(gp, model, omega, out, name, search, max_period):
                          progress=sys.stderr.isatty())
     t1 = time.perf_counter()
     if gp is not None:
+        d.mesh_force_extremes()  # the tables and files report the mesh force in N
         print(gp.summary())
         print()
     print(d.summary(gp))

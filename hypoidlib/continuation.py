@@ -1,8 +1,10 @@
 """Natural-parameter and pseudo-arclength continuation of G(x, λ) = 0, with fold and
 period-doubling points detected by test functions and located by a root finder.
 
-Generic part: ``pseudo_arclength(problem, x0, lam0, ...)`` for any ``problem(x, lam)``
-returning (G, G_x, G_λ, info).  Pseudo-arclength (Keller): the extended system
+Generic part: ``pseudo_arclength(problem, x0, lam0, bounds, settings)`` for any
+``problem(x, lam) -> Evaluation(residual G, jacobian G_x, parameter_derivative G_λ, data)``
+(``data``: whatever the problem wants to keep with a point, e.g. the shooting problem's
+``PeriodMap``).  Pseudo-arclength (Keller): the extended system
 
     G(x, λ) = 0,    t₀ᵀ (z − z₀) − Δs = 0,    z = (x, λ)
 
@@ -15,18 +17,29 @@ Test functions (ψ changes sign between two points ⇒ special point in between,
 Brent's method on the arclength of the predictor, to ~1e-12 in λ): a fold is detected by
 a sign change of the λ-component of the tangent and located as a root of det(G_x) (for
 shooting det(M − I): a multiplier passes +1); period doubling by det(M + I) (a multiplier
-passes −1).
+passes −1).  The result is a ``ContinuationResult`` with a ``Status`` and a message.
 """
 from __future__ import annotations
 
+import enum
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
+from typing import Any, NamedTuple
 
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
-__all__ = ["ContinuationError", "ContinuationPoint", "pseudo_arclength",
-           "natural_continuation", "tangent"]
+__all__ = ["ContinuationError", "ContinuationPoint", "ContinuationResult",
+           "ContinuationSettings", "Evaluation", "LocatedPoint", "Status",
+           "pseudo_arclength", "natural_continuation", "tangent", "DEFAULT_SETTINGS",
+           "FINE_SETTINGS"]
+
+START_RESIDUAL_FACTOR = 1e3  # the start point may miss G = 0 by this × tol (relative)
+# step control: grow after an easy correction, halve after a hard one, aim at a turn of the
+# tangent of TARGET_TURN × max_angle per step
+EASY_CORRECTION, HARD_CORRECTION = 3, 6  # corrector iterations
+STEP_GROWTH_MAX = 1.5
+TARGET_TURN = 0.6
 
 
 class ContinuationError(RuntimeError):
@@ -38,14 +51,140 @@ class ContinuationError(RuntimeError):
         self.points = points or []
 
 
+class Evaluation(NamedTuple):
+    """What a continuation problem returns at (x, λ)."""
+
+    residual: np.ndarray              # G(x, λ)
+    jacobian: np.ndarray              # G_x
+    parameter_derivative: np.ndarray  # G_λ
+    data: Any = None                  # kept with the point (e.g. a PeriodMap)
+
+
 @dataclass
 class ContinuationPoint:
+    """A point of a branch: x, λ, the unit tangent, the problem's ``data`` there, the
+    corrector iterations and the step that reached it."""
+
     x: np.ndarray
     lam: float
     tangent: np.ndarray
-    info: dict = field(default_factory=dict)
+    data: Any = None
     newton_iterations: int = 0
     step: float = 0.0
+
+
+class LocatedPoint(NamedTuple):
+    """A special point located between points ``index − 1`` and ``index``."""
+
+    name: str
+    point: ContinuationPoint
+    index: int
+
+
+class Status(enum.Enum):
+    """Why a continuation ended."""
+
+    BOUND = "bound"            # λ reached a bound of the range (last point exactly on it)
+    MAX_POINTS = "max_points"  # the point budget was used up
+    STOPPED = "stopped"        # the caller's stop test ended it (e.g. a closed loop)
+    STALLED = "stalled"        # the corrector failed for steps down to ds_min
+    FAILED = "failed"          # natural continuation: Newton failed at a parameter value
+    COMPLETED = "completed"    # natural continuation: every parameter value solved
+
+
+def _finite_positive(name, value, upper=None):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number, got {value!r}") from None
+    if not (math.isfinite(v) and v > 0) or (upper is not None and v > upper):
+        rng = f"in (0, {upper:g}]" if upper is not None else "finite and > 0"
+        raise ValueError(f"{name} must be {rng}, got {value!r}")
+    return v
+
+
+def _count(name, value, minimum):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name} must be an integer ≥ {minimum}, got {value!r}")
+    return int(value)
+
+
+@dataclass(frozen=True)
+class ContinuationSettings:
+    """Options of the continuation engine (one set of defaults for every driver).
+
+    ds, ds_min, ds_max : first, smallest and largest arclength step;
+    max_points : points per branch (≥ 2); tol : corrector tolerance, ‖G‖ ≤ tol·max(1, ‖z‖);
+    max_iter : corrector iterations per step; max_angle [rad] : largest turn of the tangent
+    per step (sets the point density where a branch bends); locate_tol : arclength
+    tolerance of located special points; detect_guard : |ψ| below this at either point
+    does not count as a sign change.
+    """
+
+    ds: float = 0.02
+    ds_min: float = 1e-7
+    ds_max: float = 0.05
+    max_points: int = 5000
+    tol: float = 1e-10
+    max_iter: int = 8
+    max_angle: float = 0.15
+    locate_tol: float = 1e-12
+    detect_guard: float = 1e-9
+
+    def __post_init__(self):
+        s = object.__setattr__
+        for name in ("ds", "ds_min", "ds_max", "tol", "locate_tol", "detect_guard"):
+            s(self, name, _finite_positive(name, getattr(self, name)))
+        s(self, "max_angle", _finite_positive("max_angle", self.max_angle, math.pi / 2))
+        s(self, "max_points", _count("max_points", self.max_points, 2))
+        s(self, "max_iter", _count("max_iter", self.max_iter, 1))
+        if not self.ds_min <= self.ds <= self.ds_max:
+            raise ValueError(f"the steps must satisfy ds_min ≤ ds ≤ ds_max, got ds_min = "
+                             f"{self.ds_min!r}, ds = {self.ds!r}, ds_max = {self.ds_max!r}")
+
+    def replace(self, **changes) -> "ContinuationSettings":
+        """A copy with some options changed (validated)."""
+        return replace(self, **changes)
+
+    @classmethod
+    def resolve(cls, settings=None, **options) -> "ContinuationSettings":
+        """``settings`` (default ``DEFAULT_SETTINGS``) with keyword ``options`` applied;
+        an unknown option name is a TypeError naming it."""
+        base = DEFAULT_SETTINGS if settings is None else settings
+        if not isinstance(base, ContinuationSettings):
+            raise TypeError(f"settings must be a ContinuationSettings, got "
+                            f"{type(base).__name__}")
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(options) - known)
+        if unknown:
+            raise TypeError(f"unknown continuation option(s) {', '.join(unknown)}; known: "
+                            f"{', '.join(sorted(known))}")
+        changes = {k: v for k, v in options.items() if v is not None}
+        return base.replace(**changes) if changes else base
+
+
+DEFAULT_SETTINGS = ContinuationSettings()
+# Branches born at a bifurcation and branches traced from a single orbit (isolated loops):
+# their stop tests (branch point, closed loop, fall-back onto the parent) compare
+# consecutive points, so they take shorter steps; at a grazing corner (a kink of the
+# branch) the step is accepted once it is below 2 ds_min, which a cascade branch needs
+# to reach before its corrector runs out of contraction.
+FINE_SETTINGS = DEFAULT_SETTINGS.replace(ds=0.01, ds_max=0.03, ds_min=1e-6, max_points=3000)
+
+
+@dataclass
+class ContinuationResult:
+    """Points of a traced branch, the special points located along it, and why it ended."""
+
+    points: list
+    special: list
+    status: Status
+    message: str
+
+    @property
+    def ok(self) -> bool:
+        """True unless the corrector stalled or Newton failed."""
+        return self.status not in (Status.STALLED, Status.FAILED)
 
 
 def tangent(Gx, Glam, previous=None, direction=1.0):
@@ -95,12 +234,12 @@ def _correct(problem, z_pred, t0, tol, max_iter):
     """Bordered Newton on [G(z); t0·(z − z_pred)] = 0.
 
     Converged when ‖G‖ ≤ tol·max(1, ‖z‖) and the arclength condition holds to the same
-    tolerance.  Returns (z, (G, G_x, G_λ, info) at z, iterations) or (None, None, its)."""
+    tolerance.  Returns (z, the Evaluation at z, iterations) or (None, None, its)."""
     z = z_pred.copy()
     m = z.size - 1
     for it in range(max_iter + 1):
         ev = problem(z[:m], z[m])
-        G, Gx, Glam, info = ev
+        G, Gx, Glam = ev.residual, ev.jacobian, ev.parameter_derivative
         g2 = float(G @ G)
         if not math.isfinite(g2):
             return None, None, it
@@ -124,64 +263,78 @@ def _correct(problem, z_pred, t0, tol, max_iter):
     return None, None, max_iter
 
 
-def pseudo_arclength(problem, x0, lam0, lam_bounds, ds=0.02, ds_min=1e-6, ds_max=0.05,
-                     direction=1.0, max_points=2000, tol=1e-11, max_iter=8,
-                     max_angle=0.15, tests=None, locate_tol=1e-12,
-                     initial_tangent=None, detect_guard=1e-9, stop=None, partial=False,
-                     maxima=None, reject=None):
-    """Trace the branch of ``problem`` through (x0, λ0) until λ leaves ``lam_bounds`` or
-    ``max_points`` is reached.
+def pseudo_arclength(problem, x0, lam0, lam_bounds, settings=None, direction=1.0,
+                     tests=None, maxima=None, initial_tangent=None, stop=None, reject=None,
+                     partial=False, **options) -> ContinuationResult:
+    """Trace the branch of ``problem`` through (x0, λ0) until λ leaves ``lam_bounds``, the
+    point budget is used up, or ``stop`` ends it.
 
+    ``settings``: a ``ContinuationSettings`` (default ``DEFAULT_SETTINGS``); keyword
+    ``options`` (ds, ds_max, tol, …) override single fields.
     ``tests``: {name: ψ(point) -> float, or (detect, locate)}: a sign change of ``detect``
     between two points (both |detect| > ``detect_guard``) is located as a root of
     ``locate`` (the same function by default).
     ``maxima``: {name: v(point) -> float}: an interior local maximum of ``v`` along the
     branch (v rises then falls over three consecutive points) is located by bounded Brent
     minimisation of −v over the arclength between the outer two (to ``locate_tol``).
-    ``stop(point) -> str | None``: ends the branch with that reason (e.g. a closed loop).
+    ``stop(point) -> str | None``: ends the branch with that message (e.g. a closed loop).
     ``reject(point) -> bool``: a corrected point to refuse (the step is halved and retried,
     as after a failed correction), e.g. one that jumped onto another branch.
-    ``partial=True``: a stalled corrector ends the branch (reason recorded) instead of
-    raising ``ContinuationError``.
-    Returns (points, special, reason) with special a list of (name, ContinuationPoint,
-    index); the last point lies exactly on the λ bound that was crossed (if any).
+    ``partial=True``: a stalled corrector ends the branch (status STALLED) instead of
+    raising ``ContinuationError``.  The start point must solve G = 0 (to
+    ``START_RESIDUAL_FACTOR`` × tol); the last point lies exactly on the λ bound that was
+    crossed (status BOUND).
     """
-    lo, hi = lam_bounds
+    cfg = ContinuationSettings.resolve(settings, **options)
+    lo, hi = (float(v) for v in lam_bounds)
     x0 = np.asarray(x0, dtype=float)
     m = x0.size
-    G, Gx, Glam, info = problem(x0, float(lam0))
+    ev = problem(x0, float(lam0))
+    scale = max(1.0, float(np.linalg.norm(np.append(x0, lam0))))
+    r0 = float(np.linalg.norm(ev.residual))
+    if not r0 <= START_RESIDUAL_FACTOR * cfg.tol * scale:
+        raise ContinuationError(
+            f"the start point (x = {x0}, λ = {float(lam0):.10g}) does not solve G = 0: "
+            f"‖G‖ = {r0:.3e} > {START_RESIDUAL_FACTOR:g} × tol = "
+            f"{START_RESIDUAL_FACTOR * cfg.tol * scale:.1e}", float(lam0))
+    Gx, Glam = ev.jacobian, ev.parameter_derivative
     if initial_tangent is not None:
         t = tangent(Gx, Glam, previous=np.asarray(initial_tangent, dtype=float))
     else:
         t = tangent(Gx, Glam, direction=direction)
-    pts = [ContinuationPoint(x0.copy(), float(lam0), t, info, 0, 0.0)]
+    pts = [ContinuationPoint(x0.copy(), float(lam0), t, ev.data, 0, 0.0)]
     tests = tests or {}
     psi_prev = {k: (f[0] if isinstance(f, tuple) else f)(pts[0]) for k, f in tests.items()}
     special = []
-    h = float(ds)
-    while len(pts) < max_points:
+    h = cfg.ds
+    tol, max_iter = cfg.tol, cfg.max_iter
+
+    def result(status, message):
+        return ContinuationResult(pts, special, status, message)
+
+    while len(pts) < cfg.max_points:
         p = pts[-1]
         z0 = np.append(p.x, p.lam)
         z_pred = z0 + h * p.tangent
         z, ev, its = _correct(problem, z_pred, p.tangent, tol, max_iter)
         ok = z is not None
         if ok:
-            t_new = tangent(ev[1], ev[2], previous=p.tangent)
+            t_new = tangent(ev.jacobian, ev.parameter_derivative, previous=p.tangent)
             angle = math.acos(min(1.0, abs(float(t_new @ p.tangent))))
-            ok = angle <= max_angle or 0.5 * h < ds_min  # a corner (grazing): accept
+            ok = angle <= cfg.max_angle or 0.5 * h < cfg.ds_min  # a corner (grazing)
             if ok and reject is not None:
-                ok = not reject(ContinuationPoint(z[:m].copy(), float(z[m]), t_new, ev[3],
+                ok = not reject(ContinuationPoint(z[:m].copy(), float(z[m]), t_new, ev.data,
                                                   its, h))
         if not ok:
             h *= 0.5
-            if h < ds_min:
+            if h < cfg.ds_min:
                 msg = (f"continuation stalled at λ = {p.lam:.10g} (x = {p.x}): the corrector "
-                       f"does not converge for steps down to {ds_min:g}")
+                       f"does not converge for steps down to {cfg.ds_min:g}")
                 if partial:
-                    return pts, special, msg
+                    return result(Status.STALLED, msg)
                 raise ContinuationError(msg, p.lam, pts)
             continue
-        q = ContinuationPoint(z[:m].copy(), float(z[m]), t_new, ev[3], its, h)
+        q = ContinuationPoint(z[:m].copy(), float(z[m]), t_new, ev.data, its, h)
         out = not (lo <= q.lam <= hi)
         if out:  # land exactly on the bound: solve G(x, bound) = 0 on the secant
             q = _land(problem, p, q, hi if q.lam > hi else lo, tol, max_iter) or q
@@ -190,31 +343,31 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, ds=0.02, ds_min=1e-6, ds_max
             detect, locate = test if isinstance(test, tuple) else (test, test)
             psi_q = detect(q)
             if np.sign(psi_q) != np.sign(psi_prev[name]) and min(
-                    abs(psi_q), abs(psi_prev[name])) > detect_guard:
-                sp = _locate(problem, p, q, locate, tol, max_iter, locate_tol)
+                    abs(psi_q), abs(psi_prev[name])) > cfg.detect_guard:
+                sp = _locate(problem, p, q, locate, tol, max_iter, cfg.locate_tol)
                 if sp is not None:
-                    special.append((name, sp, len(pts)))
+                    special.append(LocatedPoint(name, sp, len(pts)))
             psi_prev[name] = psi_q
         pts.append(q)
         for name, value in (maxima or {}).items():
             if len(pts) >= 3:
                 sp = _locate_maximum(problem, pts[-3], pts[-2], pts[-1], value, tol,
-                                     max_iter, locate_tol)
+                                     max_iter, cfg.locate_tol)
                 if sp is not None:
-                    special.append((name, sp, len(pts) - 1))
+                    special.append(LocatedPoint(name, sp, len(pts) - 1))
         if out:
-            return pts, special, f"reached the bound λ = {q.lam:.10g}"
+            return result(Status.BOUND, f"reached the bound λ = {q.lam:.10g}")
         reason = stop(q) if stop is not None else None
         if reason:
-            return pts, special, reason
-        # step control from Newton effort and the turn of the tangent: aim at a turn of
-        # 0.6·max_angle per step (grow at most 1.5×), halve after a hard correction
-        if its >= 6:
-            h = max(ds_min, 0.5 * h)
-        elif its <= 3:
-            grow = 1.5 if angle <= 1e-12 else min(1.5, max(0.5, 0.6 * max_angle / angle))
-            h = min(ds_max, max(ds_min, grow * h))
-    return pts, special, f"max_points = {max_points} reached"
+            return result(Status.STOPPED, reason)
+        # step control from Newton effort and the turn of the tangent
+        if its >= HARD_CORRECTION:
+            h = max(cfg.ds_min, 0.5 * h)
+        elif its <= EASY_CORRECTION:
+            grow = STEP_GROWTH_MAX if angle <= 1e-12 else min(
+                STEP_GROWTH_MAX, max(0.5, TARGET_TURN * cfg.max_angle / angle))
+            h = min(cfg.ds_max, max(cfg.ds_min, grow * h))
+    return result(Status.MAX_POINTS, f"max_points = {cfg.max_points} reached")
 
 
 def _point_at(problem, p, sigma, tol, max_iter):
@@ -223,8 +376,8 @@ def _point_at(problem, p, sigma, tol, max_iter):
     if z is None:
         return None
     m = p.x.size
-    t = tangent(ev[1], ev[2], previous=p.tangent)
-    return ContinuationPoint(z[:m].copy(), float(z[m]), t, ev[3], its, sigma)
+    t = tangent(ev.jacobian, ev.parameter_derivative, previous=p.tangent)
+    return ContinuationPoint(z[:m].copy(), float(z[m]), t, ev.data, its, sigma)
 
 
 def _locate(problem, p, q, f, tol, max_iter, locate_tol):
@@ -281,45 +434,48 @@ def _land(problem, p, q, bound, tol, max_iter):
     w = (bound - p.lam) / (q.lam - p.lam)
     x = p.x + w * (q.x - p.x)
     for it in range(max_iter):
-        G, Gx, Glam, info = problem(x, bound)
-        if np.linalg.norm(G) <= tol * max(1.0, np.linalg.norm(x)):
-            t = tangent(Gx, Glam, previous=q.tangent)
-            return ContinuationPoint(x.copy(), float(bound), t, info, it, 0.0)
+        ev = problem(x, bound)
+        if np.linalg.norm(ev.residual) <= tol * max(1.0, np.linalg.norm(x)):
+            t = tangent(ev.jacobian, ev.parameter_derivative, previous=q.tangent)
+            return ContinuationPoint(x.copy(), float(bound), t, ev.data, it, 0.0)
         try:
-            x = x - np.linalg.solve(Gx, G)
+            x = x - np.linalg.solve(ev.jacobian, ev.residual)
         except np.linalg.LinAlgError:
             return None
     return None
 
 
-def natural_continuation(problem, x0, lams, tol=1e-11, max_iter=15):
+def natural_continuation(problem, x0, lams, tol=1e-11, max_iter=15) -> ContinuationResult:
     """Natural-parameter continuation: Newton in x at each λ of ``lams`` in turn, starting
-    from the previous solution (secant-predicted).  Stops at the first failure and reports
-    it (near a fold, G_x becomes singular and the branch turns back)."""
+    from the previous solution (secant-predicted).  Stops at the first failure (status
+    FAILED, the message says where): near a fold G_x becomes singular and the branch turns
+    back."""
     x = np.asarray(x0, dtype=float)
     pts = []
-    failure = None
     for i, lam in enumerate(lams):
         guess = x if len(pts) < 2 else pts[-1].x + (pts[-1].x - pts[-2].x) * (
             (lam - pts[-1].lam) / (pts[-1].lam - pts[-2].lam))
         xi = guess.copy()
         conv = False
         for it in range(max_iter):
-            G, Gx, Glam, info = problem(xi, float(lam))
-            if np.linalg.norm(G) <= tol * max(1.0, np.linalg.norm(xi)):
+            ev = problem(xi, float(lam))
+            if np.linalg.norm(ev.residual) <= tol * max(1.0, np.linalg.norm(xi)):
                 conv = True
                 break
             try:
-                xi = xi - np.linalg.solve(Gx, G)
+                xi = xi - np.linalg.solve(ev.jacobian, ev.residual)
             except np.linalg.LinAlgError:
                 break
             if not np.all(np.isfinite(xi)):
                 break
         if not conv:
-            failure = (f"natural continuation failed at λ = {lam:.8g} after λ = "
-                       f"{pts[-1].lam if pts else float('nan'):.8g}: Newton did not converge "
-                       "(G_x singular or the branch turned back at a fold)")
-            break
-        pts.append(ContinuationPoint(xi.copy(), float(lam), np.zeros(x.size + 1), info, it))
+            return ContinuationResult(
+                pts, [], Status.FAILED,
+                f"natural continuation failed at λ = {lam:.8g} after λ = "
+                f"{pts[-1].lam if pts else float('nan'):.8g}: Newton did not converge "
+                "(G_x singular or the branch turned back at a fold)")
+        pts.append(ContinuationPoint(xi.copy(), float(lam), np.zeros(x.size + 1), ev.data,
+                                     it))
         x = xi
-    return pts, failure
+    return ContinuationResult(pts, [], Status.COMPLETED,
+                              f"solved at all {len(pts)} parameter values")

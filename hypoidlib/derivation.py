@@ -14,16 +14,25 @@ Derivation, in brief (all steps are carried out symbolically below, nothing type
    ``m_eq δ'' + c_m δ' + k(t) f(δ) = F_eq − m_eq e''``.
 3. Nondimensionalisation with ``u = δ/b``, ``τ = ω_n t`` and the mesh phase ``θ = Ω τ``:
    ``u'' + 2ζ u' + k(τ) f(u) = F − e''(τ)``.
-4. State space ``y = (u, v)``, its Jacobian (variational equations) and the
-   sensitivity ∂g/∂Ω at fixed mesh phase θ.
+4. State space ``y = (u, v)`` (solved from the equation of motion), its Jacobian
+   ``J = ∂g/∂y`` (variational equations ``Φ' = JΦ``), the sensitivity ∂g/∂Ω at fixed mesh
+   phase θ and the load sensitivity ∂g/∂F; the augmented right-hand side (y, Φ, S) by
+   matrix algebra, for any number of states.
+
+Code generation: the expressions are printed with SymPy's ``PythonCodePrinter`` (with
+``cse`` for shared subexpressions; the harmonic table as the ``IndexedBase`` ``H[row, i]``)
+into the slots of the template ``_generated.py.tmpl``.
 
 SymPy is imported only here: ``import hypoidlib`` never imports it.
 """
 from __future__ import annotations
 
 import argparse
+import ast
 import hashlib
+import string
 import sys
+import textwrap
 from pathlib import Path
 
 import sympy as sp
@@ -135,14 +144,32 @@ def nondimensional_model():
 
     # Check: time scaling of the dimensional equation reproduces the nondimensional one.
     # With δ(t) = b u(ω_n t): m δ'' = m b ω_n² u'' = k_mean b u''; c δ' = c b ω_n u'.
-    lhs_scaled = sp.simplify((m * b * omega_n**2 * sp.Symbol("upp") + c * b * omega_n
-                              * sp.Symbol("up")) / (k_mean * b))
-    assert sp.simplify(lhs_scaled - (sp.Symbol("upp") + 2 * zeta * sp.Symbol("up"))) == 0
+    upp, up = sp.Symbol("upp"), sp.Symbol("up")
+    lhs_scaled = sp.simplify((m * b * omega_n**2 * upp + c * b * omega_n * up) / (k_mean * b))
+    assert sp.simplify(lhs_scaled - (upp + 2 * zeta * up)) == 0
+    # The nondimensional equation of motion, in τ-time, with the excitation values at the
+    # current phase as symbols: k = k(τ) (stiffness / k_mean) and
+    # force = F − e''(τ) + Σ Fa_r cos(rθ + χ_r); the damping group ζ as a symbol.
+    zeta_s = sp.Symbol("zeta", real=True)
+    k_s, force_s = sp.symbols("k force", real=True)
+    U = sp.Function("u", real=True)(tau)
+    fn = sp.Function("f", real=True)
+    lhs_nd = sp.expand(lhs_scaled.subs(c, 2 * zeta_s * sp.sqrt(k_mean * m)))
+    assert lhs_nd == upp + 2 * zeta_s * up
+    equation = sp.Eq(lhs_nd.subs({upp: U.diff(tau, 2), up: U.diff(tau)}) + k_s * fn(U),
+                     force_s)
+    # force as the sum of its nondimensional parts (one harmonic r shown), in phase form,
+    # with the nondimensional load F = F_eq/(k_mean b) as a symbol
+    F_s = sp.Symbol("F", real=True)
+    force_r = F_s + minus_e_dd.subs(to_phase) + ext_term.subs(to_phase)
     # TE: e(t) = b ε cos(r ω_mesh t + ψ) ⇒ −m e''/(k_mean b) = ε (rΩ)² cos(...)
     tt = d["t"]
     e_dim = b * eps_r * sp.cos(r * omega_mesh * tt + psi_r)
     te_force = sp.simplify((-m * e_dim.diff(tt, 2) / (k_mean * b)).subs(tt, tau / omega_n))
     assert sp.simplify(te_force - minus_e_dd.subs(Om, Omega)) == 0
+    # The Ω-free TE acceleration per harmonic in phase form: −e'' = Ω² · te_accel.
+    te_accel_phase = sp.simplify(minus_e_dd.subs(to_phase) / Om**2)
+    assert not te_accel_phase.has(Om)
 
     return dict(
         dim=d, m=m, c=c, b=b, k_mean=k_mean, omega_mesh=omega_mesh, omega_n=omega_n,
@@ -152,12 +179,34 @@ def nondimensional_model():
         k_term=k_term, e_term=e_term, minus_e_dd=minus_e_dd, ext_term=ext_term,
         k_term_phase=k_term.subs(to_phase), e_term_phase=e_term.subs(to_phase),
         minus_e_dd_phase=minus_e_dd.subs(to_phase), ext_term_phase=ext_term.subs(to_phase),
+        te_accel_phase=te_accel_phase,
+        U=U, f=fn, zeta_s=zeta_s, k_s=k_s, force_s=force_s, equation=equation,
+        F_s=F_s, force_r=force_r,
     )
 
 
 # ----------------------------------------------------------------------------------------
 # 4. State space, variational and Ω-sensitivity equations
 # ----------------------------------------------------------------------------------------
+def first_order_system(equations, coordinates, velocities, tau):
+    """Write second-order equations of motion in τ as the first-order system y' = g(y).
+
+    ``coordinates`` pairs each coordinate function q_j(τ) with its position symbol,
+    ``velocities`` lists the matching velocity symbols.  Returns ``(y, g)`` with
+    y = (positions..., velocities...); g is found by solving the equations for the
+    accelerations, so a model with more degrees of freedom takes the same path.
+    """
+    accelerations = [sp.Symbol(f"a_{j}") for j in range(len(coordinates))]
+    to_state = []
+    for (q, pos), vel, acc in zip(coordinates, velocities, accelerations):
+        to_state += [(q.diff(tau, 2), acc), (q.diff(tau), vel), (q, pos)]
+    solved = sp.solve([eq.subs(to_state) for eq in equations], accelerations, dict=True)
+    assert len(solved) == 1
+    y = sp.Matrix([pos for _, pos in coordinates] + list(velocities))
+    g = sp.Matrix(list(velocities) + [solved[0][acc] for acc in accelerations])
+    return y, g
+
+
 def state_space():
     """First-order system y' = g(y, θ; Ω) with y = (u, v), its Jacobian and ∂g/∂Ω|_θ.
 
@@ -165,35 +214,53 @@ def state_space():
     at the current phase; ``fu`` and ``dfu`` are f(u) and f'(u) on the current contact
     region.  The Ω-derivatives are taken at fixed mesh phase θ = Ωτ, which is what the
     shooting residual over a fixed phase interval [θ0, θ0 + 2πn] needs.
+
+    Also the augmented system (state, variational Φ' = JΦ and a sensitivity S, all in
+    τ-time) for the Ω-sensitivity S' = J S + ∂g/∂Ω|_θ − g/Ω and for the load sensitivity
+    S' = J S + ∂g/∂F, each as one column vector over ``states`` = (y, vec Φ, S).
     """
     nd = nondimensional_model()
-    u, v, zeta, k, force, fu, dfu = sp.symbols("u v zeta k force fu dfu", real=True)
+    tau, Om, f = nd["tau"], nd["Om"], nd["f"]
+    u, zeta, k, force = nd["u"], nd["zeta_s"], nd["k_s"], nd["force_s"]
+    v = sp.Symbol("v", real=True)
+    fu, dfu = sp.symbols("fu dfu", real=True)
     dk, dforce = sp.symbols("dk_dOmega dforce_dOmega", real=True)
-    y = sp.Matrix([u, v])
-    g = sp.Matrix([v, force - 2 * zeta * v - k * fu])
-    # Jacobian: replace f(u) by a function of u to differentiate, then substitute f'.
-    F = sp.Function("f")
-    g_u = g.subs(fu, F(u))
-    jac = g_u.jacobian(y).subs(sp.Derivative(F(u), u), dfu).subs(F(u), fu)
-    dg_dOmega = sp.Matrix([0, dforce - dk * fu])
-    Phi = sp.Matrix(2, 2, sp.symbols("Phi00 Phi01 Phi10 Phi11", real=True))
-    S = sp.Matrix(sp.symbols("S0 S1", real=True))
+    y, g_f = first_order_system([nd["equation"]], [(nd["U"], u)], [v], tau)
+    n = y.rows
+    # Jacobian while f is still a function of u, then f(u) -> fu and f'(u) -> dfu.
+    jac = g_f.jacobian(y).subs(sp.Derivative(f(u), u), dfu).subs(f(u), fu)
+    g = g_f.subs(f(u), fu)
+    # At fixed y and θ, g depends on Ω only through the excitation values k and force.
+    dg_dOmega = g.diff(k) * dk + g.diff(force) * dforce
+    # ... and on the load F only through force (∂force/∂F from its sum of parts).
+    dg_dF = g.diff(force) * sp.diff(nd["force_r"], nd["F_s"])
+    Phi = sp.Matrix(n, n, lambda i, j: sp.Symbol(f"p{i}{j}", real=True))
+    S = sp.Matrix(n, 1, lambda i, _: sp.Symbol(f"s{i}", real=True))
     # τ-time forms: Φ' = J Φ,  S' = J S + ∂g/∂Ω|_θ − g/Ω (time rescaling τ = θ/Ω).
-    Om = nd["Om"]
     variational = jac * Phi
     sensitivity = jac * S + dg_dOmega - g / Om
+    sensitivity_load = jac * S + dg_dF
     trace = sp.simplify(jac.trace())
+    states = list(y) + list(Phi) + list(S)  # Φ row-major
+    augmented = sp.Matrix.vstack(g, variational.reshape(n * n, 1), sensitivity)
+    augmented_load = sp.Matrix.vstack(g, variational.reshape(n * n, 1), sensitivity_load)
     return dict(nd=nd, u=u, v=v, zeta=zeta, k=k, force=force, fu=fu, dfu=dfu, dk=dk,
-                dforce=dforce, y=y, g=g, jac=jac, dg_dOmega=dg_dOmega, Phi=Phi, S=S,
-                variational=variational, sensitivity=sensitivity, trace=trace)
+                dforce=dforce, y=y, g=g, jac=jac, dg_dOmega=dg_dOmega, dg_dF=dg_dF,
+                Phi=Phi, S=S, variational=variational, sensitivity=sensitivity,
+                sensitivity_load=sensitivity_load, trace=trace, states=states,
+                augmented=augmented, augmented_load=augmented_load)
 
 
 # ----------------------------------------------------------------------------------------
 # Code generation
 # ----------------------------------------------------------------------------------------
+TEMPLATE_PATH = Path(__file__).with_name("_generated.py.tmpl")
+
+
 class _Printer(PythonCodePrinter):
     """Python printer that writes ``math.cos`` etc. (numba-compilable scalars) and small
-    integer powers as products (``x*x`` rather than a ``pow`` call)."""
+    integer powers as products (``x*x`` rather than a ``pow`` call); ``H[row, i]`` for
+    the indexed harmonic table."""
 
     def _print_Pow(self, expr, rational=False):
         base, exp = expr.as_base_exp()
@@ -205,6 +272,92 @@ class _Printer(PythonCodePrinter):
 
 def _code(expr) -> str:
     return _Printer({"fully_qualified_modules": True}).doprint(expr)
+
+
+def _num(expr) -> str:
+    """Printed expression; a constant as a float literal (uniform numba return types)."""
+    expr = sp.sympify(expr)
+    return repr(float(expr)) if expr.is_number else _code(expr)
+
+
+def _temporaries(prefix, exprs):
+    """Names for common subexpressions, avoiding every symbol the expressions use."""
+    used = set().union(*(sp.sympify(e).free_symbols for e in exprs))
+    return sp.numbered_symbols(prefix, exclude=used)
+
+
+def _body(outputs, labels=None, indent="    "):
+    """Function body returning ``outputs``: common subexpressions first, then return
+    (one output a line, commented with its label, when ``labels`` are given)."""
+    outputs = [sp.sympify(o) for o in outputs]
+    temps, reduced = sp.cse(outputs, symbols=_temporaries("x", outputs))
+    lines = [f"{indent}{_code(t)} = {_code(e)}" for t, e in temps]
+    if labels is None:
+        lines.append(f"{indent}return {', '.join(_num(o) for o in reduced)}")
+    else:
+        lines.append(f"{indent}return (")
+        lines += [f"{indent * 2}{_num(o)},  # {label}" for o, label in zip(reduced, labels)]
+        lines.append(f"{indent})")
+    return "\n".join(lines)
+
+
+def _arguments(name, args, width=92):
+    """The argument list of ``def name(...)``, wrapped with a hanging indent."""
+    head = f"def {name}("
+    text = textwrap.fill(", ".join(_code(a) for a in args), width=width - 2,
+                         initial_indent=" " * len(head), subsequent_indent=" " * 8,
+                         break_on_hyphens=False)
+    return text[len(head):]
+
+
+def _check_closed(source):
+    """Every name a generated function reads is an argument, a local or a module name."""
+    tree = ast.parse(source)
+    known = {"math", "numba", "float", "range"}
+    for fn in (n for n in tree.body if isinstance(n, ast.FunctionDef)):
+        bound = {a.arg for a in fn.args.args}
+        loaded = set()
+        for node in ast.walk(fn):
+            if isinstance(node, ast.Name):
+                (bound if isinstance(node.ctx, ast.Store) else loaded).add(node.id)
+        assert loaded <= bound | known, (fn.name, loaded - bound - known)
+
+
+def _harmonic_table(nd):
+    """The harmonic table H[row, i] (column i holds harmonic r = i + 1) as an indexed
+    base, and the map from each per-harmonic symbol to its entry."""
+    H = sp.IndexedBase("H")
+    i = sp.Symbol("i", integer=True, nonnegative=True)
+    rows = [nd[name] for name in ("alpha_r", "phi_r", "eps_r", "psi_r", "fa_r", "chi_r")]
+    return H, i, {sym: H[row, i] for row, sym in enumerate(rows)}
+
+
+def _harmonic_sums(sums, harmonics, r, indent="    "):
+    """Body of a kernel summing per-harmonic terms over the columns of H.
+
+    ``sums``: (accumulator, mean value, amplitude symbol, per-harmonic term) in return
+    order.  Each amplitude guards its group of terms (zero-padded columns are skipped);
+    a term that is identically zero leaves its accumulator at the mean value, set once.
+    """
+    H, i, table = harmonics
+    amplitude_row = {sym: entry.indices[0] for sym, entry in table.items()}
+    lines = [f"{indent}{_code(acc)} = {_num(mean)}" for acc, mean, _, _ in sums]
+    lines.append(f"{indent}for {_code(i)} in range({_code(H)}.shape[1]):")
+    lines.append(f"{indent * 2}{_code(r)} = {_code(i)} + 1.0")
+    groups = {}
+    for acc, _, amp, term in sums:
+        if sp.simplify(term) != 0:
+            groups.setdefault(amp, []).append((acc, term.xreplace(table)))
+    terms = [t for group in groups.values() for _, t in group]
+    temporaries = _temporaries("c", terms)
+    for amp in sorted(groups, key=amplitude_row.get):
+        lines.append(f"{indent * 2}if {_code(table[amp])} != 0.0:")
+        temps, reduced = sp.cse([t for _, t in groups[amp]], symbols=temporaries)
+        lines += [f"{indent * 3}{_code(t)} = {_code(e)}" for t, e in temps]
+        lines += [f"{indent * 3}{_code(acc)} += {_code(e)}"
+                  for (acc, _), e in zip(groups[amp], reduced)]
+    lines.append(f"{indent}return {', '.join(_code(acc) for acc, _, _, _ in sums)}")
+    return "\n".join(lines)
 
 
 def _derived_expressions():
@@ -222,6 +375,14 @@ def _derived_expressions():
             pieces[1] = ex
         else:
             pieces[-1] = ex
+    # the augmented kernels' arguments: states, then the excitation and contact values
+    exc = [ss["zeta"], ss["k"], ss["force"]]
+    contact = [ss["fu"], ss["dfu"]]
+    augmented_args = ss["states"] + exc + [ss["dforce"], ss["dk"]] + contact + [Om]
+    augmented_load_args = ss["states"] + exc + contact
+    for expr, args in ((ss["augmented"], augmented_args),
+                       (ss["augmented_load"], augmented_load_args)):
+        assert expr.free_symbols <= set(args)
     return dict(
         m_eq=d["m_eq"], F_eq=d["F_eq"], f_bar=f_bar, f_slope=sp.diff(f_bar, u),
         piece={reg: ex for reg, ex in pieces.items()},
@@ -230,153 +391,67 @@ def _derived_expressions():
         minus_e_dd=nd["minus_e_dd_phase"],
         minus_e_dd_dOmega=sp.diff(nd["minus_e_dd_phase"], Om),
         k_term_dOmega=sp.diff(nd["k_term_phase"], Om),
-        ext_term=nd["ext_term_phase"],
-        g=ss["g"], jac=ss["jac"], dg_dOmega=ss["dg_dOmega"],
-        symbols=dict(theta=theta, Om=Om, r=r, u=u, kappa_c=kappa_c),
+        ext_term=nd["ext_term_phase"], te_accel=nd["te_accel_phase"],
+        g=ss["g"], jac=ss["jac"], dg_dOmega=ss["dg_dOmega"], dg_dF=ss["dg_dF"],
+        augmented=ss["augmented"], augmented_load=ss["augmented_load"],
+        augmented_args=augmented_args, augmented_load_args=augmented_load_args,
+        harmonics=_harmonic_table(nd),
+        symbols=dict(theta=theta, Om=Om, r=r, u=u, kappa_c=kappa_c,
+                     alpha_r=nd["alpha_r"], eps_r=nd["eps_r"], fa_r=nd["fa_r"]),
     )
 
 
 def _input_hash(ex) -> str:
+    """SHA-256 of the derived expressions and the template the file is generated from."""
     keys = ["m_eq", "F_eq", "f_bar", "k_term", "e_term", "minus_e_dd", "minus_e_dd_dOmega",
-            "k_term_dOmega", "ext_term", "g", "jac", "dg_dOmega"]
-    text = "\n".join(sp.srepr(ex[k]) for k in keys)
-    text += "\n".join(sp.srepr(ex["piece"][r]) for r in (1, 0, -1))
-    return hashlib.sha256(text.encode()).hexdigest()
+            "k_term_dOmega", "ext_term", "te_accel", "g", "jac", "dg_dOmega", "dg_dF",
+            "augmented", "augmented_load"]
+    parts = [sp.srepr(ex[k]) for k in keys]
+    parts += [sp.srepr(ex["piece"][r]) for r in (1, 0, -1)]
+    parts += [sp.srepr(tuple(ex[k])) for k in ("augmented_args", "augmented_load_args")]
+    parts.append(TEMPLATE_PATH.read_text())
+    return hashlib.sha256("\n".join(parts).encode()).hexdigest()
 
 
 def generate_source() -> str:
-    """Return the text of ``_generated.py`` produced from the derivation."""
+    """Return the text of ``_generated.py``: the template with the printed derivation."""
     ex = _derived_expressions()
-    h = _input_hash(ex)
-    renames = {"Omega": "Omega", "alpha_r": "H[0, i]", "phi_r": "H[1, i]",
-               "epsilon_r": "H[2, i]", "psi_r": "H[3, i]", "Fa_r": "H[4, i]", "chi_r": "H[5, i]",
-               "r": "r", "theta": "theta"}
-
-    def harm(expr):
-        s = _code(expr)
-        for a, b in sorted(renames.items(), key=lambda kv: -len(kv[0])):
-            s = _replace_symbol(s, a, b)
-        return s
-
-    g, jac, dg = ex["g"], ex["jac"], ex["dg_dOmega"]
-    # one cosine per TE harmonic: common subexpressions of e, -e'' and d(-e'')/dOmega
-    te_cse = sp.cse([ex["e_term"], ex["minus_e_dd"], ex["minus_e_dd_dOmega"]],
-                    symbols=sp.numbered_symbols("c"))
-    piece = ex["piece"]
-    slope = ex["piece_slope"]
-    lines = [
-        '"""Numeric kernels of the hypoid mesh model — generated, do not edit.',
-        "",
-        "Generated by ``python -m hypoidlib.derivation`` from the SymPy derivation in",
-        "``hypoidlib/derivation.py`` (see notebook 01_model_derivation.ipynb).",
-        '"""',
-        "import math",
-        "",
-        "import numba",
-        "",
-        f'INPUT_HASH = "{h}"',
-        "",
-        "",
-        "def equivalent_mass(I_p, I_g, r_bp, r_bg):",
-        '    """m_eq from eliminating both angles (seed notation)."""',
-        f"    return {_code(ex['m_eq'])}",
-        "",
-        "",
-        "def equivalent_force(T_p, T_g, I_p, I_g, r_bp, r_bg):",
-        '    """F_eq = m_eq (r_bp T_p/I_p + r_bg T_g/I_g); equals T_p/r_bp when torques balance."""',
-        f"    return {_code(ex['F_eq'])}",
-        "",
-        "",
-        "@numba.njit(cache=True)",
-        "def backlash(u, kappa_c):",
-        '    """Nondimensional dead-zone f(u) of half-width 1, coast/drive stiffness kappa_c."""',
-        f"    return {_code(ex['f_bar'])}",
-        "",
-        "",
-        "@numba.njit(cache=True)",
-        "def backlash_slope(u, kappa_c):",
-        '    """f\'(u), piecewise constant: 1 in drive contact, 0 in the gap, kappa_c in coast."""',
-        f"    return float({_code(ex['f_slope'])})",
-        "",
-        "",
-        "@numba.njit(cache=True)",
-        "def backlash_piece(u, region, kappa_c):",
-        '    """f on a fixed contact region (+1 drive, 0 gap, -1 coast), extended past the kink."""',
-        "    if region == 1:",
-        f"        return {_code(piece[1])}",
-        "    elif region == -1:",
-        f"        return {_code(piece[-1])}",
-        f"    return {_code(piece[0]) if piece[0] != 0 else '0.0'}",
-        "",
-        "",
-        "@numba.njit(cache=True)",
-        "def backlash_piece_slope(region, kappa_c):",
-        '    """f\' on a fixed contact region."""',
-        "    if region == 1:",
-        f"        return {float(slope[1]) if slope[1].is_number else _code(slope[1])}",
-        "    elif region == -1:",
-        f"        return {_code(slope[-1])}",
-        f"    return {float(slope[0])}",
-        "",
-        "",
-        "@numba.njit(cache=True)",
-        "def excitation(theta, Omega, H):",
-        '    """Excitation at mesh phase theta = Omega*tau, summed over harmonics r = i + 1.',
-        "",
-        "    H rows (zero-padded to the highest harmonic): alpha_r, phi_r (stiffness),",
-        "    epsilon_r, psi_r (static TE / b), Fa_r, chi_r (constant-amplitude force).",
-        "    Returns (k, e, -e'', d(-e'')/dOmega, dk/dOmega, external force), the",
-        "    Omega-derivatives taken at fixed phase.",
-        '    """',
-        "    k = 1.0",
-        "    e = 0.0",
-        "    med = 0.0",
-        "    dmed = 0.0",
-        "    dk = 0.0",
-        "    ext = 0.0",
-        "    for i in range(H.shape[1]):",
-        "        r = i + 1.0",
-        "        if H[0, i] != 0.0:",
-        f"            k += {harm(ex['k_term'])}",
-        f"            dk += {harm(ex['k_term_dOmega'])}",
-        "        if H[2, i] != 0.0:",
-        *[f"            {sym} = {harm(val)}" for sym, val in te_cse[0]],
-        f"            e += {harm(te_cse[1][0])}",
-        f"            med += {harm(te_cse[1][1])}",
-        f"            dmed += {harm(te_cse[1][2])}",
-        "        if H[4, i] != 0.0:",
-        f"            ext += {harm(ex['ext_term'])}",
-        "    return k, e, med, dmed, dk, ext",
-        "",
-        "",
-        "@numba.njit(cache=True)",
-        "def state_rhs(u, v, zeta, k, force, fu):",
-        '    """g(y) = (u\', v\') of u\'\' + 2 zeta u\' + k f(u) = force."""',
-        f"    return {_code(g[0])}, {_code(g[1])}",
-        "",
-        "",
-        "@numba.njit(cache=True)",
-        "def state_jacobian(zeta, k, dfu):",
-        '    """dg/dy = [[J00, J01], [J10, J11]] (variational equations Phi\' = J Phi)."""',
-        f"    return {_num(jac[0, 0])}, {_num(jac[0, 1])}, {_code(jac[1, 0])}, {_code(jac[1, 1])}",
-        "",
-        "",
-        "@numba.njit(cache=True)",
-        "def state_dOmega(dk_dOmega, dforce_dOmega, fu):",
-        '    """dg/dOmega at fixed mesh phase."""',
-        f"    return {_num(dg[0])}, {_code(dg[1])}",
-        "",
-    ]
-    return "\n".join(lines)
-
-
-def _num(expr) -> str:
-    return repr(float(expr)) if expr.is_number else _code(expr)
-
-
-def _replace_symbol(code: str, name: str, new: str) -> str:
-    import re
-    return re.sub(rf"(?<![\w.\[]){re.escape(name)}(?![\w\[])", new, code)
+    sym = ex["symbols"]
+    alpha, eps, fa = sym["alpha_r"], sym["eps_r"], sym["fa_r"]
+    k, e, med, dmed, dk, ext, te_accel = sp.symbols("k e med dmed dk ext te_accel")
+    # k is the stiffness over its mean: 1 + Σ α_r cos(rθ + φ_r)
+    excitation = [(k, 1, alpha, ex["k_term"]), (e, 0, eps, ex["e_term"]),
+                  (med, 0, eps, ex["minus_e_dd"]), (dmed, 0, eps, ex["minus_e_dd_dOmega"]),
+                  (dk, 0, alpha, ex["k_term_dOmega"]), (ext, 0, fa, ex["ext_term"])]
+    in_phase = [(k, 1, alpha, ex["k_term"]), (e, 0, eps, ex["e_term"]),
+                (te_accel, 0, eps, ex["te_accel"]), (ext, 0, fa, ex["ext_term"])]
+    for _, _, _, term in in_phase:
+        assert not term.has(sym["Om"])
+    piece, slope = ex["piece"], ex["piece_slope"]
+    n_aug = ex["augmented"].rows
+    labels = [f"{_code(a)}'" for a in ex["augmented_args"][:n_aug]]
+    slots = dict(
+        input_hash=_input_hash(ex),
+        equivalent_mass=_body([ex["m_eq"]]),
+        equivalent_force=_body([ex["F_eq"]]),
+        backlash=_code(ex["f_bar"]),
+        backlash_slope=_code(ex["f_slope"]),
+        piece_drive=_num(piece[1]), piece_coast=_num(piece[-1]), piece_gap=_num(piece[0]),
+        piece_slope_drive=_num(slope[1]), piece_slope_coast=_num(slope[-1]),
+        piece_slope_gap=_num(slope[0]),
+        excitation=_harmonic_sums(excitation, ex["harmonics"], sym["r"]),
+        excitation_in_phase=_harmonic_sums(in_phase, ex["harmonics"], sym["r"]),
+        state_rhs=_body(ex["g"]),
+        state_jacobian=_body(ex["jac"]),  # row-major
+        state_dOmega=_body(ex["dg_dOmega"]),
+        augmented_rhs_args=_arguments("augmented_rhs", ex["augmented_args"]),
+        augmented_rhs=_body(ex["augmented"], labels),
+        augmented_rhs_load_args=_arguments("augmented_rhs_load", ex["augmented_load_args"]),
+        augmented_rhs_load=_body(ex["augmented_load"], labels),
+    )
+    source = string.Template(TEMPLATE_PATH.read_text()).substitute(slots)
+    _check_closed(source)
+    return source
 
 
 def write(path: Path = GENERATED_PATH) -> None:

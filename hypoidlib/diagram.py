@@ -30,12 +30,13 @@ import numpy as np
 
 from .branch import _engineering, _model_dict, write_rows_csv
 from .continuation import ContinuationError
-from .integrate import default_steps, flow, flow_many
+from .engine import default_start, flow, flow_many, steps_for
 from .lyapunov import lyapunov_spectrum
 from .model import GearPair, Model
 from .response import (_check_range, continue_orbit, frequency_response,
                        period_doubling_branch)
-from .shooting import ShootingError, periodic_orbit, regime_of
+from .model import regime_of
+from .shooting import ShootingError, periodic_orbit
 from .sweep import detect_period, sweep
 from .timeresponse import time_response
 
@@ -161,10 +162,16 @@ class Diagram:
                 f"{[(round(a, 4), round(b, 4)) for a, b in self.chaotic]})")
 
     # -- envelope ------------------------------------------------------------------------
+    def mesh_force_extremes(self) -> list:
+        """Compute (once) and keep the mesh-force extremes of every branch point and
+        special point (``Branch.mesh_force_extremes``): one integration per point."""
+        return [b.mesh_force_extremes() for b in self.branches]
+
     def envelope(self, gear_pair=None, n=801) -> Envelope:
         """Largest peak-to-peak DTE and dynamic mesh force over the stable attractors at
         each Ω of a grid of ``n`` points plus the located peaks, the tested frequencies and
         every stable branch point (so that the ends of attractors, at folds, are sharp).
+        Computes the branches' mesh-force extremes (``mesh_force_extremes``) if not done.
 
         Stable branch parts are interpolated linearly between branch points; a
         non-periodic attractor counts at the tested frequency where it was found and,
@@ -322,10 +329,10 @@ class Diagram:
             row = (f"{p.branch:>3} {p.kind:<16}{p.period:>6}{p.omega:>13.8f}{p.u_max:>11.6f}"
                    f"{p.u_min:>11.6f}  {p.regime:<13}")
             if gear_pair is not None:
-                e = _engineering(gear_pair, p.omega, p.u_max, p.u_min,
-                                 p.mesh_force(self.model))
+                e = _engineering(gear_pair, p.omega, p.u_max, p.u_min, p.mesh_force_known)
+                w = e.get("mesh_force_max_n")
                 row += (f"{e['pinion_rpm']:>9.0f}{e['dte_pp_um']:>12.3f}"
-                        f"{e['mesh_force_max_n']:>10.0f}")
+                        + (f"{w:>10.0f}" if w is not None else f"{'-':>10}"))
             if p.note:
                 row += f"  ({p.note.split(':')[0]})"
             lines.append(row)
@@ -636,7 +643,7 @@ def _covered(d, pd, period):
 def _probe(model, omegas, n_states, periods, record):
     """Integrate ``n_states`` initial states at every frequency (one parallel batch)."""
     rng = np.random.default_rng(20261213)  # fixed: the probe is reproducible
-    u_c = 1.0 + model.load
+    u_c = default_start(model)[0]
     base = np.array([[u_c + 3.0, 0.0], [u_c - 3.0, 0.0], [u_c, 3.0], [u_c, -3.0],
                      [-1.5, 0.0], [u_c + 6.0, 0.0], [u_c + 1.0, -1.0], [u_c - 1.5, 1.5]])
     if n_states > len(base):
@@ -720,7 +727,7 @@ def _classify(model, other, n_periods, record):
         err = abs(l12[0] - lh[0])
         verdict = "chaotic" if (l12[0] > 0 and l12[0] > 2 * err) else "not chaotic"
         tr = time_response(model, w, state=samples[-1], transient=0, periods=record,
-                           steps_per_period=default_steps(w, model.harmonics))
+                           steps_per_period=steps_for(model, w))
         out.append(NonPeriodic(omega=w, u_max=umax, u_min=umin,
                                lyapunov=(float(l12[0]), float(l12[1])), error=float(err),
                                verdict=verdict, source=src, state=samples[-1].copy(),

@@ -11,38 +11,43 @@ multipliers λ₁ = λ₂ = −ζ; λ₁ > 0 signals chaos.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
 from numba import prange
 
-from .integrate import NV_MONODROMY, _integrate, default_steps, pack
+from .engine import (NV_STATE, advance, at_omega, default_start, kernel_params,
+                     monodromy_period, period_workspace, steps_for)
 
-__all__ = ["lyapunov_exponents", "lyapunov_spectrum"]
+__all__ = ["lyapunov_exponents", "lyapunov_spectrum", "LyapunovExponents"]
+
+
+class LyapunovExponents(NamedTuple):
+    """(λ₁, λ₂) per unit τ, the running estimate of λ₁ after each period (to judge
+    convergence) and the end state.  Unpacks as ``l1, l2, running, end``."""
+
+    lambda1: float
+    lambda2: float
+    running: np.ndarray
+    end_state: np.ndarray
 
 
 @numba.njit(cache=True)
 def _lyap_core(s0, transient, periods, N, H, P):
-    T = 2.0 * math.pi / P[0]
-    y0 = np.zeros(8)
-    y0[0] = s0[0]
-    y0[1] = s0[1]
+    T = 2.0 * math.pi / P.omega
+    s = s0.copy()
     if transient > 0:
-        y, reg, a, b, pc, hist, nev = _integrate(0.0, transient, N, y0, 2, transient, False,
-                                                 H, P)
-        y0[0] = y[0]
-        y0[1] = y[1]
+        y, a, b, pc = advance(s0, transient, N, NV_STATE, transient, H, P)
+        s[0] = y[0]
+        s[1] = y[1]
+    work = period_workspace(N, H)  # one period per call: the propagators are reused
     q00, q01, q10, q11 = 1.0, 0.0, 0.0, 1.0
     s1 = 0.0
     s2 = 0.0
     run1 = np.empty(periods)
     for k in range(periods):
-        y0[2] = 1.0
-        y0[3] = 0.0
-        y0[4] = 0.0
-        y0[5] = 1.0
-        y, reg, a, b, pc, hist, nev = _integrate(0.0, 1, N, y0, NV_MONODROMY, 1, False, H, P)
-        m00, m01, m10, m11 = y[2], y[3], y[4], y[5]
+        u, v, m00, m01, m10, m11 = monodromy_period(s, N, work, H, P)
         # A = M Q, then QR by Gram–Schmidt
         a00 = m00 * q00 + m01 * q10
         a10 = m10 * q00 + m11 * q10
@@ -57,9 +62,9 @@ def _lyap_core(s0, transient, periods, N, H, P):
         s1 += math.log(r11)
         s2 += math.log(r22)
         run1[k] = s1 / ((k + 1) * T)
-        y0[0] = y[0]
-        y0[1] = y[1]
-    return s1 / (periods * T), s2 / (periods * T), run1, y0[:2].copy()
+        s[0] = u
+        s[1] = v
+    return s1 / (periods * T), s2 / (periods * T), run1, s
 
 
 @numba.njit(cache=True, parallel=True)
@@ -67,29 +72,28 @@ def _lyap_many(omegas, s0s, transient, periods, Ns, H, P0):
     n = omegas.shape[0]
     out = np.empty((n, 2))
     for i in prange(n):
-        P = P0.copy()
-        P[0] = omegas[i]
-        l1, l2, run, end = _lyap_core(s0s[i], transient, periods, Ns[i], H, P)
+        l1, l2, run, end = _lyap_core(s0s[i], transient, periods, Ns[i], H,
+                                      at_omega(P0, omegas[i]))
         out[i, 0] = l1
         out[i, 1] = l2
     return out
 
 
 def lyapunov_exponents(model, omega, state=None, transient=200, periods=500,
-                       steps_per_period=None, running=False):
-    """(λ₁, λ₂) per unit τ at frequency ratio ``omega`` after ``transient`` periods,
-    averaged over ``periods`` periods; with ``running=True`` also the running estimate of
-    λ₁ after each period (to judge convergence)."""
+                       steps_per_period=None) -> LyapunovExponents:
+    """Lyapunov exponents (λ₁, λ₂) per unit τ at frequency ratio ``omega`` after
+    ``transient`` periods, averaged over ``periods`` periods, with the running estimate of
+    λ₁ (``LyapunovExponents``)."""
     omega = float(omega)
     if not omega > 0:
         raise ValueError(f"omega must be > 0, got {omega!r}")
     if int(periods) < 1 or int(transient) < 0:
         raise ValueError("periods must be ≥ 1 and transient ≥ 0")
-    N = int(steps_per_period or default_steps(omega, model.harmonics))
-    s0 = np.array([1.0 + model.load, 0.0]) if state is None else np.asarray(state, float)
-    H, P = pack(model, omega)
-    l1, l2, run, end = _lyap_core(s0, int(transient), int(periods), N, H, P)
-    return (l1, l2, run) if running else (l1, l2)
+    N = steps_for(model, omega, steps_per_period)
+    s0 = default_start(model) if state is None else np.asarray(state, float)
+    l1, l2, run, end = _lyap_core(s0, int(transient), int(periods), N, model.harmonic_table(),
+                                  kernel_params(model, omega))
+    return LyapunovExponents(float(l1), float(l2), run, end)
 
 
 def lyapunov_spectrum(model, omega, states=None, transient=200, periods=500,
@@ -100,9 +104,7 @@ def lyapunov_spectrum(model, omega, states=None, transient=200, periods=500,
     if np.any(~(om > 0)):
         raise ValueError("omega must be a grid of frequency ratios > 0")
     if states is None:
-        states = np.tile([1.0 + model.load, 0.0], (len(om), 1))
-    Ns = np.array([int(steps_per_period or default_steps(w, model.harmonics)) for w in om],
-                  dtype=np.int64)
-    H, P = pack(model, 1.0)
+        states = np.tile(default_start(model), (len(om), 1))
+    Ns = np.array([steps_for(model, w, steps_per_period) for w in om], dtype=np.int64)
     return _lyap_many(om, np.ascontiguousarray(states, dtype=float), int(transient),
-                      int(periods), Ns, H, P)
+                      int(periods), Ns, model.harmonic_table(), kernel_params(model))

@@ -22,7 +22,20 @@ import numba
 
 from . import _generated as gen
 
-__all__ = ["Model", "GearPair"]
+__all__ = ["Model", "GearPair", "regime_of", "REGIMES"]
+
+REGIMES = ("no-impact", "single-sided", "double-sided")
+
+
+def regime_of(u_min: float) -> str:
+    """Impact regime of a motion of the drive-side loaded mesh from the located minimum of
+    its DTE: no-impact (u > 1 throughout), single-sided (tooth separation,
+    −1 ≤ u_min ≤ 1), double-sided (back-flank impacts, u_min < −1)."""
+    if u_min > 1.0:
+        return "no-impact"
+    if u_min >= -1.0:
+        return "single-sided"
+    return "double-sided"
 
 
 @numba.njit(cache=True)

@@ -50,16 +50,16 @@ def _quantity(obj, quantity, gear_pair):
         if gear_pair is None:
             raise ValueError("quantity 'dte_pp_um' needs a gear_pair")
         return gear_pair.dte_um(np.asarray(obj.u_max) - np.asarray(obj.u_min))
-    if quantity == "mesh_force_max":
-        if not hasattr(obj, "mesh_force_extremes"):
-            raise ValueError("quantity 'mesh_force_max' is available for branches only")
-        return obj.mesh_force_extremes()[:, 0]
-    if quantity == "force_max_n":
-        if gear_pair is None:
+    if quantity in ("mesh_force_max", "force_max_n"):
+        if quantity == "force_max_n" and gear_pair is None:
             raise ValueError("quantity 'force_max_n' needs a gear_pair")
         if not hasattr(obj, "mesh_force_extremes"):
-            raise ValueError("quantity 'force_max_n' is available for branches only")
-        return gear_pair.force_scale * obj.mesh_force_extremes()[:, 0]
+            raise ValueError(f"quantity {quantity!r} is available for branches only")
+        if obj.mesh_force is None:  # plotting only draws: the caller asks for the compute
+            raise ValueError(f"quantity {quantity!r}: call branch.mesh_force_extremes() "
+                             "first (it integrates every orbit of the branch once)")
+        w = obj.mesh_force[:, 0]
+        return w if quantity == "mesh_force_max" else gear_pair.force_scale * w
     return np.asarray(getattr(obj, quantity))
 
 

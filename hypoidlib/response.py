@@ -12,55 +12,47 @@ import math
 import numpy as np
 
 from .branch import Branch, SpecialPoint
-from .continuation import (ContinuationError, ContinuationPoint, _correct, pseudo_arclength,
-                           tangent)
-from .integrate import NV_SENSITIVITY, _integrate, default_steps, flow, pack
-from .shooting import multipliers_of, periodic_orbit
+from .continuation import (FINE_SETTINGS, ContinuationError, ContinuationPoint,
+                           ContinuationResult, ContinuationSettings, Evaluation, LocatedPoint,
+                           _correct, pseudo_arclength, tangent)
+from .engine import KernelParams, kernel_params, period_map, steps_for
+from .shooting import Orbit, multipliers_of, periodic_orbit
 
 __all__ = ["frequency_response", "load_response", "period_doubling_branch",
-           "shooting_problem", "continue_orbit"]
+           "switch_at_period_doubling", "shooting_problem", "continue_orbit"]
 
 
 def shooting_problem(model, period=1, parameter="omega", omega=None, steps_per_period=None,
                      phase=0.0):
-    """``problem(s, λ) -> (G, G_s, G_λ, {"M": monodromy})`` for continuation in
-    ``parameter`` ("omega", or "load" at the fixed frequency ``omega``)."""
+    """``problem(s, λ) -> Evaluation(G, G_s, G_λ, PeriodMap)`` for continuation in
+    ``parameter`` ("omega", or "load" at the fixed frequency ``omega``):
+    G = φ(nT; s) − s, G_s = M − I, G_λ = ∂φ/∂λ."""
     if parameter not in ("omega", "load"):
         raise ValueError(f"parameter must be 'omega' or 'load', got {parameter!r}")
     I2 = np.eye(2)
-
-    def steps(om):
-        return int(steps_per_period or default_steps(om, model.harmonics))
-
-    H = model.harmonic_table()
-    P = pack(model, 1.0, "omega" if parameter == "omega" else "load")[1]
-    y0 = np.zeros(8)
-
-    def run(s, om, P):
-        # direct kernel call (the flow() wrapper's checks cost more than the work here)
-        y0[:] = 0.0
-        y0[0], y0[1], y0[2], y0[5] = s[0], s[1], 1.0, 1.0
-        y, _, umax, umin, _, _, _ = _integrate(float(phase), period, steps(om), y0,
-                                               NV_SENSITIVITY, 0, False, H, P)
-        M = y[2:6].reshape(2, 2)
-        return y[:2] - s, M - I2, y[6:8].copy(), {"M": M, "u_max": umax, "u_min": umin}
-
+    nan = Evaluation(np.full(2, np.nan), I2, np.zeros(2), None)
     if parameter == "omega":
+        base = kernel_params(model)
+
         def problem(s, lam):
             if not (lam > 0 and math.isfinite(s[0]) and math.isfinite(s[1])):
-                return np.full(2, np.nan), I2, np.zeros(2), {}
-            P[0] = lam
-            return run(s, lam, P)
+                return nan
+            P = KernelParams(float(lam), base.zeta, base.load, base.coast_ratio,
+                             base.sensitivity_to_load, base.locate_events)
+            pm = period_map(model, P, s, period, steps_for(model, lam, steps_per_period),
+                            phase)
+            return Evaluation(pm.state - s, pm.monodromy - I2, pm.sensitivity, pm)
     else:
         if not (omega and omega > 0):
             raise ValueError(f"omega must be > 0 for load continuation, got {omega!r}")
+        base = kernel_params(model, omega, "load")
+        N = steps_for(model, omega, steps_per_period)
 
         def problem(s, lam):
             if not (lam >= 0 and math.isfinite(s[0]) and math.isfinite(s[1])):
-                return np.full(2, np.nan), I2, np.zeros(2), {}
-            P[0] = omega
-            P[2] = lam
-            return run(s, omega, P)
+                return nan
+            pm = period_map(model, base._replace(load=lam), s, period, N, phase)
+            return Evaluation(pm.state - s, pm.monodromy - I2, pm.sensitivity, pm)
     return problem
 
 
@@ -71,17 +63,17 @@ def _det_shift(M, s):
 
 _TESTS = {
     # fold: λ-component of the tangent changes sign; located where det(M − I) = 0
-    "fold": (lambda p: float(p.tangent[-1]), lambda p: _det_shift(p.info["M"], -1.0)),
+    "fold": (lambda p: float(p.tangent[-1]), lambda p: _det_shift(p.data.monodromy, -1.0)),
     # period doubling: a multiplier passes −1
-    "period-doubling": lambda p: _det_shift(p.info["M"], 1.0),
+    "period-doubling": lambda p: _det_shift(p.data.monodromy, 1.0),
     # grazing: a located extreme of u crosses a flank boundary u = ±1
-    "grazing:u_min=1": lambda p: p.info["u_min"] - 1.0,
-    "grazing:u_min=-1": lambda p: p.info["u_min"] + 1.0,
-    "grazing:u_max=1": lambda p: p.info["u_max"] - 1.0,
-    "grazing:u_max=-1": lambda p: p.info["u_max"] + 1.0,
+    "grazing:u_min=1": lambda p: p.data.u_min - 1.0,
+    "grazing:u_min=-1": lambda p: p.data.u_min + 1.0,
+    "grazing:u_max=1": lambda p: p.data.u_max - 1.0,
+    "grazing:u_max=-1": lambda p: p.data.u_max + 1.0,
 }
 # resonance peak: a local maximum of u_max along the branch
-_MAXIMA = {"peak": lambda p: p.info["u_max"]}
+_MAXIMA = {"peak": lambda p: p.data.u_max}
 
 GRAZING_NOTES = {
     "u_min=1": "u_min = 1: onset or end of tooth separation (contact loss)",
@@ -91,7 +83,9 @@ GRAZING_NOTES = {
 }
 
 
-def _to_branch(model, period, parameter, omega_fixed, pts, special, reason="", origin=""):
+def _to_branch(model, period, parameter, omega_fixed, res, origin=""):
+    """A Branch from a ContinuationResult of the shooting problem."""
+    pts, special = res.points, res.special
     n = len(pts)
     lam = np.array([p.lam for p in pts])
     if parameter == "omega":
@@ -99,26 +93,30 @@ def _to_branch(model, period, parameter, omega_fixed, pts, special, reason="", o
     else:
         om, ld = np.full(n, omega_fixed), lam
     states = np.array([p.x for p in pts])
-    mus = np.array([multipliers_of(p.info["M"]) for p in pts])
+    mus = np.array([multipliers_of(p.data.monodromy) for p in pts])
     # extremes located during the converged corrector evaluation at each point
-    umax = np.array([p.info["u_max"] for p in pts])
-    umin = np.array([p.info["u_min"] for p in pts])
+    umax = np.array([p.data.u_max for p in pts])
+    umin = np.array([p.data.u_min for p in pts])
     sps = []
     for name, p, idx in special:
         kind, _, which = name.partition(":")
         om_p = p.lam if parameter == "omega" else omega_fixed
         load_p = model.load if parameter == "omega" else p.lam
         sps.append(SpecialPoint(kind=kind, omega=float(om_p), load=float(load_p),
-                                u_max=p.info["u_max"], u_min=p.info["u_min"],
-                                multipliers=multipliers_of(p.info["M"]), state=p.x.copy(),
+                                u_max=p.data.u_max, u_min=p.data.u_min,
+                                multipliers=multipliers_of(p.data.monodromy), state=p.x.copy(),
                                 period=period, index=idx,
-                                note=GRAZING_NOTES.get(which, "")))
+                                note=GRAZING_NOTES.get(which, ""),
+                                model=model if parameter == "omega"
+                                else model.replace(load=float(p.lam)),
+                                monodromy=np.array(p.data.monodromy)))
     sps = _distinct(sorted(sps, key=lambda sp: sp.index))
     return Branch(model=model, period=period, parameter=parameter, omega=om, load=ld,
                   state=states, u_max=umax, u_min=umin, multipliers=mus,
                   special_points=sps,
                   newton_iterations=np.array([p.newton_iterations for p in pts]),
-                  steps=np.array([p.step for p in pts]), end_reason=reason, origin=origin)
+                  steps=np.array([p.step for p in pts]), end_reason=res.message,
+                  status=res.status, origin=origin)
 
 
 def _distinct(points):
@@ -147,15 +145,14 @@ def _check_range(name, rng, positive=True):
 
 
 def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=None,
-                       ds=0.02, ds_max=0.05, ds_min=1e-7, max_points=5000,
-                       steps_per_period=None, tol=1e-10, max_angle=0.15) -> Branch:
+                       steps_per_period=None, settings=None, **options) -> Branch:
     """Period-``period`` branch over ``omega = (low, high)`` by pseudo-arclength
     continuation from a shooting solution at one end (``start`` = "low" or "high"),
     with stability and located folds and period-doubling points.
 
     Follows the branch through folds; stops when Ω leaves the range (or after
-    ``max_points``).  ``max_angle`` [rad] bounds the turn of the tangent per step (it sets
-    the density of points where the branch bends).  If the branch folds back and leaves
+    ``max_points``).  ``settings``/``options``: the ``ContinuationSettings`` (ds, ds_max,
+    tol, max_angle, …; default ``DEFAULT_SETTINGS``).  If the branch folds back and leaves
     through the starting end, the branch through the other end is traced as well and joined
     as a second ``segment``.
     Raises ``ShootingError``/``ContinuationError`` saying where it failed.
@@ -163,26 +160,24 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
     lo, hi = _check_range("omega", omega)
     if start not in ("low", "high"):
         raise ValueError(f"start must be 'low' or 'high', got {start!r}")
+    cfg = ContinuationSettings.resolve(settings, **options)
     problem = shooting_problem(model, period, "omega", steps_per_period=steps_per_period)
 
     def trace(end, guess):
-        orb = periodic_orbit(model, end, period=period, guess=guess, tol=tol,
+        orb = periodic_orbit(model, end, period=period, guess=guess, tol=cfg.tol,
                              steps_per_period=steps_per_period)
-        return pseudo_arclength(
-            problem, orb.state0, end, (lo, hi), ds=ds, ds_min=ds_min, ds_max=ds_max,
-            direction=1.0 if end == lo else -1.0, max_points=max_points, tol=tol,
-            tests=_TESTS, maxima=_MAXIMA, max_angle=max_angle)
+        return pseudo_arclength(problem, orb.state0, end, (lo, hi), cfg,
+                                direction=1.0 if end == lo else -1.0, tests=_TESTS,
+                                maxima=_MAXIMA)
 
     first, other = (lo, hi) if start == "low" else (hi, lo)
-    pts, special, reason = trace(first, guess)
+    res = trace(first, guess)
     origin = f"period-{period}" if period == 1 else f"period-{period} from Ω = {first:.6g}"
-    br = _to_branch(model, period, "omega", None, pts, special, reason, origin)
-    if abs(pts[-1].lam - first) < 1e-12 * max(1.0, first) and len(pts) > 1:
+    br = _to_branch(model, period, "omega", None, res, origin)
+    if abs(res.points[-1].lam - first) < 1e-12 * max(1.0, first) and len(res.points) > 1:
         # the branch folded back and left through the starting end: the orbit settled on
         # there was not on the branch that reaches the other end; trace that one too
-        pts2, special2, reason2 = trace(other, None)
-        br = _join(br, _to_branch(model, period, "omega", None, pts2, special2, reason2,
-                                  origin))
+        br = _join(br, _to_branch(model, period, "omega", None, trace(other, None), origin))
     return br
 
 
@@ -203,76 +198,92 @@ def _join(a: Branch, b: Branch) -> Branch:
                   steps=cat([a.steps, b.steps]),
                   segment=cat([a.segment, b.segment + a.segment.max() + 1]),
                   end_reason=f"{a.end_reason}; second segment: {b.end_reason}",
-                  origin=a.origin)
+                  status=b.status, origin=a.origin)
 
 
 def load_response(model, omega, load=(0.05, 3.0), period=1, start="high", guess=None,
-                  ds=0.02, ds_max=0.1, max_points=5000, steps_per_period=None,
-                  tol=1e-10) -> Branch:
+                  steps_per_period=None, settings=None, **options) -> Branch:
     """Branch of period-``period`` orbits against the mean load F at fixed Ω, traced from
-    ``start`` ("high": heavy load, contact kept; or "low")."""
+    ``start`` ("high": heavy load, contact kept; or "low"); ``settings``/``options`` as in
+    ``frequency_response``."""
     lo, hi = _check_range("load", load, positive=False)
     omega = float(omega)
     if not omega > 0:
         raise ValueError(f"omega must be > 0, got {omega!r}")
+    cfg = ContinuationSettings.resolve(settings, **options)
     F0 = hi if start == "high" else lo
     m0 = model.replace(load=F0)
-    orb = periodic_orbit(m0, omega, period=period, guess=guess, tol=tol,
+    orb = periodic_orbit(m0, omega, period=period, guess=guess, tol=cfg.tol,
                          steps_per_period=steps_per_period)
     problem = shooting_problem(model, period, "load", omega=omega,
                                steps_per_period=steps_per_period)
-    pts, special, reason = pseudo_arclength(
-        problem, orb.state0, F0, (lo, hi), ds=ds, ds_max=ds_max,
-        direction=-1.0 if start == "high" else 1.0, max_points=max_points, tol=tol,
-        tests=_TESTS, maxima=_MAXIMA)
-    return _to_branch(model, period, "load", omega, pts, special, reason,
+    res = pseudo_arclength(problem, orb.state0, F0, (lo, hi), cfg,
+                           direction=-1.0 if start == "high" else 1.0, tests=_TESTS,
+                           maxima=_MAXIMA)
+    return _to_branch(model, period, "load", omega, res,
                       f"period-{period} against load at Ω = {omega:.6g}")
 
 
-def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), ds=0.01,
-                           ds_max=0.03, max_points=3000, steps_per_period=None,
-                           tol=1e-10, max_amplitude=None, origin=None) -> Branch:
+def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), **options) -> Branch:
+    """The period-2n branch born at the period-doubling ``point`` of a branch of ``model``
+    (the same as ``point.switch(omega, **options)``; ``model`` must be the point's)."""
+    if not isinstance(point, SpecialPoint):
+        raise ValueError(f"point must be a SpecialPoint of kind 'period-doubling' (from "
+                         f"branch.period_doublings()), got {type(point).__name__}")
+    if point.model is not None and model is not None and \
+            model.replace(load=point.load) != point.model:
+        raise ValueError("model differs from the model of the branch the point was found "
+                         "on; use point.switch(omega) (the point carries its model)")
+    if point.model is None:
+        point.model = model.replace(load=point.load)
+    return point.switch(omega, **options)
+
+
+def switch_at_period_doubling(point: SpecialPoint, omega=(0.3, 2.5), steps_per_period=None,
+                              max_amplitude=None, origin=None, settings=None,
+                              **options) -> Branch:
     """Switch at a period-doubling point onto the period-2n branch and continue it in Ω.
 
-    At the point, M has the multiplier −1 with eigenvector v; the doubled-period map has a
-    pitchfork there whose new arm leaves along (v, 0).  The first point is corrected on the
-    hyperplane orthogonal to that direction, then the branch is continued until it merges
-    with the period-n branch again (at another period doubling, or at this one after a
-    closed loop: detected as a branch point of the doubled-period map, where the tangent's
-    Ω-component changes sign while det(M − I) does not), leaves the Ω range,
-    or the corrector stalls (then the branch traced so far is returned and
-    ``end_reason`` says where and why).  ``max_amplitude``: end the branch where the
-    orbit's half peak-to-peak (u_max − u_min)/2 exceeds it (a branch growing without bound).
+    At the point, M has the multiplier −1 with eigenvector v (``point.critical_vector``);
+    the doubled-period map has a pitchfork there whose new arm leaves along (v, 0).  The
+    first point is corrected on the hyperplane orthogonal to that direction, then the
+    branch is continued until it merges with the period-n branch again (at another period
+    doubling, or at this one after a closed loop: detected as a branch point of the
+    doubled-period map, where the tangent's Ω-component changes sign while det(M − I) does
+    not), leaves the Ω range, or the corrector stalls (then the branch traced so far is
+    returned and ``end_reason`` says where and why).  ``max_amplitude``: end the branch
+    where the orbit's half peak-to-peak (u_max − u_min)/2 exceeds it (a branch growing
+    without bound).  ``settings``/``options``: default ``FINE_SETTINGS``.
     """
     if point.kind != "period-doubling":
         raise ValueError(f"point must be a period-doubling point, got kind {point.kind!r}")
     lo, hi = _check_range("omega", omega)
-    n2 = 2 * point.period
-    mu, vecs = np.linalg.eig(_monodromy(model, point, steps_per_period))
-    v = np.real(vecs[:, int(np.argmin(np.abs(mu + 1.0)))])
-    v /= np.linalg.norm(v)
+    cfg = ContinuationSettings.resolve(settings or FINE_SETTINGS, **options)
+    model, n = point.model, point.period
+    n2 = 2 * n
+    v = point.critical_vector
     problem = shooting_problem(model, n2, "omega", steps_per_period=steps_per_period)
     t0 = np.append(v, 0.0)
     z0 = np.append(point.state, point.omega)
-    m_pd = model.replace(load=point.load)
-    N = int(steps_per_period or default_steps(point.omega, model.harmonics))
-    for h in ds * 0.25 ** np.arange(6):  # ds down to ds/1024
-        z, ev, its = _correct(problem, z0 + h * t0, t0, tol, 12)
+
+    def closes_after_n(x, data, limit):
+        """The orbit closes after n periods (gap below ``limit``): a period-n orbit."""
+        return float(np.linalg.norm(data.poincare[n] - x)) <= limit
+
+    for h in cfg.ds * 0.25 ** np.arange(6):  # ds down to ds/1024
+        z, ev, its = _correct(problem, z0 + h * t0, t0, cfg.tol, 12)
         # genuine period 2n: the point must not close after n periods (else it fell back
         # onto the period-n branch, which also solves the doubled-period problem)
-        if z is not None and np.linalg.norm(
-                flow(m_pd, z[2], z[:2], periods=point.period, steps_per_period=N).state
-                - z[:2]) > 0.1 * h:
+        if z is not None and not closes_after_n(z[:2], ev.data, 0.1 * h):
             break
     else:
         raise ContinuationError(
             f"branch switching failed at the period-doubling point Ω = {point.omega:.8g}: "
-            f"no period-{n2} orbit found off the period-{point.period} branch (the corrector "
-            f"did not converge, or fell back onto the period-{point.period} orbit, for "
-            f"steps {ds:g} down to {ds / 1024:g})", point.omega)
+            f"no period-{n2} orbit found off the period-{n} branch (the corrector "
+            f"did not converge, or fell back onto the period-{n} orbit, for "
+            f"steps {cfg.ds:g} down to {cfg.ds / 1024:g})", point.omega)
     # continue in the direction of increasing distance from the period-n orbit
-    t = tangent(ev[1], ev[2], previous=t0)
-    start = ContinuationPoint(z[:2].copy(), float(z[2]), t, ev[3], its, h)
+    t = tangent(ev.jacobian, ev.parameter_derivative, previous=t0)
     too_large = _amplitude_stop(max_amplitude)
     crossed = _branch_point_watch()
 
@@ -280,7 +291,7 @@ def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), ds=0.01
         """End just past the branch point where the branch rejoins the period-n branch
         (at another period doubling, or at this one after a closed loop)."""
         if crossed(q):
-            return (f"merged with the period-{point.period} branch at a period doubling "
+            return (f"merged with the period-{n} branch at a period doubling "
                     f"near Ω = {q.lam:.8g}")
         return too_large(q)
 
@@ -288,26 +299,22 @@ def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), ds=0.01
         """A point that closes after n periods lies on the period-n branch (whose orbits
         also solve the doubled-period problem): the step jumped across the branch point
         onto it; refuse it so that a shorter step stays on the period-2n branch."""
-        N_q = int(steps_per_period or default_steps(q.lam, model.harmonics))
-        gap = np.linalg.norm(flow(model, q.lam, q.x, periods=point.period,
-                                  steps_per_period=N_q).state - q.x)
-        return gap <= FALL_TOL * max(1.0, float(np.linalg.norm(q.x)))
+        return closes_after_n(q.x, q.data, FALL_TOL * max(1.0, float(np.linalg.norm(q.x))))
 
-    pts, special, reason = pseudo_arclength(
-        problem, start.x, start.lam, (lo, hi), ds=ds, ds_max=ds_max,
-        direction=float(np.sign(t[-1]) or 1.0), max_points=max_points, tol=tol,
-        tests=_TESTS, maxima=_MAXIMA, initial_tangent=t, stop=merged, reject=fell_back,
-        partial=True)
+    res = pseudo_arclength(problem, z[:2].copy(), float(z[2]), (lo, hi), cfg,
+                           direction=float(np.sign(t[-1]) or 1.0), tests=_TESTS,
+                           maxima=_MAXIMA, initial_tangent=t, stop=merged, reject=fell_back,
+                           partial=True)
     # the branch starts at the period-doubling point itself (the period-n orbit taken
     # twice solves the doubled problem there; its multipliers are the squares, one is +1)
-    pts[0].step = float(h)  # the switching step from the period-doubling point
+    res.points[0].newton_iterations, res.points[0].step = its, float(h)
     ev0 = problem(point.state, point.omega)
-    first = ContinuationPoint(point.state.copy(), float(point.omega), t0, ev0[3], 0, 0.0)
-    pts = [first] + pts
-    special = [(k, sp, i + 1) for k, sp, i in special]
+    first = ContinuationPoint(point.state.copy(), float(point.omega), t0, ev0.data, 0, 0.0)
+    res.points.insert(0, first)
+    res.special = [LocatedPoint(k, sp, i + 1) for k, sp, i in res.special]
     if origin is None:
-        origin = f"period doubling of the period-{point.period} branch at Ω = {point.omega:.6f}"
-    return _to_branch(model, n2, "omega", None, pts, special, reason, origin)
+        origin = f"period doubling of the period-{n} branch at Ω = {point.omega:.6f}"
+    return _to_branch(model, n2, "omega", None, res, origin)
 
 
 FALL_TOL = 1e-7  # ‖φ(nT; s) − s‖ below this (relative): a period-n orbit, not period 2n
@@ -322,7 +329,7 @@ def _branch_point_watch():
     prev = {}
 
     def check(q):
-        dm, tl = _det_shift(q.info["M"], -1.0), float(q.tangent[-1])
+        dm, tl = _det_shift(q.data.monodromy, -1.0), float(q.tangent[-1])
         hit = bool(prev) and np.sign(tl) != np.sign(prev["tl"]) and \
             np.sign(dm) == np.sign(prev["det"]) and min(abs(dm), abs(prev["det"])) > 1e-12
         prev.update(det=dm, tl=tl)
@@ -338,7 +345,7 @@ def _amplitude_stop(max_amplitude):
         raise ValueError(f"max_amplitude must be finite and > 0, got {max_amplitude!r}")
 
     def too_large(q):
-        half = 0.5 * (q.info["u_max"] - q.info["u_min"])
+        half = 0.5 * (q.data.u_max - q.data.u_min)
         if half > max_amplitude:
             return (f"amplitude bound: (u_max − u_min)/2 = {half:.4g} > max_amplitude = "
                     f"{max_amplitude:g} at Ω = {q.lam:.8g} (the branch grows without bound)")
@@ -346,28 +353,30 @@ def _amplitude_stop(max_amplitude):
     return too_large
 
 
-def continue_orbit(orbit, omega=(0.3, 2.5), ds=0.01, ds_max=0.03, max_points=3000,
-                   tol=1e-10, max_angle=0.15, max_amplitude=None, origin=None) -> Branch:
+def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, settings=None,
+                   **options) -> Branch:
     """Continue the branch through a periodic ``Orbit`` both ways in Ω, joined into one
     Branch ordered along the arclength.
 
     Ends at the Ω bounds, where the amplitude exceeds ``max_amplitude``, after
     ``max_points`` per direction, where the branch closes on itself (an isolated branch:
     a closed loop, traced once), or, for period > 1, at a branch point (where it meets the
-    branch of half its period at a period doubling).  A stalled corrector ends that direction with its
-    ``end_reason`` (the part traced is kept).
+    branch of half its period at a period doubling).  A stalled corrector ends that
+    direction with its ``end_reason`` (the part traced is kept).
+    ``settings``/``options``: default ``FINE_SETTINGS``.
     """
-    from .shooting import Orbit
     if not isinstance(orbit, Orbit):
         raise ValueError(f"orbit must be an Orbit (from periodic_orbit), got "
                          f"{type(orbit).__name__}")
     lo, hi = _check_range("omega", omega)
     if not lo <= orbit.omega <= hi:
         raise ValueError(f"the orbit's Ω = {orbit.omega:.8g} lies outside omega = {omega!r}")
+    cfg = ContinuationSettings.resolve(settings or FINE_SETTINGS, **options)
     model, n = orbit.model, orbit.period
     problem = shooting_problem(model, n, "omega", phase=orbit.phase)
     too_large = _amplitude_stop(max_amplitude)
     z_start = np.append(orbit.state0, orbit.omega)
+    closed_loop = []
 
     def trace(direction):
         far, near = [False], [np.inf]
@@ -378,36 +387,32 @@ def continue_orbit(orbit, omega=(0.3, 2.5), ds=0.01, ds_max=0.03, max_points=300
                 return (f"branch point near Ω = {q.lam:.8g} (a period doubling of "
                         f"period-{n // 2 if n % 2 == 0 else n} orbits)")
             d = float(np.linalg.norm(np.append(q.x, q.lam) - z_start))
-            if d > 20 * ds:
+            if d > 20 * cfg.ds:
                 far[0] = True
-            elif far[0] and d < 3 * ds_max:
+            elif far[0] and d < 3 * cfg.ds_max:
                 if d > near[0]:  # one step past the start: the loop is closed, no gap
+                    closed_loop.append(direction)
                     return f"closed loop: back past the start Ω = {orbit.omega:.8g}"
                 near[0] = d
             return too_large(q)
 
-        return pseudo_arclength(
-            problem, orbit.state0, orbit.omega, (lo, hi), ds=ds, ds_max=ds_max,
-            direction=direction, max_points=max_points, tol=tol, tests=_TESTS,
-            maxima=_MAXIMA, max_angle=max_angle, stop=closed, partial=True)
+        return pseudo_arclength(problem, orbit.state0, orbit.omega, (lo, hi), cfg,
+                                direction=direction, tests=_TESTS, maxima=_MAXIMA,
+                                stop=closed, partial=True)
 
-    pf, sf, rf = trace(1.0)
+    fwd = trace(1.0)
     origin = origin or f"period-{n} orbit at Ω = {orbit.omega:.6f}"
-    if rf.startswith("closed loop"):
+    if closed_loop:
         # the last step went just past the start (its test functions were checked); end the
         # loop exactly on the start point, so that no stretch of it is listed twice
-        pf[-1] = pf[0]
-        return _to_branch(model, n, "omega", None, pf, sf, rf, origin)
-    pb, sb, rb = trace(-1.0)
-    nb = len(pb)
-    pts = pb[::-1] + pf[1:]
-    special = [(k, p, nb - i) for k, p, i in sb] + [(k, p, i + nb - 1) for k, p, i in sf]
-    return _to_branch(model, n, "omega", None, pts, special,
-                      f"decreasing Ω: {rb}; increasing Ω: {rf}", origin)
-
-
-def _monodromy(model, point, steps_per_period):
-    N = int(steps_per_period or default_steps(point.omega, model.harmonics))
-    m = model.replace(load=point.load)
-    return flow(m, point.omega, point.state, periods=point.period, variational=True,
-                steps_per_period=N).monodromy
+        fwd.points[-1] = fwd.points[0]
+        return _to_branch(model, n, "omega", None, fwd, origin)
+    bwd = trace(-1.0)
+    nb = len(bwd.points)
+    both = ContinuationResult(
+        bwd.points[::-1] + fwd.points[1:],
+        [LocatedPoint(k, p, nb - i) for k, p, i in bwd.special]
+        + [LocatedPoint(k, p, i + nb - 1) for k, p, i in fwd.special],
+        fwd.status if not fwd.ok else bwd.status,
+        f"decreasing Ω: {bwd.message}; increasing Ω: {fwd.message}")
+    return _to_branch(model, n, "omega", None, both, origin)

@@ -1,7 +1,7 @@
 """Periodic orbits by Newton shooting, with Floquet multipliers and the impact regime.
 
 Solves  H(s) = φ(nT; s) − s = 0  (T = 2π/Ω, n = ``period``) by Newton–Raphson with
-∂H/∂s = M − I, the monodromy M from the variational equations (``hypoidlib.integrate``),
+∂H/∂s = M − I, the monodromy M from the variational equations (``hypoidlib.engine``),
 safeguarded by step halving.  The Floquet multipliers are the eigenvalues of M; since
 tr J = −2ζ, μ₁μ₂ = exp(−2ζ nT) exactly (notebook 03).
 """
@@ -12,11 +12,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .integrate import default_steps, flow
+from .engine import default_start, flow, steps_for
+from .model import regime_of
 
-__all__ = ["Orbit", "ShootingError", "periodic_orbit", "regime_of", "multipliers_of"]
+__all__ = ["Orbit", "ShootingError", "periodic_orbit", "multipliers_of"]
 
-REGIMES = ("no-impact", "single-sided", "double-sided")
 # |μ| within this of 1 is neutral (a bifurcation point itself), not asymptotically stable
 NEUTRAL = 1e-9
 
@@ -29,16 +29,6 @@ class ShootingError(RuntimeError):
         self.omega = omega
         self.period = period
         self.residuals = list(residuals)
-
-
-def regime_of(u_min: float) -> str:
-    """Impact regime of an orbit from its located minimum (drive-side loaded pair):
-    no-impact (u > 1 throughout), single-sided (−1 ≤ u_min ≤ 1), double-sided (u_min < −1)."""
-    if u_min > 1.0:
-        return "no-impact"
-    if u_min >= -1.0:
-        return "single-sided"
-    return "double-sided"
 
 
 def multipliers_of(M: np.ndarray) -> np.ndarray:
@@ -92,7 +82,7 @@ class Orbit:
     def time_history(self, periods=None, steps_per_period=None):
         """(τ, u, u', k(τ)) over the orbit (``periods`` excitation periods, default its own)."""
         n = int(periods or self.period)
-        N = int(steps_per_period or self.steps_per_period)
+        N = steps_for(self.model, self.omega, steps_per_period or self.steps_per_period)
         fl = flow(self.model, self.omega, self.state0, periods=n, phase=self.phase,
                   steps_per_period=N, history=True)
         tau, u, du = fl.history.T
@@ -108,7 +98,7 @@ class Orbit:
 
 def _settled_guess(model, omega, N, phase, settle):
     """Initial guess: integrate ``settle`` periods from the static equilibrium 1 + F."""
-    s = np.array([1.0 + model.load, 0.0])
+    s = default_start(model)
     fl = flow(model, omega, s, periods=settle, phase=phase, steps_per_period=N)
     return fl.state
 
@@ -129,7 +119,7 @@ def periodic_orbit(model, omega, period=1, guess=None, tol=1e-10, max_iter=30,
         raise ValueError(f"period must be an integer ≥ 1, got {period!r}")
     if not (tol > 0):
         raise ValueError(f"tol must be > 0, got {tol!r}")
-    N = int(steps_per_period or default_steps(omega, model.harmonics))
+    N = steps_for(model, omega, steps_per_period)
     if guess is None:
         s = _settled_guess(model, omega, N, phase, settle)
     else:

@@ -9,19 +9,17 @@ run-down on a test rig shows: the jumps at the folds of the branch (notebook 02,
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
 from numba import prange
 
-from .integrate import _integrate, default_steps, pack
-from .shooting import REGIMES, regime_of
+from .engine import NV_STATE, SWEEP_H_MAX, advance, at_load, at_omega, default_start, kernel_params, steps_for
+from .model import REGIMES, regime_of
 
-__all__ = ["Sweep", "sweep", "detect_period", "SWEEP_H_MAX", "bifurcation_diagram",
+__all__ = ["Sweep", "SweepPair", "sweep", "detect_period", "SWEEP_H_MAX", "bifurcation_diagram",
            "regime_map", "RegimeMap"]
-
-SWEEP_H_MAX = 0.1  # step bound in τ for sweeps (transients need less than orbits)
-
 
 @dataclass
 class Sweep:
@@ -60,43 +58,48 @@ class Sweep:
 
 
 @numba.njit(cache=True)
-def _sweep_core(omegas, s0, periods, record, Ns, H, P0):
+def _sweep_core(omegas, s0, periods, record, Ns, H, P):
+    """One swept integration: each frequency starts from the end state of the previous."""
     n = omegas.shape[0]
     ext = np.empty((n, 2))
     poinc = np.empty((n, record + 1, 2))
     ends = np.empty((n, 2))
-    y0 = np.zeros(8)
-    y0[0] = s0[0]
-    y0[1] = s0[1]
-    P = P0.copy()
+    s = s0.copy()
     for i in range(n):
-        P[0] = omegas[i]
-        y, reg, umax, umin, pc, hist, nev = _integrate(0.0, periods, Ns[i], y0, 2,
-                                                       periods - record, False, H, P)
+        y, umax, umin, pc = advance(s, periods, Ns[i], NV_STATE, periods - record, H,
+                                    at_omega(P, omegas[i]))
         ext[i, 0] = umax
         ext[i, 1] = umin
         poinc[i] = pc[periods - record:]
         ends[i, 0] = y[0]
         ends[i, 1] = y[1]
-        y0[0] = y[0]
-        y0[1] = y[1]
+        s[0] = y[0]
+        s[1] = y[1]
     return ext, poinc, ends
 
 
 @numba.njit(cache=True, parallel=True)
-def _sweep_many(omega_sets, s0s, periods, record, N_sets, H, P_sets):
-    """Several independent sweeps (up and down, or one per load) in parallel."""
+def _sweep_many(omega_sets, s0s, periods, record, N_sets, H, P, loads):
+    """Several independent sweeps (up and down, or one per load ``loads[j]``) in
+    parallel."""
     m, n = omega_sets.shape
     ext = np.empty((m, n, 2))
     poinc = np.empty((m, n, record + 1, 2))
     ends = np.empty((m, n, 2))
     for j in prange(m):
         e, p, s = _sweep_core(omega_sets[j], s0s[j], periods, record, N_sets[j], H,
-                              P_sets[j])
+                              at_load(P, loads[j]))
         ext[j] = e
         poinc[j] = p
         ends[j] = s
     return ext, poinc, ends
+
+
+class SweepPair(NamedTuple):
+    """A run-up and a run-down over the same grid (``sweep(direction="both")``)."""
+
+    up: Sweep
+    down: Sweep
 
 
 def detect_period(samples, rtol=1e-5, max_period=None) -> int:
@@ -114,8 +117,8 @@ def sweep(model, omega, direction="up", periods=200, record=20, state=None,
           steps_per_period=None, rtol=1e-5, progress=False):
     """Swept time integration over the frequency grid ``omega`` (API contract).
 
-    ``direction``: "up" (increasing Ω), "down", or "both" (returns (up, down), run in
-    parallel).  ``state``: initial (u, u') at the first frequency (default the static
+    ``direction``: "up" (increasing Ω), "down", or "both" (a ``SweepPair`` (up, down),
+    run in parallel).  ``state``: initial (u, u') at the first frequency (default the static
     equilibrium 1 + F).  Steps per period default to ``default_steps(Ω, h_max=0.1)``.
     ``progress=True`` runs the grid in chunks behind a tqdm progress bar (same result).
     """
@@ -131,25 +134,22 @@ def sweep(model, omega, direction="up", periods=200, record=20, state=None,
     up = np.sort(grid)
     sets = {"up": [up], "down": [up[::-1]], "both": [up, up[::-1].copy()]}[direction]
     names = {"up": ["up"], "down": ["down"], "both": ["up", "down"]}[direction]
-    s0 = np.array([1.0 + model.load, 0.0]) if state is None else np.asarray(state, float)
-
-    def steps(w):
-        return int(steps_per_period or default_steps(w, model.harmonics, SWEEP_H_MAX))
-
+    s0 = default_start(model) if state is None else np.asarray(state, float)
     om = np.array(sets)
-    Ns = np.array([[steps(w) for w in row] for row in om], dtype=np.int64)
-    H, P = pack(model, 1.0)
-    Ps = np.array([P] * len(sets))
+    Ns = np.array([[steps_for(model, w, steps_per_period, SWEEP_H_MAX) for w in row]
+                   for row in om], dtype=np.int64)
+    H, P = model.harmonic_table(), kernel_params(model)
+    loads = np.full(len(sets), model.load)
     starts = np.array([s0] * len(sets))
     if not progress:
-        ext, poinc, ends = _sweep_many(om, starts, periods, record, Ns, H, Ps)
+        ext, poinc, ends = _sweep_many(om, starts, periods, record, Ns, H, P, loads)
     else:
         from tqdm.auto import tqdm
         parts = []
         for idx in tqdm(np.array_split(np.arange(om.shape[1]), min(20, om.shape[1])),
                         desc=f"sweep {direction}", leave=False):
             part = _sweep_many(np.ascontiguousarray(om[:, idx]), starts, periods, record,
-                               np.ascontiguousarray(Ns[:, idx]), H, Ps)
+                               np.ascontiguousarray(Ns[:, idx]), H, P, loads)
             starts = part[2][:, -1].copy()
             parts.append(part)
         ext, poinc, ends = (np.concatenate([p[k] for p in parts], axis=1) for k in range(3))
@@ -159,7 +159,7 @@ def sweep(model, omega, direction="up", periods=200, record=20, state=None,
         out.append(Sweep(model=model, direction=name, omega=om[j].copy(),
                          u_max=ext[j, :, 0].copy(), u_min=ext[j, :, 1].copy(), period=per,
                          poincare=poinc[j].copy(), end_state=ends[j].copy()))
-    return tuple(out) if direction == "both" else out[0]
+    return SweepPair(*out) if direction == "both" else out[0]
 
 
 def bifurcation_diagram(model, omega, direction="up", periods=300, record=40, progress=True,
@@ -200,9 +200,9 @@ def regime_map(model, omega, load, periods=150, record=10, progress=True,
         raise ValueError("load must be a grid of finite mean loads ≥ 0")
     if om.size < 1 or np.any(om <= 0):
         raise ValueError("omega must be a grid of frequency ratios > 0")
-    H, P = pack(model, 1.0)
-    Ns = np.array([int(steps_per_period or default_steps(w, model.harmonics, SWEEP_H_MAX))
-                   for w in om], dtype=np.int64)
+    H, P = model.harmonic_table(), kernel_params(model)
+    Ns = np.array([steps_for(model, w, steps_per_period, SWEEP_H_MAX) for w in om],
+                  dtype=np.int64)
     code = np.empty((len(loads), len(om)), dtype=int)
     per = np.empty_like(code)
     umax = np.empty((len(loads), len(om)))
@@ -213,11 +213,10 @@ def regime_map(model, omega, load, periods=150, record=10, progress=True,
         from tqdm.auto import tqdm
         it = tqdm(batches, desc="regime map", leave=False)
     for b in it:
-        Ps = np.array([P] * len(b))
-        Ps[:, 2] = loads[b]
-        s0 = np.column_stack([1.0 + loads[b], np.zeros(len(b))])
+        s0 = np.array([default_start(model.replace(load=F)) for F in loads[b]])
         ext, poinc, ends = _sweep_many(np.array([om] * len(b)), s0, int(periods), int(record),
-                                       np.array([Ns] * len(b)), H, Ps)
+                                       np.array([Ns] * len(b)), H, P,
+                                       np.ascontiguousarray(loads[b]))
         for j, row in enumerate(b):
             umax[row], umin[row] = ext[j, :, 0], ext[j, :, 1]
             code[row] = [REGIMES.index(regime_of(u)) for u in umin[row]]

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .integrate import default_steps, flow
+from .engine import default_start, flow, steps_for
 
 __all__ = ["TimeResponse", "time_response"]
 
@@ -45,8 +45,8 @@ class TimeResponse:
 def time_response(model, omega, state=None, transient=200, periods=10,
                   steps_per_period=None) -> TimeResponse:
     """Integrate ``transient`` periods, then record ``periods`` periods (API for figures)."""
-    N = int(steps_per_period or default_steps(omega, model.harmonics))
-    s = np.array([1.0 + model.load, 0.0]) if state is None else np.asarray(state, float)
+    N = steps_for(model, omega, steps_per_period)
+    s = default_start(model) if state is None else np.asarray(state, float)
     if transient > 0:
         s = flow(model, omega, s, periods=transient, steps_per_period=N).state
     fl = flow(model, omega, s, periods=periods, steps_per_period=N, history=True)

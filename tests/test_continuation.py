@@ -115,9 +115,9 @@ def test_natural_continuation_fails_at_a_fold_where_arclength_passes(fold_branch
     m = fold_branch.model
     prob = hl.shooting_problem(m, 1, "omega")
     o = hl.periodic_orbit(m, 0.85)
-    pts, failure = hl.natural_continuation(prob, o.state0, np.arange(0.85, 0.95, 0.002))
-    assert failure is not None and "fold" in failure
-    assert max(p.lam for p in pts) < 0.9269 + 1e-3
+    nat = hl.natural_continuation(prob, o.state0, np.arange(0.85, 0.95, 0.002))
+    assert nat.status is hl.Status.FAILED and not nat.ok and "fold" in nat.message
+    assert max(p.lam for p in nat.points) < 0.9269 + 1e-3
     assert fold_branch.omega.max() == 1.5  # arclength went through both folds to the end
 
 
@@ -195,3 +195,55 @@ def test_cascade_to_period_four_through_a_grazing_corner():
     assert np.linalg.norm(hl.flow(m, w, s, periods=2).state - s) > 1e-3
     prod = b4.multipliers[:, 0] * b4.multipliers[:, 1]
     np.testing.assert_allclose(prod, np.exp(-2 * Z * 4 * 2 * np.pi / b4.omega), atol=1e-10)
+
+
+# -- the engine on a problem that is not shooting ---------------------------------------
+def s_curve(x, lam):
+    """G(x, λ) = x³ − x − λ: folds at x = ±1/√3, λ = ∓2/(3√3)."""
+    x0 = float(x[0])
+    return hl.Evaluation(np.array([x0 ** 3 - x0 - lam]), np.array([[3 * x0 ** 2 - 1]]),
+                         np.array([-1.0]), {"Gx": 3 * x0 ** 2 - 1})
+
+
+S_TESTS = {"fold": (lambda p: float(p.tangent[-1]), lambda p: p.data["Gx"])}
+
+
+def test_engine_traces_the_s_curve_through_both_folds():
+    res = hl.pseudo_arclength(s_curve, [-2.0], -6.0, (-6.0, 6.0), tests=S_TESTS,
+                              ds=0.05, ds_max=0.2)
+    assert res.status is hl.Status.BOUND and res.ok
+    assert res.points[-1].lam == 6.0 and res.points[-1].x[0] == pytest.approx(2.0, abs=1e-9)
+    folds = sorted(p.point.lam for p in res.special if p.name == "fold")
+    lam_f = 2 / (3 * np.sqrt(3))  # closed form
+    np.testing.assert_allclose(folds, [-lam_f, lam_f], atol=1e-10)
+    xs = sorted(p.point.x[0] for p in res.special)
+    np.testing.assert_allclose(xs, [-1 / np.sqrt(3), 1 / np.sqrt(3)], atol=1e-6)
+    for p in res.points:  # every point solves G = 0 to the tolerance
+        assert abs(p.x[0] ** 3 - p.x[0] - p.lam) <= 1e-10 * max(1, abs(p.x[0]), abs(p.lam))
+
+
+def test_engine_checks_its_start_point_and_settings():
+    with pytest.raises(hl.ContinuationError, match="does not solve G = 0"):
+        hl.pseudo_arclength(s_curve, [-2.0], -5.0, (-6.0, 6.0))
+    with pytest.raises(ValueError, match="ds_min ≤ ds ≤ ds_max"):
+        hl.ContinuationSettings(ds=1.0, ds_max=0.1)
+    with pytest.raises(ValueError, match="max_points must be an integer ≥ 2"):
+        hl.ContinuationSettings(max_points=1)
+    with pytest.raises(ValueError, match="max_angle"):
+        hl.ContinuationSettings(max_angle=0.0)
+    with pytest.raises(TypeError, match="unknown continuation option"):
+        hl.pseudo_arclength(s_curve, [-2.0], -6.0, (-6.0, 6.0), step=0.1)
+    res = hl.pseudo_arclength(s_curve, [-2.0], -6.0, (-6.0, 6.0), max_points=5)
+    assert res.status is hl.Status.MAX_POINTS and len(res.points) == 5
+    res = hl.pseudo_arclength(s_curve, [-2.0], -6.0, (-6.0, 6.0),
+                              stop=lambda q: "stop here" if q.lam > 0 else None)
+    assert res.status is hl.Status.STOPPED and res.message == "stop here"
+
+
+def test_every_driver_uses_the_one_set_of_defaults(fold_branch):
+    assert hl.DEFAULT_SETTINGS == hl.ContinuationSettings()
+    assert fold_branch.status is hl.Status.BOUND
+    # a driver option overrides one field of the defaults and nothing else
+    cfg = hl.ContinuationSettings.resolve(None, ds_max=0.02)
+    assert cfg.ds_max == 0.02 and cfg.replace(ds_max=hl.DEFAULT_SETTINGS.ds_max) == \
+        hl.DEFAULT_SETTINGS

@@ -1,5 +1,6 @@
 """The SymPy derivation and the kernels it generates."""
 import math
+import os
 import subprocess
 import sys
 
@@ -114,3 +115,146 @@ def test_nondimensional_te_force_is_omega_squared_scaled():
     expr = nd["minus_e_dd_phase"].subs({r: 2, Om: sp.Rational(3, 2), th: 0.4,
                                         nd["eps_r"]: 0.1, nd["psi_r"]: 0.2})
     assert float(expr) == pytest.approx(0.1 * 9 * math.cos(0.8 + 0.2), rel=1e-14)
+
+
+def _random_table(rng, R):
+    """A random harmonic table H (6, R) with some zero amplitudes (skipped columns)."""
+    H = np.zeros((6, R))
+    for row in (0, 2, 4):
+        H[row] = rng.uniform(-0.3, 0.3, R) * (rng.uniform(size=R) > 0.25)
+        H[row + 1] = rng.uniform(-np.pi, np.pi, R)
+    return H
+
+
+def _hand_augmented(y, P, S, z, k, force, fu, dfu):
+    """Independent hand-written g, J, Φ' = J Φ and J S."""
+    g = np.array([y[1], force - k * fu - 2 * z * y[1]])
+    J = np.array([[0.0, 1.0], [-k * dfu, -2 * z]])
+    return g, J, J @ P, J @ S
+
+
+def test_augmented_rhs_equals_hand_product_and_finite_differences():
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        u, v = rng.uniform(-3, 3), rng.uniform(-2, 2)
+        P, S = rng.normal(size=(2, 2)), rng.normal(size=2)
+        z, k, force = rng.uniform(0, 0.3), rng.uniform(0.5, 1.5), rng.uniform(-2, 2)
+        dforce, dk, fu, dfu = rng.normal(size=4)
+        om = rng.uniform(0.2, 3)
+        got = np.array(gen.augmented_rhs(u, v, *P.ravel(), *S, z, k, force, dforce, dk, fu,
+                                         dfu, om))
+        g, J, JP, JS = _hand_augmented((u, v), P, S, z, k, force, fu, dfu)
+        want = np.concatenate([g, JP.ravel(),
+                               JS + np.array([0.0, dforce - dk * fu]) - g / om])
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+        # first blocks agree with the state and Jacobian kernels
+        assert tuple(got[:2]) == pytest.approx(gen.state_rhs(u, v, z, k, force, fu),
+                                               rel=1e-14, abs=1e-14)
+
+    # finite differences on a real excitation: Φ' = (dg/dy) Φ column by column and
+    # S' = (dg/dy) S + dg/dΩ|_θ − g/Ω, with f on a fixed contact region
+    H = _random_table(rng, 3)
+    z, F, kc, d = 0.05, 0.4, 1.6, 1e-6
+    for _ in range(50):
+        reg = int(rng.choice([-1, 0, 1]))
+        u = {1: rng.uniform(1.2, 3), 0: rng.uniform(-0.8, 0.8), -1: rng.uniform(-3, -1.2)}[reg]
+        v, th, om = rng.uniform(-1, 1), rng.uniform(0, 10), rng.uniform(0.3, 2.5)
+        P, S = rng.normal(size=(2, 2)), rng.normal(size=2)
+
+        def g(y, om_=om):
+            k, e, med, dmed, dk, ext = gen.excitation(th, om_, H)
+            return np.array(gen.state_rhs(y[0], y[1], z, k, F + med + ext,
+                                          gen.backlash_piece(y[0], reg, kc)))
+
+        y = np.array([u, v])
+        k, e, med, dmed, dk, ext = gen.excitation(th, om, H)
+        got = np.array(gen.augmented_rhs(u, v, *P.ravel(), *S, z, k, F + med + ext, dmed,
+                                         dk, gen.backlash_piece(u, reg, kc),
+                                         gen.backlash_piece_slope(reg, kc), om))
+        JP_fd = np.column_stack([(g(y + d * P[:, j]) - g(y - d * P[:, j])) / (2 * d)
+                                 for j in range(2)])
+        S_fd = ((g(y + d * S) - g(y - d * S)) / (2 * d)
+                + (g(y, om + d) - g(y, om - d)) / (2 * d) - g(y) / om)
+        np.testing.assert_allclose(got[:2], g(y), rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(got[2:6], JP_fd.ravel(), rtol=1e-6, atol=1e-8)
+        np.testing.assert_allclose(got[6:], S_fd, rtol=1e-6, atol=1e-8)
+
+
+def test_augmented_rhs_load_sensitivity_is_JS_plus_unit_force():
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        u, v = rng.uniform(-3, 3), rng.uniform(-2, 2)
+        P, S = rng.normal(size=(2, 2)), rng.normal(size=2)
+        z, k, force, fu, dfu = rng.uniform(0, 0.3), rng.uniform(0.5, 1.5), *rng.normal(size=3)
+        got = np.array(gen.augmented_rhs_load(u, v, *P.ravel(), *S, z, k, force, fu, dfu))
+        g, J, JP, JS = _hand_augmented((u, v), P, S, z, k, force, fu, dfu)
+        want = np.concatenate([g, JP.ravel(), JS + np.array([0.0, 1.0])])
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+        om_version = gen.augmented_rhs(u, v, *P.ravel(), *S, z, k, force, 0.0, 0.0, fu, dfu,
+                                       1.0)
+        assert tuple(got[:6]) == pytest.approx(om_version[:6], rel=1e-15, abs=1e-15)
+
+
+def test_excitation_in_phase_matches_excitation():
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        H = _random_table(rng, int(rng.integers(1, 6)))
+        th, om = rng.uniform(-20, 20), rng.uniform(0.1, 4)
+        k, e, med, dmed, dk, ext = gen.excitation(th, om, H)
+        k2, e2, te_accel, ext2 = gen.excitation_in_phase(th, H)
+        assert (k2, e2, om**2 * te_accel, ext2) == pytest.approx((k, e, med, ext),
+                                                                 rel=1e-12, abs=1e-14)
+        assert dk == 0.0
+        r = np.arange(1, H.shape[1] + 1)
+        assert te_accel == pytest.approx(np.sum(H[2] * r**2 * np.cos(r * th + H[3])),
+                                         rel=1e-12, abs=1e-14)
+
+
+def test_generated_source_is_clean():
+    text = derivation.GENERATED_PATH.read_text()
+    assert "+= 0" not in text
+    exc = text.split("def excitation(")[1].split("\n\n\n")[0]
+    assert exc.count("dk = 0.0") == 1 and "dk +=" not in exc
+    for name in ("excitation_in_phase", "augmented_rhs", "augmented_rhs_load"):
+        assert f"@numba.njit(cache=True)\ndef {name}(" in text
+    assert "def augmented_rhs(u, v, p00, p01, p10, p11, s0, s1, zeta, k, force, " \
+           "dforce_dOmega,\n        dk_dOmega, fu, dfu, Omega):" in text
+
+
+def test_regeneration_is_deterministic():
+    text = derivation.generate_source()
+    assert derivation.generate_source() == text
+    code = "import sys; from hypoidlib import derivation; " \
+           "sys.stdout.write(derivation.generate_source())"
+    for seed in ("0", "4242"):
+        env = dict(os.environ, PYTHONHASHSEED=seed)
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             env=env)
+        assert out.returncode == 0, out.stderr
+        assert out.stdout == text
+
+
+def test_first_order_system_takes_more_degrees_of_freedom():
+    # two coupled oscillators: the same path gives y (4), g and a 4x4 Jacobian
+    import sympy as sp
+    tau = sp.Symbol("tau", real=True)
+    q1, q2 = sp.Function("q1")(tau), sp.Function("q2")(tau)
+    a, b = sp.symbols("a b", real=True)
+    eqs = [sp.Eq(q1.diff(tau, 2) + a * (q1 - q2), 0), sp.Eq(2 * q2.diff(tau, 2) + b * q2, a)]
+    x1, x2, v1, v2 = sp.symbols("x1 x2 v1 v2", real=True)
+    y, g = derivation.first_order_system(eqs, [(q1, x1), (q2, x2)], [v1, v2], tau)
+    assert list(y) == [x1, x2, v1, v2]
+    assert sp.simplify(g - sp.Matrix([v1, v2, -a * (x1 - x2), (a - b * x2) / 2])) == \
+        sp.zeros(4, 1)
+    assert g.jacobian(y).shape == (4, 4)
+
+
+def test_state_space_keys_used_by_notebook_01():
+    ss = derivation.state_space()
+    for key in ("g", "jac", "sensitivity", "trace", "variational", "dg_dOmega",
+                "augmented", "augmented_load"):
+        assert key in ss
+    import sympy as sp
+    n = ss["y"].rows
+    assert ss["augmented"].shape == (n + n * n + n, 1)
+    assert sp.simplify(ss["dg_dF"] - sp.Matrix([0, 1])) == sp.zeros(2, 1)

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import hypoidlib as hl
-from hypoidlib.integrate import flow
+from hypoidlib.engine import flow
 import scipy_reference as ref
 
 Z = 0.05

@@ -14,7 +14,7 @@ def test_lyapunov_trace_identity_and_stable_orbit():
     m = hl.Model(zeta=Z, load=0.1, te=[0.02])
     o = hl.periodic_orbit(m, 1.0)
     assert np.iscomplex(o.multipliers).all() and o.stable
-    l1, l2 = hl.lyapunov_exponents(m, 1.0, state=o.state0, transient=0, periods=2000)
+    l1, l2, _, _ = hl.lyapunov_exponents(m, 1.0, state=o.state0, transient=0, periods=2000)
     assert l1 + l2 == pytest.approx(-2 * Z, abs=1e-10)
     assert l1 == pytest.approx(-Z, abs=2e-4) and l2 == pytest.approx(-Z, abs=2e-4)
 
@@ -34,7 +34,7 @@ def test_lyapunov_real_multipliers_give_log_modulus():
 
 
 def test_lyapunov_positive_in_chaotic_window_and_converged():
-    l1, l2, run = hl.lyapunov_exponents(CHAOTIC, 1.4, transient=300, periods=3000, running=True)
+    l1, l2, run, _ = hl.lyapunov_exponents(CHAOTIC, 1.4, transient=300, periods=3000)
     assert l1 > 0.02
     assert l1 + l2 == pytest.approx(-2 * Z, abs=1e-9)
     assert abs(run[-1] - run[len(run) // 2]) < 0.1 * l1  # converged to 10 %
@@ -46,8 +46,8 @@ def test_lyapunov_spectrum_matches_single_calls():
     g = np.array([0.8, 1.4])
     L = hl.lyapunov_spectrum(CHAOTIC, g, transient=100, periods=200)
     for w, row in zip(g, L):
-        np.testing.assert_allclose(row, hl.lyapunov_exponents(CHAOTIC, w, transient=100,
-                                                              periods=200), rtol=1e-12)
+        one = hl.lyapunov_exponents(CHAOTIC, w, transient=100, periods=200)
+        np.testing.assert_allclose(row, [one.lambda1, one.lambda2], rtol=1e-12)
 
 
 def test_basins_find_both_coexisting_orbits():

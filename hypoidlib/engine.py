@@ -1,0 +1,813 @@
+"""The engine: the one module that knows the kernel parameters, the layout of the augmented
+state, the step policy and the default start, and that evaluates the period map.
+
+Over ``n`` excitation periods from mesh phase θ0 (τ0 = θ0/Ω) it integrates
+
+    y' = g(y, τ),  y = (u, u'),        Φ' = J Φ,        S' = J S + ∂g/∂Ω|_θ − g/Ω
+
+(or S' = J S + ∂g/∂F for the load), i.e. φ(s), the monodromy M = ∂φ/∂s, the parameter
+sensitivity ∂φ/∂λ and the located extremes of u, for one state (``flow``) or for many
+(``flow_many``, and the compiled chains of ``sweep``/``lyapunov``).  The right-hand sides
+are the generated kernels of ``hypoidlib/_generated.py`` (notebook 01).
+
+Method (notebook 02): Butcher's explicit 7-stage Runge–Kutta method of order 6 on a
+**fixed grid of N steps per period**.  On each step the contact region (drive contact
+u > 1, gap, coast contact u < −1) is frozen and f is evaluated on that linear piece; when
+the step ends in another region the crossing of u = ±1 is located by a safeguarded Newton
+iteration on the sub-step length, the step is cut there and resumed on the new region.
+f is continuous, so y, Φ and S carry over unchanged (the saltation matrix is the identity).
+Extremes of u are located where u' = 0 within a step, so u_max and u_min are as accurate
+as the orbit.  A fixed grid makes s ↦ φ(s) smooth (Newton converges to round-off) and Φ the
+exact derivative of the discrete map.
+
+Speed: the excitation at the stage nodes depends on the mesh phase only (−e'' = Ω² ẽ), so
+its table is cached per grid; at a fixed Ω and many periods, the RK step of each contact
+region is an affine map y ↦ R y + c (the system is linear on each region), computed once
+per grid step and region and reused in every period.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba
+import numpy as np
+from numba import prange
+
+from ._generated import (augmented_rhs, augmented_rhs_load, backlash_piece,
+                         backlash_piece_slope, excitation, excitation_in_phase, state_rhs)
+
+__all__ = ["flow", "flow_many", "default_steps", "Flow", "FlowBatch", "region_of",
+           "KernelParams", "kernel_params", "PeriodMap", "period_map", "default_start", "steps_for", "phase_table",
+           "STATE", "MONODROMY", "SENSITIVITY", "H_MAX", "SWEEP_H_MAX"]
+
+# ---------------------------------------------------------------------------------------
+# Named parameters, state layout, step policy, default start
+# ---------------------------------------------------------------------------------------
+
+
+class KernelParams(NamedTuple):
+    """The scalars the compiled kernels need (a typed record; numba passes it by value)."""
+
+    omega: float                 # frequency ratio Ω
+    zeta: float                  # damping ratio ζ
+    load: float                  # mean load F
+    coast_ratio: float           # κ_c
+    sensitivity_to_load: bool    # S = ∂y/∂F instead of ∂y/∂Ω
+    locate_events: bool          # locate the crossings of u = ±1 (False: accuracy study)
+
+
+def kernel_params(model, omega=1.0, sensitivity_to="omega", locate_events=True,
+                  load=None) -> KernelParams:
+    """The ``KernelParams`` of ``model`` at frequency ratio ``omega`` (and mean ``load``,
+    default the model's)."""
+    if sensitivity_to not in ("omega", "load"):
+        raise ValueError(f"sensitivity_to must be 'omega' or 'load', got {sensitivity_to!r}")
+    return KernelParams(float(omega), float(model.zeta),
+                        float(model.load if load is None else load),
+                        float(model.coast_ratio), sensitivity_to == "load",
+                        bool(locate_events))
+
+
+@numba.njit(cache=True)
+def at_omega(P, omega):
+    """The record ``P`` at another frequency ratio (inside compiled loops)."""
+    return KernelParams(omega, P.zeta, P.load, P.coast_ratio, P.sensitivity_to_load,
+                        P.locate_events)
+
+
+@numba.njit(cache=True)
+def at_load(P, load):
+    """The record ``P`` at another mean load (inside compiled loops)."""
+    return KernelParams(P.omega, P.zeta, load, P.coast_ratio, P.sensitivity_to_load,
+                        P.locate_events)
+
+
+# Augmented state y = (u, u', Φ00, Φ01, Φ10, Φ11, S0, S1): its named parts and lengths.
+STATE = slice(0, 2)
+MONODROMY = slice(2, 6)
+SENSITIVITY = slice(6, 8)
+NV_STATE, NV_MONODROMY, NV_SENSITIVITY = 2, 6, 8
+NAIVE = 9  # pseudo-region: switch f per stage value, no event location (accuracy study)
+
+H_MAX = 0.06        # largest step in τ for orbits (error ~1e-12 per period, notebook 02)
+SWEEP_H_MAX = 0.1   # largest step in τ for sweeps (transients need less than orbits)
+STEPS_PER_HARMONIC = 48  # at least this many steps per period of the highest harmonic
+MAX_EVENTS_PER_STEP = 8  # crossings located within one grid step (then the step is taken)
+LOCATE_MAX_ITER = 60     # Newton/bisection iterations to locate a crossing or extremum
+PROPAGATE_FROM_PERIODS = 3  # reuse per-step affine propagators from this many periods on
+EXTREMUM_MARGIN = 2.0    # |u_extremum − u_endpoint| ≤ this × h (|u'₀| + |u'₁|) (skip test)
+
+
+def default_steps(omega: float, harmonics: int = 1, h_max: float = H_MAX) -> int:
+    """Grid steps per excitation period: N = max(48 r_max, 2π/(Ω h_max)), rounded up to a
+    multiple of 8 (so that N changes rarely along a branch)."""
+    n = max(STEPS_PER_HARMONIC * harmonics, 2 * math.pi / (omega * h_max))
+    return int(8 * math.ceil(n / 8))
+
+
+def steps_for(model, omega, steps_per_period=None, h_max=H_MAX) -> int:
+    """The step policy: ``steps_per_period`` when given, else ``default_steps``."""
+    if steps_per_period is None:
+        return default_steps(omega, model.harmonics, h_max)
+    return int(steps_per_period)
+
+
+def default_start(model) -> np.ndarray:
+    """The static equilibrium (u, u') = (1 + F, 0): the default initial state."""
+    return np.array([1.0 + model.load, 0.0])
+
+
+def augmented_start(state, nv) -> np.ndarray:
+    """The augmented initial vector: state, Φ = I (nv ≥ 6), S = 0."""
+    y0 = np.zeros(8)
+    y0[STATE] = state
+    if nv > NV_STATE:
+        y0[2], y0[5] = 1.0, 1.0
+    return y0
+
+
+# ---------------------------------------------------------------------------------------
+# Compiled kernels
+# ---------------------------------------------------------------------------------------
+# Butcher (1964) 7-stage, order-6 explicit Runge–Kutta tableau (only the non-zero entries
+# are used: nodes c = 0, 1/3, 2/3, 1/3, 1/2, 1/2, 1).
+_A10 = 1 / 3
+_A21 = 2 / 3
+_A30, _A31, _A32 = 1 / 12, 1 / 3, -1 / 12
+_A40, _A41, _A42, _A43 = -1 / 16, 9 / 8, -3 / 16, -3 / 8
+_A51, _A52, _A53, _A54 = 9 / 8, -3 / 8, -3 / 4, 1 / 2
+_A60, _A61, _A62, _A63, _A65 = 9 / 44, -9 / 11, 63 / 44, 18 / 11, -16 / 11
+_B0, _B2, _B3, _B4, _B5, _B6 = 11 / 120, 27 / 40, 27 / 40, -4 / 15, -4 / 15, 11 / 120
+# the five distinct stage nodes of a step (stages 1 and 3 share 1/3, stages 4 and 5 share 1/2)
+_NODES = np.array([0.0, 1 / 3, 2 / 3, 1 / 2, 1.0])
+
+
+@numba.njit(cache=True)
+def region_of(u, v):
+    """Contact region of a state: +1 drive contact, 0 gap, -1 coast contact.
+
+    On a boundary the direction of motion decides."""
+    if u > 1.0 or (u == 1.0 and v > 0.0):
+        return 1
+    if u < -1.0 or (u == -1.0 and v < 0.0):
+        return -1
+    return 0
+
+
+@numba.njit(cache=True)
+def _phase_table(theta0, N, H):
+    """(N, 5, 3) excitation at the stage nodes of every grid step in mesh phase:
+    k, ẽ (with −e'' = Ω² ẽ) and the external force; independent of Ω."""
+    tab = np.empty((N, 5, 3))
+    dth = 2.0 * math.pi / N
+    for j in range(N):
+        for q in range(5):
+            k, e, te_accel, ext = excitation_in_phase(theta0 + (j + _NODES[q]) * dth, H)
+            tab[j, q, 0] = k
+            tab[j, q, 1] = te_accel
+            tab[j, q, 2] = ext
+    return tab
+
+
+def phase_table(model, N, phase=0.0) -> np.ndarray:
+    """The cached excitation table of ``model`` on a grid of N steps from ``phase``."""
+    cache = model.__dict__.setdefault("_phase_tables", {})
+    key = (int(N), float(phase))
+    tab = cache.get(key)
+    if tab is None:
+        if len(cache) >= 256:
+            cache.clear()
+        tab = _phase_table(float(phase), int(N), model.harmonic_table())
+        cache[key] = tab
+    return tab
+
+
+# Work-array rows used by the stepping kernels: step start, step end, a saved end.
+_Y, _YN, _KEEP = 0, 1, 2
+
+
+@numba.njit(cache=True)
+def _excite(tau, H, P):
+    """(k, force, d force/dΩ, dk/dΩ) at time τ off the grid, force = F − e'' + external."""
+    omega = P.omega
+    k, e, med, dmed, dk, ext = excitation(omega * tau, omega, H)
+    return k, P.load + med + ext, dmed, dk
+
+
+@numba.njit(cache=True, inline="always")
+def _nodes_from_table(tab, j, P):
+    """(k, force, d force/dΩ) at the five stage nodes of grid step j, from the phase
+    table: force = F + Ω² ẽ + external force, d force/dΩ = 2Ω ẽ."""
+    om = P.omega
+    om2 = om * om
+    F = P.load
+    return ((tab[j, 0, 0], tab[j, 1, 0], tab[j, 2, 0], tab[j, 3, 0], tab[j, 4, 0]),
+            (F + om2 * tab[j, 0, 1] + tab[j, 0, 2], F + om2 * tab[j, 1, 1] + tab[j, 1, 2],
+             F + om2 * tab[j, 2, 1] + tab[j, 2, 2], F + om2 * tab[j, 3, 1] + tab[j, 3, 2],
+             F + om2 * tab[j, 4, 1] + tab[j, 4, 2]),
+            (2.0 * om * tab[j, 0, 1], 2.0 * om * tab[j, 1, 1], 2.0 * om * tab[j, 2, 1],
+             2.0 * om * tab[j, 3, 1], 2.0 * om * tab[j, 4, 1]))
+
+
+@numba.njit(cache=True, inline="always")
+def _nodes_direct(tau, h, H, P):
+    """(k, force, d force/dΩ) at the five stage nodes τ + (0, 1/3, 2/3, 1/2, 1) h of a
+    sub-step off the grid (evaluated directly)."""
+    k0, f0, d0, _ = _excite(tau, H, P)
+    k1, f1, d1, _ = _excite(tau + h / 3.0, H, P)
+    k2, f2, d2, _ = _excite(tau + 2.0 * h / 3.0, H, P)
+    k3, f3, d3, _ = _excite(tau + 0.5 * h, H, P)
+    k4, f4, d4, _ = _excite(tau + h, H, P)
+    return (k0, k1, k2, k3, k4), (f0, f1, f2, f3, f4), (d0, d1, d2, d3, d4)
+
+
+@numba.njit(cache=True, inline="always")
+def _g8(y, reg, k, force, dforce, P):
+    """The generated augmented right-hand side on contact region ``reg`` (8-tuple)."""
+    fu = backlash_piece(y[0], reg, P.coast_ratio)
+    dfu = backlash_piece_slope(reg, P.coast_ratio)
+    if P.sensitivity_to_load:
+        return augmented_rhs_load(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], P.zeta, k,
+                                  force, fu, dfu)
+    return augmented_rhs(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], P.zeta, k, force,
+                         dforce, 0.0, fu, dfu, P.omega)
+
+
+@numba.njit(cache=True, inline="always")
+def _g2(u, v, reg, k, force, P):
+    """The generated state right-hand side g(y) on contact region ``reg``."""
+    return state_rhs(u, v, P.zeta, k, force, backlash_piece(u, reg, P.coast_ratio))
+
+
+@numba.njit(cache=True, inline="always")
+def _ax1(y, h, a0, k0):
+    """y + h Σ a_j k_j over 1 stage slope(s) (8-tuples)."""
+    return (y[0] + h * (a0 * k0[0]),
+            y[1] + h * (a0 * k0[1]),
+            y[2] + h * (a0 * k0[2]),
+            y[3] + h * (a0 * k0[3]),
+            y[4] + h * (a0 * k0[4]),
+            y[5] + h * (a0 * k0[5]),
+            y[6] + h * (a0 * k0[6]),
+            y[7] + h * (a0 * k0[7]))
+
+
+@numba.njit(cache=True, inline="always")
+def _ax3(y, h, a0, k0, a1, k1, a2, k2):
+    """y + h Σ a_j k_j over 3 stage slope(s) (8-tuples)."""
+    return (y[0] + h * (a0 * k0[0] + a1 * k1[0] + a2 * k2[0]),
+            y[1] + h * (a0 * k0[1] + a1 * k1[1] + a2 * k2[1]),
+            y[2] + h * (a0 * k0[2] + a1 * k1[2] + a2 * k2[2]),
+            y[3] + h * (a0 * k0[3] + a1 * k1[3] + a2 * k2[3]),
+            y[4] + h * (a0 * k0[4] + a1 * k1[4] + a2 * k2[4]),
+            y[5] + h * (a0 * k0[5] + a1 * k1[5] + a2 * k2[5]),
+            y[6] + h * (a0 * k0[6] + a1 * k1[6] + a2 * k2[6]),
+            y[7] + h * (a0 * k0[7] + a1 * k1[7] + a2 * k2[7]))
+
+
+@numba.njit(cache=True, inline="always")
+def _ax4(y, h, a0, k0, a1, k1, a2, k2, a3, k3):
+    """y + h Σ a_j k_j over 4 stage slope(s) (8-tuples)."""
+    return (y[0] + h * (a0 * k0[0] + a1 * k1[0] + a2 * k2[0] + a3 * k3[0]),
+            y[1] + h * (a0 * k0[1] + a1 * k1[1] + a2 * k2[1] + a3 * k3[1]),
+            y[2] + h * (a0 * k0[2] + a1 * k1[2] + a2 * k2[2] + a3 * k3[2]),
+            y[3] + h * (a0 * k0[3] + a1 * k1[3] + a2 * k2[3] + a3 * k3[3]),
+            y[4] + h * (a0 * k0[4] + a1 * k1[4] + a2 * k2[4] + a3 * k3[4]),
+            y[5] + h * (a0 * k0[5] + a1 * k1[5] + a2 * k2[5] + a3 * k3[5]),
+            y[6] + h * (a0 * k0[6] + a1 * k1[6] + a2 * k2[6] + a3 * k3[6]),
+            y[7] + h * (a0 * k0[7] + a1 * k1[7] + a2 * k2[7] + a3 * k3[7]))
+
+
+@numba.njit(cache=True, inline="always")
+def _ax5(y, h, a0, k0, a1, k1, a2, k2, a3, k3, a4, k4):
+    """y + h Σ a_j k_j over 5 stage slope(s) (8-tuples)."""
+    return (y[0] + h * (a0 * k0[0] + a1 * k1[0] + a2 * k2[0] + a3 * k3[0] + a4 * k4[0]),
+            y[1] + h * (a0 * k0[1] + a1 * k1[1] + a2 * k2[1] + a3 * k3[1] + a4 * k4[1]),
+            y[2] + h * (a0 * k0[2] + a1 * k1[2] + a2 * k2[2] + a3 * k3[2] + a4 * k4[2]),
+            y[3] + h * (a0 * k0[3] + a1 * k1[3] + a2 * k2[3] + a3 * k3[3] + a4 * k4[3]),
+            y[4] + h * (a0 * k0[4] + a1 * k1[4] + a2 * k2[4] + a3 * k3[4] + a4 * k4[4]),
+            y[5] + h * (a0 * k0[5] + a1 * k1[5] + a2 * k2[5] + a3 * k3[5] + a4 * k4[5]),
+            y[6] + h * (a0 * k0[6] + a1 * k1[6] + a2 * k2[6] + a3 * k3[6] + a4 * k4[6]),
+            y[7] + h * (a0 * k0[7] + a1 * k1[7] + a2 * k2[7] + a3 * k3[7] + a4 * k4[7]))
+
+
+@numba.njit(cache=True, inline="always")
+def _ax6(y, h, a0, k0, a1, k1, a2, k2, a3, k3, a4, k4, a5, k5):
+    """y + h Σ a_j k_j over 6 stage slope(s) (8-tuples)."""
+    return (y[0] + h * (a0 * k0[0] + a1 * k1[0] + a2 * k2[0] + a3 * k3[0] + a4 * k4[0] + a5 * k5[0]),
+            y[1] + h * (a0 * k0[1] + a1 * k1[1] + a2 * k2[1] + a3 * k3[1] + a4 * k4[1] + a5 * k5[1]),
+            y[2] + h * (a0 * k0[2] + a1 * k1[2] + a2 * k2[2] + a3 * k3[2] + a4 * k4[2] + a5 * k5[2]),
+            y[3] + h * (a0 * k0[3] + a1 * k1[3] + a2 * k2[3] + a3 * k3[3] + a4 * k4[3] + a5 * k5[3]),
+            y[4] + h * (a0 * k0[4] + a1 * k1[4] + a2 * k2[4] + a3 * k3[4] + a4 * k4[4] + a5 * k5[4]),
+            y[5] + h * (a0 * k0[5] + a1 * k1[5] + a2 * k2[5] + a3 * k3[5] + a4 * k4[5] + a5 * k5[5]),
+            y[6] + h * (a0 * k0[6] + a1 * k1[6] + a2 * k2[6] + a3 * k3[6] + a4 * k4[6] + a5 * k5[6]),
+            y[7] + h * (a0 * k0[7] + a1 * k1[7] + a2 * k2[7] + a3 * k3[7] + a4 * k4[7] + a5 * k5[7]))
+
+
+@numba.njit(cache=True, inline="always")
+def _rk8(y, h, reg, K, F, D, P):
+    """One RK6 step of the augmented state y (8-tuple) with the node excitation (K, F, D)."""
+    k0 = _g8(y, reg, K[0], F[0], D[0], P)
+    k1 = _g8(_ax1(y, h, _A10, k0), reg, K[1], F[1], D[1], P)
+    k2 = _g8(_ax1(y, h, _A21, k1), reg, K[2], F[2], D[2], P)
+    k3 = _g8(_ax3(y, h, _A30, k0, _A31, k1, _A32, k2), reg, K[1], F[1], D[1], P)
+    k4 = _g8(_ax4(y, h, _A40, k0, _A41, k1, _A42, k2, _A43, k3), reg, K[3], F[3], D[3], P)
+    k5 = _g8(_ax4(y, h, _A51, k1, _A52, k2, _A53, k3, _A54, k4), reg, K[3], F[3], D[3], P)
+    k6 = _g8(_ax5(y, h, _A60, k0, _A61, k1, _A62, k2, _A63, k3, _A65, k5), reg, K[4], F[4],
+             D[4], P)
+    return _ax6(y, h, _B0, k0, _B2, k2, _B3, k3, _B4, k4, _B5, k5, _B6, k6)
+
+
+@numba.njit(cache=True, inline="always")
+def _rk2(u, v, h, reg, K, F, P):
+    """One RK6 step of the state (u, u') alone."""
+    a0, b0 = _g2(u, v, reg, K[0], F[0], P)
+    a1, b1 = _g2(u + h * _A10 * a0, v + h * _A10 * b0, reg, K[1], F[1], P)
+    a2, b2 = _g2(u + h * _A21 * a1, v + h * _A21 * b1, reg, K[2], F[2], P)
+    a3, b3 = _g2(u + h * (_A30 * a0 + _A31 * a1 + _A32 * a2),
+                 v + h * (_A30 * b0 + _A31 * b1 + _A32 * b2), reg, K[1], F[1], P)
+    a4, b4 = _g2(u + h * (_A40 * a0 + _A41 * a1 + _A42 * a2 + _A43 * a3),
+                 v + h * (_A40 * b0 + _A41 * b1 + _A42 * b2 + _A43 * b3), reg, K[3], F[3],
+                 P)
+    a5, b5 = _g2(u + h * (_A51 * a1 + _A52 * a2 + _A53 * a3 + _A54 * a4),
+                 v + h * (_A51 * b1 + _A52 * b2 + _A53 * b3 + _A54 * b4), reg, K[3], F[3],
+                 P)
+    a6, b6 = _g2(u + h * (_A60 * a0 + _A61 * a1 + _A62 * a2 + _A63 * a3 + _A65 * a5),
+                 v + h * (_A60 * b0 + _A61 * b1 + _A62 * b2 + _A63 * b3 + _A65 * b5), reg,
+                 K[4], F[4], P)
+    return (u + h * (_B0 * a0 + _B2 * a2 + _B3 * a3 + _B4 * a4 + _B5 * a5 + _B6 * a6),
+            v + h * (_B0 * b0 + _B2 * b2 + _B3 * b3 + _B4 * b4 + _B5 * b5 + _B6 * b6))
+
+
+@numba.njit(cache=True, inline="always")
+def _rk_nodes(h, reg, nv, W, K, F, D, P):
+    """One RK6 step of length h on region ``reg`` with the node excitation (K, F, D):
+    W[_Y] -> W[_YN] (the first ``nv`` components)."""
+    if reg == NAIVE:
+        _step_naive(h, nv, W, K, F, D, P)
+    elif nv <= NV_STATE:
+        u, v = _rk2(W[_Y, 0], W[_Y, 1], h, reg, K, F, P)
+        W[_YN, 0] = u
+        W[_YN, 1] = v
+    else:
+        y = _rk8((W[_Y, 0], W[_Y, 1], W[_Y, 2], W[_Y, 3], W[_Y, 4], W[_Y, 5],
+                  W[_Y, 6] if nv > NV_MONODROMY else 0.0,
+                  W[_Y, 7] if nv > NV_MONODROMY else 0.0), h, reg, K, F, D, P)
+        for i in range(nv):
+            W[_YN, i] = y[i]
+
+
+@numba.njit(cache=True, inline="always")
+def _step(h, reg, nv, W, tab, j, P):
+    """The RK6 step over grid step j (excitation from the phase table)."""
+    K, F, D = _nodes_from_table(tab, j, P)
+    _rk_nodes(h, reg, nv, W, K, F, D, P)
+
+
+@numba.njit(cache=True)
+def _substep(tau, h, reg, nv, W, tab, jrow, H, P):
+    """One RK6 step of length h from τ: W[_Y] -> W[_YN]; excitation from the phase table
+    row ``jrow`` (a full grid step) or, for jrow < 0, evaluated directly (event-shortened
+    sub-steps).  A called function: event sub-steps, locating and propagators are rare
+    enough that the call costs nothing, and one compiled copy keeps compilation short."""
+    if jrow >= 0:
+        K, F, D = _nodes_from_table(tab, jrow, P)
+    else:
+        K, F, D = _nodes_direct(tau, h, H, P)
+    _rk_nodes(h, reg, nv, W, K, F, D, P)
+
+
+@numba.njit(cache=True)
+def _step_naive(h, nv, W, K, F, D, P):
+    """RK6 step that switches f at every stage value (no event location; the accuracy
+    study of notebook 02 only)."""
+    y = (W[_Y, 0], W[_Y, 1], W[_Y, 2], W[_Y, 3], W[_Y, 4], W[_Y, 5], W[_Y, 6], W[_Y, 7])
+    k0 = _g8(y, region_of(y[0], 0.0), K[0], F[0], D[0], P)
+    z = _ax1(y, h, _A10, k0)
+    k1 = _g8(z, region_of(z[0], 0.0), K[1], F[1], D[1], P)
+    z = _ax1(y, h, _A21, k1)
+    k2 = _g8(z, region_of(z[0], 0.0), K[2], F[2], D[2], P)
+    z = _ax3(y, h, _A30, k0, _A31, k1, _A32, k2)
+    k3 = _g8(z, region_of(z[0], 0.0), K[1], F[1], D[1], P)
+    z = _ax4(y, h, _A40, k0, _A41, k1, _A42, k2, _A43, k3)
+    k4 = _g8(z, region_of(z[0], 0.0), K[3], F[3], D[3], P)
+    z = _ax4(y, h, _A51, k1, _A52, k2, _A53, k3, _A54, k4)
+    k5 = _g8(z, region_of(z[0], 0.0), K[3], F[3], D[3], P)
+    z = _ax5(y, h, _A60, k0, _A61, k1, _A62, k2, _A63, k3, _A65, k5)
+    k6 = _g8(z, region_of(z[0], 0.0), K[4], F[4], D[4], P)
+    y = _ax6(y, h, _B0, k0, _B2, k2, _B3, k3, _B4, k4, _B5, k5, _B6, k6)
+    for i in range(nv):
+        W[_YN, i] = y[i]
+
+
+@numba.njit(cache=True)
+def _propagator(tau, h, reg, tab, j, H, P, Wp, R, have):
+    """Fill R[j, reg + 1] = (r00, r01, r10, r11, c0, c1): the RK6 step of the state on
+    region ``reg`` from grid point j is y ↦ R y + c exactly (the system is affine there)."""
+    r = reg + 1
+    for col in range(3):  # c from y = 0, then the columns R e_i = step(e_i) − c
+        Wp[_Y, 0] = 1.0 if col == 1 else 0.0
+        Wp[_Y, 1] = 1.0 if col == 2 else 0.0
+        _substep(tau, h, reg, 2, Wp, tab, j, H, P)
+        if col == 0:
+            R[j, r, 4] = Wp[_YN, 0]
+            R[j, r, 5] = Wp[_YN, 1]
+        else:
+            R[j, r, col - 1] = Wp[_YN, 0] - R[j, r, 4]
+            R[j, r, col + 1] = Wp[_YN, 1] - R[j, r, 5]
+    have[j, r] = True
+
+
+@numba.njit(cache=True, inline="always")
+def _grid_step(t, hs, reg, nv, W, tab, j, H, P, R, have, Wp, use_prop):
+    """The full grid step j: by its affine propagator when ``use_prop``, else by RK6."""
+    if not use_prop or reg == NAIVE:
+        _step(hs, reg, nv, W, tab, j, P)
+        return
+    r = reg + 1
+    if not have[j, r]:
+        _propagator(t, hs, reg, tab, j, H, P, Wp, R, have)
+    r00, r01, r10, r11, c0, c1 = R[j, r, 0], R[j, r, 1], R[j, r, 2], R[j, r, 3], \
+        R[j, r, 4], R[j, r, 5]
+    u, v = W[_Y, 0], W[_Y, 1]
+    W[_YN, 0] = r00 * u + r01 * v + c0
+    W[_YN, 1] = r10 * u + r11 * v + c1
+    if nv > NV_STATE:  # Φ ↦ R Φ
+        p00, p01, p10, p11 = W[_Y, 2], W[_Y, 3], W[_Y, 4], W[_Y, 5]
+        W[_YN, 2] = r00 * p00 + r01 * p10
+        W[_YN, 3] = r00 * p01 + r01 * p11
+        W[_YN, 4] = r10 * p00 + r11 * p10
+        W[_YN, 5] = r10 * p01 + r11 * p11
+
+
+@numba.njit(cache=True)
+def _locate(tau, h, reg, nv, W, tab, H, P, comp, target, f0, f1):
+    """Sub-step length s in (0, h] where component ``comp`` (0: u, 1: u') of the step
+    solution equals ``target``; f0, f1 = value − target at s = 0 and s = h (opposite
+    signs).  Newton on s with the derivative of that component (u' or u''), kept inside a
+    shrinking bracket by bisection.  Leaves the state at s in W[_YN]."""
+    lo, hi = 0.0, h
+    flo = f0
+    s = h * f0 / (f0 - f1)  # secant start
+    for it in range(LOCATE_MAX_ITER):
+        _substep(tau, s, reg, nv, W, tab, -1, H, P)
+        fs = W[_YN, comp] - target
+        if fs == 0.0:
+            break
+        if (fs > 0.0) == (flo > 0.0):
+            lo, flo = s, fs
+        else:
+            hi = s
+        if hi - lo <= 4e-16 * h:
+            break
+        k, force, dforce, dk = _excite(tau + s, H, P)
+        d = _g2(W[_YN, 0], W[_YN, 1], reg, k, force, P)
+        snew = s - fs / d[comp] if d[comp] != 0.0 else 0.5 * (lo + hi)
+        if not (lo < snew < hi):
+            snew = 0.5 * (lo + hi)
+        if abs(snew - s) <= 1e-16 * h:
+            s = snew
+            _substep(tau, s, reg, nv, W, tab, -1, H, P)
+            break
+        s = snew
+    return s
+
+
+@numba.njit(cache=True)
+def _locate_extremum(tau, h, reg, W, tab, H, P):
+    """For a step W[_Y] -> W[_YN] over which u' changes sign: (sub-step length, u) at
+    u' = 0.  W[_YN] is left as it was."""
+    for i in range(8):
+        W[_KEEP, i] = W[_YN, i]
+    s_e = _locate(tau, h, reg, 2, W, tab, H, P, 1, 0.0, W[_Y, 1], W[_YN, 1])
+    ue = W[_YN, 0]
+    for i in range(8):
+        W[_YN, i] = W[_KEEP, i]
+    return s_e, ue
+
+
+@numba.njit(cache=True)
+def _extremum(tau, h, reg, W, tab, H, P, umax, umin):
+    """(umax, umin) updated with the extremum inside the step just taken, if u' changes
+    sign over it."""
+    v0, v1 = W[_Y, 1], W[_YN, 1]
+    if v0 == 0.0 or (v0 > 0.0) == (v1 > 0.0):
+        return umax, umin
+    s_e, u = _locate_extremum(tau, h, reg, W, tab, H, P)
+    return max(umax, u), min(umin, u)
+
+
+@numba.njit(cache=True)
+def _far_from_boundaries(W, h):
+    """True when the extremum inside the step W[_Y] -> W[_YN] cannot reach u = ±1: it lies
+    within EXTREMUM_MARGIN·h(|u'₀| + |u'₁|) of the end values."""
+    u0, u1 = W[_Y, 0], W[_YN, 0]
+    margin = EXTREMUM_MARGIN * h * (abs(W[_Y, 1]) + abs(W[_YN, 1]))
+    lo = min(u0, u1) - margin
+    hi = max(u0, u1) + margin
+    return not (lo <= 1.0 <= hi or lo <= -1.0 <= hi)
+
+
+@numba.njit(cache=True)
+def _integrate(theta0, nper, N, y0, nv, rec_from, want_hist, tab, H, P, R, have):
+    """Core loop over ``nper`` periods of N grid steps from phase θ0 (``tab`` = the phase
+    table of that grid).  (R, have) = ``_workspace``: the per-step propagators, used (and
+    filled as needed) when they have N rows, the state is at most (y, Φ) and crossings are
+    located; they stay valid for the same grid, Ω and load (pass them to the next call).
+
+    Returns (y_end[8], region_end, u_max, u_min, poincare[nper+1, 2],
+    history[(nper*N+1) or 1, 3], n_events)."""
+    omega = P.omega
+    T = 2.0 * math.pi / omega
+    h = T / N
+    tau0 = theta0 / omega
+    W = np.zeros((3, 8))
+    for i in range(nv):
+        W[_Y, i] = y0[i]
+    locate = P.locate_events
+    use_prop = locate and nv <= NV_MONODROMY and R.shape[0] == N
+    Wp = np.zeros((3, 8))
+    reg = region_of(W[_Y, 0], W[_Y, 1]) if locate else NAIVE
+    poinc = np.empty((nper + 1, 2))
+    poinc[0, 0] = W[_Y, 0]
+    poinc[0, 1] = W[_Y, 1]
+    nh = nper * N + 1 if want_hist else 1
+    hist = np.empty((nh, 3))
+    hist[0, 0] = tau0
+    hist[0, 1] = W[_Y, 0]
+    hist[0, 2] = W[_Y, 1]
+    umax = -np.inf
+    umin = np.inf
+    if rec_from == 0:
+        umax = W[_Y, 0]
+        umin = W[_Y, 0]
+    nev = 0
+    for per in range(nper):
+        record = per >= rec_from
+        for j in range(N):
+            t = tau0 + (per * N + j) * h
+            t_end = tau0 + (per * N + j + 1) * h
+            nloc = 0
+            while True:
+                hs = t_end - t
+                if nloc == 0:
+                    _grid_step(t, hs, reg, nv, W, tab, j, H, P, R, have, Wp, use_prop)
+                else:
+                    _substep(t, hs, reg, nv, W, tab, -1, H, P)
+                u1 = W[_YN, 0]
+                r1 = 1 if u1 > 1.0 else (-1 if u1 < -1.0 else 0)
+                if not locate:
+                    r1 = NAIVE
+                c = 0.0
+                if r1 != reg and nloc < MAX_EVENTS_PER_STEP:
+                    # a boundary u = c was crossed inside the step
+                    if reg == 1:
+                        c = 1.0
+                    elif reg == -1:
+                        c = -1.0
+                    else:
+                        c = 1.0 if u1 > 1.0 else -1.0
+                    s_end, f1 = hs, u1 - c
+                elif locate and W[_Y, 1] != 0.0 and (W[_Y, 1] > 0.0) != (W[_YN, 1] > 0.0) \
+                        and (record or not _far_from_boundaries(W, hs)):
+                    # u' changes sign: locate the extremum; if it lies in another region the
+                    # step hides a crossing and return (grazing excursion), else record it
+                    s_e, ue = _locate_extremum(t, hs, reg, W, tab, H, P)
+                    re = 1 if ue > 1.0 else (-1 if ue < -1.0 else 0)
+                    if re != reg and nloc < MAX_EVENTS_PER_STEP:
+                        c = 1.0 if (reg == 1 or (reg == 0 and ue > 1.0)) else -1.0
+                        s_end, f1 = s_e, ue - c
+                    elif record:
+                        umax = max(umax, ue)
+                        umin = min(umin, ue)
+                if c == 0.0:  # no crossing: accept the step
+                    if r1 != reg:
+                        reg = region_of(W[_YN, 0], W[_YN, 1])
+                    if record and not locate:
+                        umax, umin = _extremum(t, hs, reg, W, tab, H, P, umax, umin)
+                    for i in range(nv):
+                        W[_Y, i] = W[_YN, i]
+                    break
+                f0 = W[_Y, 0] - c
+                if f0 == 0.0:  # starts on the boundary and returns: near-grazing excursion
+                    reg = r1 if r1 != reg else (1 - abs(reg)) * (1 if c > 0 else -1)
+                    nloc += 1
+                    continue
+                s = _locate(t, s_end, reg, nv, W, tab, H, P, 0, c, f0, f1)
+                if record:
+                    umax, umin = _extremum(t, s, reg, W, tab, H, P, umax, umin)
+                for i in range(nv):
+                    W[_Y, i] = W[_YN, i]
+                W[_Y, 0] = c
+                t = t + s
+                if c > 0.0:
+                    reg = 1 if W[_Y, 1] > 0.0 else 0
+                else:
+                    reg = -1 if W[_Y, 1] < 0.0 else 0
+                nev += 1
+                nloc += 1
+            if record:
+                umax = max(umax, W[_Y, 0])
+                umin = min(umin, W[_Y, 0])
+            if want_hist:
+                kk = per * N + j + 1
+                hist[kk, 0] = t_end
+                hist[kk, 1] = W[_Y, 0]
+                hist[kk, 2] = W[_Y, 1]
+        poinc[per + 1, 0] = W[_Y, 0]
+        poinc[per + 1, 1] = W[_Y, 1]
+    y = W[_Y].copy()
+    return y, reg, umax, umin, poinc, hist, nev
+
+
+@numba.njit(cache=True)
+def _workspace(N, use):
+    """Propagator storage (R, have) for a grid of N steps, or an empty one (``use`` False)."""
+    n = N if use else 1
+    return np.empty((n, 3, 6)), np.zeros((n, 3), dtype=np.bool_)
+
+
+@numba.njit(cache=True)
+def advance(state, nper, N, nv, rec_from, H, P):
+    """Compiled-loop helper: ``nper`` periods from ``state`` (u, u') at phase 0, the phase
+    table built for this grid.  Returns (y_end[8], u_max, u_min, poincare)."""
+    y0 = np.zeros(8)
+    y0[0] = state[0]
+    y0[1] = state[1]
+    if nv > NV_STATE:
+        y0[2] = 1.0
+        y0[5] = 1.0
+    tab = _phase_table(0.0, N, H)
+    R, have = _workspace(N, nper >= PROPAGATE_FROM_PERIODS)
+    y, reg, umax, umin, pc, hist, nev = _integrate(0.0, nper, N, y0, nv, rec_from, False,
+                                                   tab, H, P, R, have)
+    return y, umax, umin, pc
+
+
+@numba.njit(cache=True)
+def period_workspace(N, H):
+    """(phase table, propagators, filled flags) for repeated one-period maps at one Ω."""
+    R, have = _workspace(N, True)
+    return _phase_table(0.0, N, H), R, have
+
+
+@numba.njit(cache=True)
+def monodromy_period(state, N, work, H, P):
+    """One period from ``state`` at phase 0 with its monodromy, reusing ``work`` =
+    ``period_workspace(N, H)``: (u, u', M00, M01, M10, M11)."""
+    y0 = np.zeros(8)
+    y0[0] = state[0]
+    y0[1] = state[1]
+    y0[2] = 1.0
+    y0[5] = 1.0
+    tab, R, have = work
+    y, reg, umax, umin, pc, hist, nev = _integrate(0.0, 1, N, y0, NV_MONODROMY, 1, False,
+                                                   tab, H, P, R, have)
+    return y[0], y[1], y[2], y[3], y[4], y[5]
+
+
+def integrate(model, P, state, periods, N, nv, phase=0.0, record_from=0, history=False):
+    """One evaluation of the period map in Python: the raw kernel result
+    (y_end[8], region, u_max, u_min, poincare, history, events) for the augmented start of
+    ``state`` with ``nv`` components.  ``P``: a ``KernelParams``."""
+    R, have = _workspace(int(N), int(periods) >= PROPAGATE_FROM_PERIODS)
+    return _integrate(float(phase), int(periods), int(N), augmented_start(state, nv), nv,
+                      int(record_from), bool(history), phase_table(model, N, phase),
+                      model.harmonic_table(), P, R, have)
+
+
+# ---------------------------------------------------------------------------------------
+# Public evaluation: one state, many states
+# ---------------------------------------------------------------------------------------
+class Flow(NamedTuple):
+    """Result of ``flow``: end state, monodromy Φ (2x2), Ω-sensitivity S (2,), located
+    u extremes over the recorded periods, stroboscopic samples, history (τ, u, u')."""
+
+    state: np.ndarray
+    monodromy: np.ndarray | None
+    sensitivity: np.ndarray | None
+    u_max: float
+    u_min: float
+    poincare: np.ndarray
+    history: np.ndarray | None
+    events: int
+    steps_per_period: int
+
+
+class PeriodMap(NamedTuple):
+    """One evaluation of the period map φ: end state φ(s), monodromy M = ∂φ/∂s,
+    sensitivity ∂φ/∂λ (λ = Ω at fixed phase, or F), the located (u_max, u_min) over
+    the periods and the state after each period (``poincare[k]``, k = 0 … periods)."""
+
+    state: np.ndarray
+    monodromy: np.ndarray
+    sensitivity: np.ndarray
+    u_max: float
+    u_min: float
+    poincare: np.ndarray
+
+
+@numba.njit(cache=True)
+def _period_map(theta0, nper, N, u, v, tab, H, P):
+    """Compiled entry of ``period_map``: (state, M, S, u_max, u_min, poincare)."""
+    y0 = np.zeros(8)
+    y0[0] = u
+    y0[1] = v
+    y0[2] = 1.0
+    y0[5] = 1.0
+    R, have = _workspace(N, False)
+    y, reg, umax, umin, pc, hist, nev = _integrate(theta0, nper, N, y0, NV_SENSITIVITY, 0,
+                                                   False, tab, H, P, R, have)
+    return y[0:2].copy(), y[2:6].reshape(2, 2), y[6:8].copy(), umax, umin, pc
+
+
+def period_map(model, P, state, periods, N, phase=0.0) -> PeriodMap:
+    """φ(s) with M, ∂φ/∂λ and the extremes after ``periods`` periods of N steps from
+    ``phase`` (no argument checks: the inner loop of shooting and continuation)."""
+    return PeriodMap(*_period_map(phase, periods, N, state[0], state[1],
+                                  phase_table(model, N, phase), model.harmonic_table(), P))
+
+
+class FlowBatch(NamedTuple):
+    """Result of ``flow_many``: end states (n, 2), located (u_max, u_min) over the recorded
+    periods (n, 2), stroboscopic samples (n, periods + 1, 2)."""
+
+    states: np.ndarray
+    extremes: np.ndarray
+    poincare: np.ndarray
+
+
+def _check_omega(omega):
+    omega = float(omega)
+    if not math.isfinite(omega) or omega <= 0:
+        raise ValueError(f"omega (frequency ratio Ω = ω_mesh/ω_n) must be finite and > 0, "
+                         f"got {omega!r}")
+    return omega
+
+
+def flow(model, omega, state, periods=1, phase=0.0, variational=False, sensitivity=False,
+         steps_per_period=None, record_from=0, history=False, sensitivity_to="omega",
+         locate_events=True) -> Flow:
+    """Integrate ``periods`` excitation periods of ``model`` at frequency ratio ``omega``.
+
+    ``state`` = (u, u') at mesh phase ``phase`` [rad].  ``variational`` adds the monodromy
+    (Φ after ``periods`` periods), ``sensitivity`` adds ∂y/∂Ω at fixed phase (or ∂y/∂F
+    with ``sensitivity_to="load"``).  u_max/u_min are located (u' = 0) over periods
+    ``record_from`` … ``periods``.  ``locate_events=False`` switches f per stage value
+    without locating the kinks (only for the accuracy study of notebook 02: it loses the
+    method's order).
+    """
+    omega = _check_omega(omega)
+    periods = int(periods)
+    if periods < 1:
+        raise ValueError(f"periods must be ≥ 1, got {periods}")
+    s0 = np.asarray(state, dtype=float).reshape(-1)
+    if s0.shape != (2,) or not np.all(np.isfinite(s0)):
+        raise ValueError(f"state must be two finite numbers (u, u'), got {state!r}")
+    N = steps_for(model, omega, steps_per_period)
+    nv = NV_SENSITIVITY if sensitivity else (NV_MONODROMY if variational else NV_STATE)
+    P = kernel_params(model, omega, sensitivity_to, locate_events)
+    y, _, umax, umin, poinc, hist, nev = integrate(model, P, s0, periods, N, nv, phase,
+                                                   record_from, history)
+    return Flow(state=y[STATE].copy(),
+                monodromy=y[MONODROMY].reshape(2, 2).copy() if nv > 2 else None,
+                sensitivity=y[SENSITIVITY].copy() if nv > 6 else None,
+                u_max=float(umax), u_min=float(umin), poincare=poinc,
+                history=hist if history else None, events=int(nev), steps_per_period=N)
+
+
+@numba.njit(cache=True, parallel=True)
+def _many(omegas, states, nper, Ns, rec_from, H, P0):
+    n = omegas.shape[0]
+    ends = np.empty((n, 2))
+    ext = np.empty((n, 2))
+    poinc = np.empty((n, nper + 1, 2))
+    for i in prange(n):
+        y, umax, umin, pc = advance(states[i], nper, Ns[i], NV_STATE, rec_from, H,
+                                    at_omega(P0, omegas[i]))
+        ends[i, 0] = y[0]
+        ends[i, 1] = y[1]
+        ext[i, 0] = umax
+        ext[i, 1] = umin
+        poinc[i] = pc
+    return ends, ext, poinc
+
+
+def flow_many(model, omega, states, periods=100, record_from=None,
+              steps_per_period=None) -> FlowBatch:
+    """Integrate many independent trajectories in parallel (numba ``prange``).
+
+    ``omega``: scalar or one value per trajectory; ``states``: (n, 2) initial states at
+    phase 0.  Returns a ``FlowBatch`` (end states, located extremes over the recorded
+    periods — by default the last one — and stroboscopic samples).
+    """
+    states = np.ascontiguousarray(np.atleast_2d(np.asarray(states, dtype=float)))
+    n = states.shape[0]
+    om = np.broadcast_to(np.asarray(omega, dtype=float), (n,)).copy()
+    for w in np.unique(om):
+        _check_omega(w)
+    Ns = np.array([steps_for(model, w, steps_per_period) for w in om], dtype=np.int64)
+    rec = int(periods) - 1 if record_from is None else int(record_from)
+    return FlowBatch(*_many(om, states, int(periods), Ns, rec, model.harmonic_table(),
+                            kernel_params(model)))

@@ -1,0 +1,132 @@
+"""The engine layer: named parameters and state layout, the cached phase table, the
+per-step propagators, the period map, switching from a SpecialPoint, no hidden compute."""
+import numpy as np
+import pytest
+
+import hypoidlib as hl
+from hypoidlib import engine
+
+Z = 0.05
+SEED_LIKE = hl.Model(zeta=Z, load=0.1, stiffness=[0.3], te=[0.1])
+
+
+def test_kernel_params_name_every_scalar():
+    P = engine.kernel_params(SEED_LIKE.replace(coast_ratio=1.7), 1.3, "load")
+    assert P == (1.3, Z, 0.1, 1.7, True, True)
+    assert P.omega == 1.3 and P.sensitivity_to_load and P.locate_events
+    with pytest.raises(ValueError, match="sensitivity_to"):
+        engine.kernel_params(SEED_LIKE, 1.0, "zeta")
+
+
+def test_state_layout_and_default_start():
+    y0 = engine.augmented_start([1.2, -0.3], engine.NV_SENSITIVITY)
+    np.testing.assert_array_equal(y0[engine.STATE], [1.2, -0.3])
+    np.testing.assert_array_equal(y0[engine.MONODROMY].reshape(2, 2), np.eye(2))
+    np.testing.assert_array_equal(y0[engine.SENSITIVITY], [0.0, 0.0])
+    np.testing.assert_array_equal(engine.default_start(SEED_LIKE), [1.1, 0.0])
+    assert engine.steps_for(SEED_LIKE, 1.0) == hl.default_steps(1.0) == 112
+    assert engine.steps_for(SEED_LIKE, 1.0, 64) == 64
+
+
+def test_phase_table_is_the_excitation_at_the_stage_nodes():
+    m = hl.Model(zeta=Z, load=0.1, stiffness=[0.2, 0.05], te=[0.1, 0.03],
+                 te_phase=[0.4, -1.0], external_force=[0.02])
+    N, phase, omega = 40, 0.7, 1.3
+    tab = engine.phase_table(m, N, phase)
+    assert engine.phase_table(m, N, phase) is tab  # cached per grid
+    nodes = np.array([0, 1 / 3, 2 / 3, 1 / 2, 1])
+    theta = phase + (np.arange(N)[:, None] + nodes) * 2 * np.pi / N
+    tau = theta / omega
+    np.testing.assert_allclose(tab[:, :, 0], m.stiffness_at(tau, omega), atol=1e-14)
+    # −e'' = Ω² ẽ: the table is Ω-free
+    np.testing.assert_allclose(omega ** 2 * tab[:, :, 1], m.te_force_at(tau, omega),
+                               atol=1e-13)
+
+
+@pytest.mark.parametrize("omega, s0", [(1.0, [1.1, 0.0]), (0.9, [3.5, 0.0]),
+                                       (2.2, [0.5, 0.2])])
+def test_propagators_give_the_runge_kutta_steps(omega, s0):
+    # many periods at one Ω reuse per-step affine propagators; the result equals the same
+    # periods taken one at a time (plain RK steps) to round-off, impacts included
+    m = SEED_LIKE.replace(coast_ratio=0.7, te=[0.3])
+    n = 12
+    many = hl.flow(m, omega, s0, periods=n, variational=True, record_from=n - 1)
+    s, M = np.asarray(s0, float), np.eye(2)
+    for _ in range(n):
+        one = hl.flow(m, omega, s, periods=1, variational=True)
+        s, M = one.state, one.monodromy @ M
+    assert many.events > 0 or omega == 1.0
+    np.testing.assert_allclose(many.state, s, atol=1e-11)
+    np.testing.assert_allclose(many.monodromy, M, rtol=1e-9, atol=1e-11)
+    assert np.linalg.det(many.monodromy) == pytest.approx(
+        np.exp(-2 * Z * n * 2 * np.pi / omega), rel=1e-9)  # Liouville
+
+
+def test_period_map_is_the_flow_with_its_derivatives():
+    P = engine.kernel_params(SEED_LIKE, 0.8)
+    N = engine.steps_for(SEED_LIKE, 0.8)
+    pm = engine.period_map(SEED_LIKE, P, np.array([1.2, 0.1]), 2, N)
+    fl = hl.flow(SEED_LIKE, 0.8, [1.2, 0.1], periods=2, sensitivity=True)
+    np.testing.assert_array_equal(pm.state, fl.state)
+    np.testing.assert_array_equal(pm.monodromy, fl.monodromy)
+    np.testing.assert_array_equal(pm.sensitivity, fl.sensitivity)
+    assert (pm.u_max, pm.u_min) == (fl.u_max, fl.u_min)
+    one = hl.flow(SEED_LIKE, 0.8, [1.2, 0.1], periods=1).state
+    np.testing.assert_allclose(pm.poincare[1], one, atol=1e-13)
+
+
+def test_flow_many_returns_a_named_batch():
+    b = hl.flow_many(SEED_LIKE, 0.9, [[1.1, 0.0], [0.0, 1.0]], periods=4)
+    assert isinstance(b, hl.FlowBatch) and b.states.shape == (2, 2)
+    np.testing.assert_allclose(b.states[1], hl.flow(SEED_LIKE, 0.9, [0, 1], periods=4).state,
+                               atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def hill():
+    # constant stiffness variation, heavy load: period doubling in the first Hill band
+    return hl.frequency_response(hl.Model(zeta=Z, load=1.0, stiffness=[0.4], te=[0.02]),
+                                 omega=(1.5, 2.5), guess=[2.0, 0.0])
+
+
+def test_switching_is_a_method_of_the_point_and_of_the_branch(hill):
+    pd = hill.period_doublings()[0]
+    assert pd.model == hill.model
+    mu = np.linalg.eigvals(pd.monodromy)
+    assert np.min(np.abs(mu + 1)) < 1e-8  # the located multiplier −1
+    v = pd.critical_vector
+    np.testing.assert_allclose(pd.monodromy @ v, -v, atol=1e-7)
+    a = pd.switch(omega=(1.5, 2.5), max_points=40)
+    b = hill.switch(0, max_points=40)
+    c = hl.period_doubling_branch(hill.model, pd, omega=(1.5, 2.5), max_points=40)
+    assert a.period == 2 and len(a) == len(b) == len(c)
+    np.testing.assert_array_equal(a.state, c.state)
+    np.testing.assert_allclose(a.state, b.state, atol=1e-9)
+    with pytest.raises(ValueError, match="model differs"):
+        hl.period_doubling_branch(hill.model.replace(zeta=0.06), pd)
+    from dataclasses import replace
+    with pytest.raises(ValueError, match="period-doubling"):
+        replace(pd, kind="fold").switch()
+    with pytest.raises(ValueError, match="point index"):
+        hill.switch(7)
+
+
+def test_results_and_plots_never_integrate_behind_the_callers_back(hill):
+    gp = hl.presets.seed_hypoid()
+    br = hl.frequency_response(hill.model, omega=(1.5, 2.5), guess=[2.0, 0.0])
+    assert br.mesh_force is None
+    rows = br.rows(gp)
+    assert "mesh_force_max_n" not in rows[0]  # not computed, not reported
+    import matplotlib
+    matplotlib.use("Agg")
+    with pytest.raises(ValueError, match="mesh_force_extremes"):
+        br.plot(quantity="mesh_force_max")
+    w = br.mesh_force_extremes()  # the named computation, once
+    assert br.mesh_force is w and br.mesh_force_extremes() is w
+    assert "mesh_force_max_n" in br.rows(gp)[0]
+    assert all(p.mesh_force_known is not None for p in br.special_points)
+    # in permanent contact the force is k f(u) + 2ζu' exactly: check one point by hand
+    i = len(br) // 2
+    tr = hl.time_response(hill.model, br.omega[i], state=br.state[i], transient=0,
+                          periods=1)
+    assert w[i, 0] == pytest.approx(tr.mesh_force.max(), rel=1e-12)
