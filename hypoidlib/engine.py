@@ -546,6 +546,31 @@ def _integrate(theta0, nper, N, y0, nv, rec_from, want_hist, tab, H, P, R, have)
     for per in range(nper):
         record = per >= rec_from
         for j in range(N):
+            if use_prop and reg != NAIVE and not want_hist:
+                # fast path: the affine propagator of this grid step and region; taken when
+                # the step stays in the region and hides no extremum that could leave it
+                r = reg + 1
+                if not have[j, r]:
+                    _propagator(tau0 + j * h, h, reg, tab, j, H, P, Wp, R, have)
+                u0, v0 = W[_Y, 0], W[_Y, 1]
+                u1 = R[j, r, 0] * u0 + R[j, r, 1] * v0 + R[j, r, 4]
+                v1 = R[j, r, 2] * u0 + R[j, r, 3] * v0 + R[j, r, 5]
+                same = (u1 > 1.0) if reg == 1 else ((u1 < -1.0) if reg == -1 else
+                                                    (-1.0 <= u1 <= 1.0))
+                turn = v0 != 0.0 and (v0 > 0.0) != (v1 > 0.0)
+                if same and not turn:
+                    if nv > NV_STATE:
+                        p00, p01, p10, p11 = W[_Y, 2], W[_Y, 3], W[_Y, 4], W[_Y, 5]
+                        W[_Y, 2] = R[j, r, 0] * p00 + R[j, r, 1] * p10
+                        W[_Y, 3] = R[j, r, 0] * p01 + R[j, r, 1] * p11
+                        W[_Y, 4] = R[j, r, 2] * p00 + R[j, r, 3] * p10
+                        W[_Y, 5] = R[j, r, 2] * p01 + R[j, r, 3] * p11
+                    W[_Y, 0] = u1
+                    W[_Y, 1] = v1
+                    if record:
+                        umax = max(umax, u1)
+                        umin = min(umin, u1)
+                    continue
             t = tau0 + (per * N + j) * h
             t_end = tau0 + (per * N + j + 1) * h
             nloc = 0
