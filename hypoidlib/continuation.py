@@ -40,6 +40,7 @@ START_RESIDUAL_FACTOR = 1e3  # the start point may miss G = 0 by this × tol (re
 EASY_CORRECTION, HARD_CORRECTION = 3, 6  # corrector iterations
 STEP_GROWTH_MAX = 1.5
 TARGET_TURN = 0.6
+MAXIMUM_XTOL = 1e-8  # located maxima: arclength tolerance relative to the bracket
 
 
 class ContinuationError(RuntimeError):
@@ -230,12 +231,12 @@ def _solve(A, b):
         return None
 
 
-def _correct(problem, z_pred, t0, tol, max_iter):
-    """Bordered Newton on [G(z); t0·(z − z_pred)] = 0.
+def _correct(problem, z_pred, t0, tol, max_iter, start=None):
+    """Bordered Newton on [G(z); t0·(z − z_pred)] = 0, from ``start`` (default z_pred).
 
     Converged when ‖G‖ ≤ tol·max(1, ‖z‖) and the arclength condition holds to the same
     tolerance.  Returns (z, the Evaluation at z, iterations) or (None, None, its)."""
-    z = z_pred.copy()
+    z = (z_pred if start is None else start).copy()
     m = z.size - 1
     for it in range(max_iter + 1):
         ev = problem(z[:m], z[m])
@@ -316,7 +317,13 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, settings=None, direction=1.0
         p = pts[-1]
         z0 = np.append(p.x, p.lam)
         z_pred = z0 + h * p.tangent
-        z, ev, its = _correct(problem, z_pred, p.tangent, tol, max_iter)
+        # Newton starts from the second-order predictor z0 + h t0 + h²/2 κ, the curvature
+        # κ ≈ (t0 − t₋₁)/Δs₋₁ from the last two tangents (the equations, hence the point,
+        # are those of the tangent predictor; only the start is closer)
+        start = None
+        if len(pts) >= 2 and p.step > 0:
+            start = z_pred + (0.5 * h * h / p.step) * (p.tangent - pts[-2].tangent)
+        z, ev, its = _correct(problem, z_pred, p.tangent, tol, max_iter, start)
         ok = z is not None
         if ok:
             t_new = tangent(ev.jacobian, ev.parameter_derivative, previous=p.tangent)
@@ -421,8 +428,9 @@ def _locate_maximum(problem, a, b, c, value, tol, max_iter, locate_tol):
         cache[sigma] = pt
         return -value(pt)
 
+    # the maximum is flat (v − v* ∝ δσ²): σ to MAXIMUM_XTOL·s_c puts v within round-off
     res = minimize_scalar(neg, bounds=(0.0, s_c), method="bounded",
-                          options=dict(xatol=max(locate_tol, 1e-14 * s_c)))
+                          options=dict(xatol=max(locate_tol, MAXIMUM_XTOL * s_c)))
     best = cache.get(res.x)
     if best is None or value(best) < vb:
         return b  # the sampled point is the best found (flat top, or corrector failures)

@@ -305,7 +305,7 @@ def _ax6(y, h, a0, k0, a1, k1, a2, k2, a3, k3, a4, k4, a5, k5):
             y[7] + h * (a0 * k0[7] + a1 * k1[7] + a2 * k2[7] + a3 * k3[7] + a4 * k4[7] + a5 * k5[7]))
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _rk8(y, h, reg, K, F, D, P):
     """One RK6 step of the augmented state y (8-tuple) with the node excitation (K, F, D)."""
     k0 = _g8(y, reg, K[0], F[0], D[0], P)
@@ -319,7 +319,7 @@ def _rk8(y, h, reg, K, F, D, P):
     return _ax6(y, h, _B0, k0, _B2, k2, _B3, k3, _B4, k4, _B5, k5, _B6, k6)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _rk2(u, v, h, reg, K, F, P):
     """One RK6 step of the state (u, u') alone."""
     a0, b0 = _g2(u, v, reg, K[0], F[0], P)
@@ -446,12 +446,13 @@ def _locate(tau, h, reg, nv, W, tab, H, P, comp, target, f0, f1):
     """Sub-step length s in (0, h] where component ``comp`` (0: u, 1: u') of the step
     solution equals ``target``; f0, f1 = value − target at s = 0 and s = h (opposite
     signs).  Newton on s with the derivative of that component (u' or u''), kept inside a
-    shrinking bracket by bisection.  Leaves the state at s in W[_YN]."""
+    shrinking bracket by bisection, on the state alone; then the first ``nv`` components
+    at s are left in W[_YN]."""
     lo, hi = 0.0, h
     flo = f0
     s = h * f0 / (f0 - f1)  # secant start
     for it in range(LOCATE_MAX_ITER):
-        _substep(tau, s, reg, nv, W, tab, -1, H, P)
+        _substep(tau, s, reg, NV_STATE, W, tab, -1, H, P)
         fs = W[_YN, comp] - target
         if fs == 0.0:
             break
@@ -468,9 +469,12 @@ def _locate(tau, h, reg, nv, W, tab, H, P, comp, target, f0, f1):
             snew = 0.5 * (lo + hi)
         if abs(snew - s) <= 1e-16 * h:
             s = snew
-            _substep(tau, s, reg, nv, W, tab, -1, H, P)
+            if nv == NV_STATE:
+                _substep(tau, s, reg, NV_STATE, W, tab, -1, H, P)
             break
         s = snew
+    if nv > NV_STATE:  # Φ and S at the located point
+        _substep(tau, s, reg, nv, W, tab, -1, H, P)
     return s
 
 

@@ -1,0 +1,59 @@
+"""Where numba keeps the compiled kernels: one directory per version of the sources.
+
+numba's on-disk cache checks only the source file of each cached function, not the
+functions it calls in other modules: after an edit of ``engine.py`` the cached sweep or
+Lyapunov kernels would silently keep running the old engine.  Keying the cache directory
+by a hash of every module of the package makes any change recompile everything once.
+Imported by ``hypoidlib/__init__.py`` before any kernel is defined.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+from pathlib import Path
+
+import numba
+
+PACKAGE = Path(__file__).resolve().parent
+
+
+def sources_hash() -> str:
+    """SHA-256 (16 hex digits) over the package's Python sources, in name order."""
+    h = hashlib.sha256()
+    for path in sorted(PACKAGE.glob("*.py")):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _writable(d: Path) -> bool:
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        probe = d / ".write-test"
+        probe.write_text("")
+        probe.unlink()
+        return True
+    except OSError:
+        return False
+
+
+def configure() -> Path:
+    """Point numba's cache at <base>/numba-<hash>, <base> = $NUMBA_CACHE_DIR, else the
+    package's __pycache__ (else ~/.cache/hypoidlib); remove other versions' directories."""
+    tag = f"numba-{sources_hash()}"
+    user = os.environ.get("NUMBA_CACHE_DIR")
+    bases = [Path(user)] if user else [PACKAGE / "__pycache__",
+                                       Path.home() / ".cache" / "hypoidlib"]
+    for base in bases:
+        target = base / tag
+        if _writable(target):
+            for old in base.glob("numba-*"):
+                if old.name != tag and old.is_dir():
+                    shutil.rmtree(old, ignore_errors=True)
+            numba.config.CACHE_DIR = str(target)
+            return target
+    return Path(numba.config.CACHE_DIR or "")
+
+
+CACHE_DIR = configure()
