@@ -11,7 +11,7 @@ period doubling (04).
     orb = hl.periodic_orbit(m, omega=0.75, period=1)
     sw = hl.sweep(m, omega=grid, direction="up")
 """
-from . import _cache  # noqa: F401  (first: numba's cache directory per source version)
+from . import _runtime  # noqa: F401  (first: numba cache per source version, threading)
 from . import plotting, presets, widgets
 from .branch import Branch, SpecialPoint
 from .branch import orbit_mesh_force as mesh_force_of_orbit

@@ -11,7 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import validation as check
 from .engine import flow, flow_many
+from .shooting import Orbit
 
 __all__ = ["Basins", "basins_of_attraction"]
 
@@ -37,11 +39,29 @@ def basins_of_attraction(model, omega, attractors, u_range=(-2, 4), du_range=(-3
     ``attractors``: list of ``Orbit`` (from ``periodic_orbit``).  The grid is integrated in
     ``chunks`` parallel batches behind a tqdm progress bar.
     """
-    if not attractors:
-        raise ValueError("attractors must list at least one Orbit")
-    nu, ndu = int(n[0]), int(n[1])
-    if nu < 2 or ndu < 2:
-        raise ValueError(f"n must be at least (2, 2), got {n!r}")
+    check.model(model)
+    omega = check.omega(omega)
+    if isinstance(attractors, Orbit):
+        attractors = [attractors]
+    if not isinstance(attractors, (list, tuple)) or not attractors or not all(
+            isinstance(a, Orbit) for a in attractors):
+        raise ValueError("attractors must be a non-empty list of Orbit (from periodic_orbit)"
+                         f", got {attractors!r}")
+    if any(abs(a.omega - omega) > 1e-12 * omega for a in attractors):
+        raise ValueError(f"every attractor must be an orbit at omega = {omega:g}, got Ω = "
+                         f"{[round(a.omega, 12) for a in attractors]}")
+    u_range = check.interval("u_range", u_range, -check.STATE_MAX, check.STATE_MAX)
+    du_range = check.interval("du_range", du_range, -check.STATE_MAX, check.STATE_MAX)
+    try:
+        nu, ndu = n
+    except (TypeError, ValueError):
+        raise ValueError(f"n must be a pair (nu, ndu) of grid sizes, got {n!r}") from None
+    nu = check.count("n[0]", nu, 2, 4000, what="grid points in u")
+    ndu = check.count("n[1]", ndu, 2, 4000, what="grid points in u'")
+    periods = check.count("periods", periods, 1, check.MAX_PERIODS)
+    tol = check.real("tol", tol, 0.0, None, lo_open=True)
+    chunks = check.count("chunks", chunks, 1, 10_000)
+    check.flag("progress", progress)
     u0 = np.linspace(*u_range, nu)
     du0 = np.linspace(*du_range, ndu)
     U, V = np.meshgrid(u0, du0)

@@ -69,8 +69,24 @@ def _jump_lines(d, gp):
     return lines or ["  (none)"]
 
 
+def _output_dir(out) -> Path:
+    """The output directory, created (and checked writable) before any computation."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} names an existing file, not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    probe = out / ".hypoid-write-test"
+    try:
+        probe.write_text("")
+        probe.unlink()
+    except OSError as e:
+        raise ValueError(f"--out {out} is not writable ({e.strerror})") from None
+    return out
+
+
 def _run(gp, model, omega, out, name, search, max_period):
     from .diagram import response_diagram
+    out = _output_dir(out)
     t0 = time.perf_counter()
     d = response_diagram(model, omega=omega, max_period=max_period, search=search,
                          progress=sys.stderr.isatty())
@@ -83,7 +99,7 @@ def _run(gp, model, omega, out, name, search, max_period):
     if search:
         print("\njumps seen by the sweeps (between distinct stable attractors):")
         print("\n".join(_jump_lines(d, gp)))
-    paths = _write_outputs(gp, model, d, Path(out), name)
+    paths = _write_outputs(gp, model, d, out, name)
     print(f"\nresponse diagram {t1 - t0:.1f} s; wrote:")
     for p in paths:
         print(f"  {p}")
@@ -123,8 +139,12 @@ def main(argv=None) -> int:
             m = Model(zeta=a.zeta, load=a.load, stiffness=a.stiffness, te=a.te,
                       coast_ratio=a.coast_ratio)
             _run(None, m, tuple(a.omega), a.out, "model", not a.no_search, a.max_period)
-    except (ValueError, RuntimeError) as e:
-        print(f"hypoid: error: {e}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print("hypoid: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # every failure is one line, never a traceback
+        msg = " ".join(str(e).split()) or type(e).__name__
+        print(f"hypoid: error: {msg}", file=sys.stderr)
         return 2
     return 0
 

@@ -30,10 +30,11 @@ import numpy as np
 
 from .branch import _engineering, _model_dict, write_rows_csv
 from .continuation import ContinuationError
+from . import validation as check
 from .engine import default_start, flow, flow_many, steps_for
 from .lyapunov import lyapunov_spectrum
 from .model import GearPair, Model
-from .response import (_check_range, continue_orbit, frequency_response,
+from .response import (continue_orbit, frequency_response,
                        period_doubling_branch)
 from .model import regime_of
 from .shooting import ShootingError, periodic_orbit
@@ -490,12 +491,6 @@ def _same(points, state):
     return d <= MATCH_RTOL * max(1.0, float(np.linalg.norm(state)))
 
 
-def _check_int(name, value, lo, hi):
-    if isinstance(value, bool) or not float(value).is_integer() or not lo <= value <= hi:
-        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
-    return int(value)
-
-
 def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progress=True,
                      sweep_step=0.01, probe_frequencies=45, probe_states=8, periods=400,
                      record=48, max_amplitude=20.0, lyapunov_periods=800) -> Diagram:
@@ -514,20 +509,20 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
         model = model.model()
     if not isinstance(model, Model):
         raise ValueError(f"model must be a Model or GearPair, got {type(model).__name__}")
-    lo, hi = _check_range("omega", omega)
-    max_period = _check_int("max_period", max_period, 1, 64)
-    periods = _check_int("periods", periods, 20, 100000)
+    lo, hi = check.omega_interval(omega)
+    max_period = check.count("max_period", max_period, 1, 64)
+    periods = check.count("periods", periods, 20, 100000)
     if periods <= 2 * max_period:
         raise ValueError(f"periods must exceed 2·max_period = {2 * max_period}, got {periods}")
-    record = _check_int("record", record, 2 * max_period, periods - 1)
-    probe_frequencies = _check_int("probe_frequencies", probe_frequencies, 0, 10000)
-    probe_states = _check_int("probe_states", probe_states, 1, 1000)
-    lyapunov_periods = _check_int("lyapunov_periods", lyapunov_periods, 20, 10 ** 6)
-    if not (math.isfinite(sweep_step) and 0 < sweep_step <= hi - lo):
-        raise ValueError(f"sweep_step must be in (0, {hi - lo:g}] (the omega range), got "
-                         f"{sweep_step!r}")
-    if not (math.isfinite(max_amplitude) and max_amplitude > 0):
-        raise ValueError(f"max_amplitude must be finite and > 0, got {max_amplitude!r}")
+    record = check.count("record", record, 2 * max_period, periods - 1)
+    probe_frequencies = check.count("probe_frequencies", probe_frequencies, 0, 10000)
+    probe_states = check.count("probe_states", probe_states, 1, 1000)
+    lyapunov_periods = check.count("lyapunov_periods", lyapunov_periods, 20, 10 ** 6)
+    sweep_step = check.real("sweep_step", sweep_step, 0.0, hi - lo, lo_open=True,
+                            what="Ω grid step of the sweeps, at most the omega range")
+    max_amplitude = check.real("max_amplitude", max_amplitude, 0.0, None, lo_open=True)
+    check.flag("search", search)
+    check.flag("progress", progress)
     bar = _progress(progress)
     d = Diagram(model=model, omega_range=(lo, hi), max_period=max_period, branches=[])
     opts = dict(omega=(lo, hi), max_amplitude=max_amplitude)

@@ -34,6 +34,8 @@ import numba
 import numpy as np
 from numba import prange
 
+from ._runtime import parallel
+from . import validation as check
 from ._generated import (augmented_rhs, augmented_rhs_load, backlash_piece,
                          backlash_piece_slope, excitation, excitation_in_phase, state_rhs)
 
@@ -96,6 +98,7 @@ STEPS_PER_HARMONIC = 48  # at least this many steps per period of the highest ha
 MAX_EVENTS_PER_STEP = 8  # crossings located within one grid step (then the step is taken)
 LOCATE_MAX_ITER = 60     # Newton/bisection iterations to locate a crossing or extremum
 PROPAGATE_FROM_PERIODS = 3  # reuse per-step affine propagators from this many periods on
+MAX_HISTORY = 50_000_000  # samples of a recorded history (3 floats each)
 EXTREMUM_MARGIN = 2.0    # |u_extremum − u_endpoint| ≤ this × h (|u'₀| + |u'₁|) (skip test)
 
 
@@ -619,7 +622,24 @@ def _integrate(theta0, nper, N, y0, nv, rec_from, want_hist, tab, H, P, R, have)
                         W[_Y, i] = W[_YN, i]
                     break
                 f0 = W[_Y, 0] - c
-                if f0 == 0.0:  # starts on the boundary and returns: near-grazing excursion
+                if f0 == 0.0:  # starts on the boundary u = c and ends beyond it
+                    v0, v1 = W[_Y, 1], W[_YN, 1]
+                    if v0 != 0.0 and (v0 > 0.0) != (v1 > 0.0) and nloc < MAX_EVENTS_PER_STEP:
+                        # a short excursion into this region that returns within the step
+                        # (a near-grazing dip): advance to its extremum, then the return
+                        # crossing is located from there like any other
+                        s_e, ue = _locate_extremum(t, hs, reg, W, tab, H, P)
+                        _substep(t, s_e, reg, nv, W, tab, -1, H, P)
+                        if record:
+                            umax = max(umax, W[_YN, 0])
+                            umin = min(umin, W[_YN, 0])
+                        for i in range(nv):
+                            W[_Y, i] = W[_YN, i]
+                        t = t + s_e
+                        nloc += 1
+                        continue
+                    # no turn: the start region was assigned from u' ≈ 0 at the boundary;
+                    # take the step on the other side
                     reg = r1 if r1 != reg else (1 - abs(reg)) * (1 if c > 0 else -1)
                     nloc += 1
                     continue
@@ -767,14 +787,6 @@ class FlowBatch(NamedTuple):
     poincare: np.ndarray
 
 
-def _check_omega(omega):
-    omega = float(omega)
-    if not math.isfinite(omega) or omega <= 0:
-        raise ValueError(f"omega (frequency ratio Ω = ω_mesh/ω_n) must be finite and > 0, "
-                         f"got {omega!r}")
-    return omega
-
-
 def flow(model, omega, state, periods=1, phase=0.0, variational=False, sensitivity=False,
          steps_per_period=None, record_from=0, history=False, sensitivity_to="omega",
          locate_events=True) -> Flow:
@@ -787,13 +799,19 @@ def flow(model, omega, state, periods=1, phase=0.0, variational=False, sensitivi
     without locating the kinks (only for the accuracy study of notebook 02: it loses the
     method's order).
     """
-    omega = _check_omega(omega)
-    periods = int(periods)
-    if periods < 1:
-        raise ValueError(f"periods must be ≥ 1, got {periods}")
-    s0 = np.asarray(state, dtype=float).reshape(-1)
-    if s0.shape != (2,) or not np.all(np.isfinite(s0)):
-        raise ValueError(f"state must be two finite numbers (u, u'), got {state!r}")
+    check.model(model)
+    omega = check.omega(omega)
+    periods = check.count("periods", periods, 1, check.MAX_PERIODS)
+    s0 = check.state("state", state)
+    phase = check.real("phase", phase, what="mesh phase [rad]")
+    record_from = check.count("record_from", record_from, 0, periods)
+    steps_per_period = check.steps(steps_per_period, omega, model.harmonics)
+    for name, v in (("variational", variational), ("sensitivity", sensitivity),
+                    ("history", history), ("locate_events", locate_events)):
+        check.flag(name, v)
+    if history and periods * steps_for(model, omega, steps_per_period) > MAX_HISTORY:
+        raise ValueError(f"history of {periods} periods would keep more than {MAX_HISTORY} "
+                         "samples: record fewer periods")
     N = steps_for(model, omega, steps_per_period)
     nv = NV_SENSITIVITY if sensitivity else (NV_MONODROMY if variational else NV_STATE)
     P = kernel_params(model, omega, sensitivity_to, locate_events)
@@ -831,12 +849,23 @@ def flow_many(model, omega, states, periods=100, record_from=None,
     phase 0.  Returns a ``FlowBatch`` (end states, located extremes over the recorded
     periods — by default the last one — and stroboscopic samples).
     """
-    states = np.ascontiguousarray(np.atleast_2d(np.asarray(states, dtype=float)))
+    check.model(model)
+    states = check.states("states", states)
     n = states.shape[0]
-    om = np.broadcast_to(np.asarray(omega, dtype=float), (n,)).copy()
+    if np.ndim(omega) == 0:
+        om = np.full(n, check.omega(omega))
+    else:
+        om = check.grid("omega", omega, check.OMEGA_MIN, check.OMEGA_MAX)
+        if om.size != n:
+            raise ValueError(f"omega must be a scalar or one value per state ({n}), got "
+                             f"{om.size} values")
+    periods = check.count("periods", periods, 1, check.MAX_PERIODS)
     for w in np.unique(om):
-        _check_omega(w)
+        check.steps(steps_per_period, w, model.harmonics)
     Ns = np.array([steps_for(model, w, steps_per_period) for w in om], dtype=np.int64)
-    rec = int(periods) - 1 if record_from is None else int(record_from)
-    return FlowBatch(*_many(om, states, int(periods), Ns, rec, model.harmonic_table(),
+    rec = periods - 1 if record_from is None else check.count("record_from", record_from, 0,
+                                                                periods)
+    out = FlowBatch(*parallel(_many, om, states, int(periods), Ns, rec, model.harmonic_table(),
                             kernel_params(model)))
+    check.finite_result("flow_many: the end state", out.states, om)
+    return out

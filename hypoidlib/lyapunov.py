@@ -17,6 +17,8 @@ import numba
 import numpy as np
 from numba import prange
 
+from ._runtime import parallel
+from . import validation as check
 from .engine import (NV_STATE, advance, at_omega, default_start, kernel_params,
                      monodromy_period, period_workspace, steps_for)
 
@@ -84,15 +86,15 @@ def lyapunov_exponents(model, omega, state=None, transient=200, periods=500,
     """Lyapunov exponents (λ₁, λ₂) per unit τ at frequency ratio ``omega`` after
     ``transient`` periods, averaged over ``periods`` periods, with the running estimate of
     λ₁ (``LyapunovExponents``)."""
-    omega = float(omega)
-    if not omega > 0:
-        raise ValueError(f"omega must be > 0, got {omega!r}")
-    if int(periods) < 1 or int(transient) < 0:
-        raise ValueError("periods must be ≥ 1 and transient ≥ 0")
-    N = steps_for(model, omega, steps_per_period)
-    s0 = default_start(model) if state is None else np.asarray(state, float)
-    l1, l2, run, end = _lyap_core(s0, int(transient), int(periods), N, model.harmonic_table(),
+    check.model(model)
+    omega = check.omega(omega)
+    transient = check.count("transient", transient, 0, check.MAX_PERIODS, what="periods")
+    periods = check.count("periods", periods, 1, check.MAX_PERIODS)
+    N = steps_for(model, omega, check.steps(steps_per_period, omega, model.harmonics))
+    s0 = default_start(model) if state is None else check.state("state", state)
+    l1, l2, run, end = _lyap_core(s0, transient, periods, N, model.harmonic_table(),
                                   kernel_params(model, omega))
+    _check_finite(np.array([l1, l2]), [omega])
     return LyapunovExponents(float(l1), float(l2), run, end)
 
 
@@ -100,11 +102,25 @@ def lyapunov_spectrum(model, omega, states=None, transient=200, periods=500,
                       steps_per_period=None):
     """(n, 2) Lyapunov exponents over a frequency grid, in parallel (numba prange); each
     frequency starts from ``states[i]`` (default the static equilibrium)."""
-    om = np.asarray(omega, dtype=float).reshape(-1)
-    if np.any(~(om > 0)):
-        raise ValueError("omega must be a grid of frequency ratios > 0")
-    if states is None:
-        states = np.tile(default_start(model), (len(om), 1))
+    check.model(model)
+    om = check.grid("omega", omega, check.OMEGA_MIN, check.OMEGA_MAX)
+    transient = check.count("transient", transient, 0, check.MAX_PERIODS, what="periods")
+    periods = check.count("periods", periods, 1, check.MAX_PERIODS)
+    states = (np.tile(default_start(model), (len(om), 1)) if states is None
+              else check.states("states", states, n=len(om)))
+    for w in (om.min(), om.max()):
+        check.steps(steps_per_period, w, model.harmonics)
     Ns = np.array([steps_for(model, w, steps_per_period) for w in om], dtype=np.int64)
-    return _lyap_many(om, np.ascontiguousarray(states, dtype=float), int(transient),
-                      int(periods), Ns, model.harmonic_table(), kernel_params(model))
+    out = parallel(_lyap_many, om, states, transient, periods, Ns, model.harmonic_table(),
+                   kernel_params(model))
+    _check_finite(out, om)
+    return out
+
+
+def _check_finite(values, omegas):
+    """A trajectory that overflowed gives non-finite exponents: say where."""
+    bad = ~np.all(np.isfinite(np.atleast_2d(values)), axis=1)
+    if np.any(bad):
+        where = ", ".join(f"{w:.6g}" for w in np.asarray(omegas)[bad][:5])
+        raise FloatingPointError(f"Lyapunov exponents are not finite at Ω = {where} (the "
+                                 "trajectory overflowed: check the model and start states)")

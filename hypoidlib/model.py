@@ -21,6 +21,7 @@ import numpy as np
 import numba
 
 from . import _generated as gen
+from . import validation as check
 
 __all__ = ["Model", "GearPair", "regime_of", "REGIMES"]
 
@@ -59,18 +60,14 @@ def _backlash_array(u, kappa_c):
 
 
 def _finite(name: str, value) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise ValueError(f"{name} must be finite (not NaN or inf), got {value!r}")
-    return x
+    return check.real(name, value)
 
 
 def _series(name: str, values) -> tuple:
     if values is None:
         return ()
+    if isinstance(values, (str, bytes)):
+        raise ValueError(f"{name} must be a sequence of real numbers, got {values!r}")
     if np.isscalar(values):
         values = [values]
     return tuple(_finite(f"{name}[{i}]", v) for i, v in enumerate(values))

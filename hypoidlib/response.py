@@ -16,7 +16,8 @@ from .continuation import (FINE_SETTINGS, ContinuationError, ContinuationPoint,
                            ContinuationResult, ContinuationSettings, Evaluation, LocatedPoint,
                            _correct, pseudo_arclength, tangent)
 from .engine import KernelParams, kernel_params, period_map, steps_for
-from .shooting import Orbit, multipliers_of, periodic_orbit
+from . import validation as check
+from .shooting import MAX_PERIOD, Orbit, ShootingError, multipliers_of, periodic_orbit
 
 __all__ = ["frequency_response", "load_response", "period_doubling_branch",
            "switch_at_period_doubling", "shooting_problem", "continue_orbit"]
@@ -132,18 +133,6 @@ def _distinct(points):
     return out
 
 
-def _check_range(name, rng, positive=True):
-    try:
-        lo, hi = (float(v) for v in rng)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a (low, high) pair, got {rng!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi)) or not lo < hi or (
-            positive and lo <= 0) or lo < 0:
-        raise ValueError(f"{name} must be finite with {'0 <' if positive else '0 ≤'} low < "
-                         f"high, got {rng!r}")
-    return lo, hi
-
-
 def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=None,
                        steps_per_period=None, settings=None, **options) -> Branch:
     """Period-``period`` branch over ``omega = (low, high)`` by pseudo-arclength
@@ -157,9 +146,13 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
     as a second ``segment``.
     Raises ``ShootingError``/``ContinuationError`` saying where it failed.
     """
-    lo, hi = _check_range("omega", omega)
-    if start not in ("low", "high"):
-        raise ValueError(f"start must be 'low' or 'high', got {start!r}")
+    check.model(model)
+    lo, hi = check.omega_interval(omega)
+    period = check.count("period", period, 1, MAX_PERIOD, what="excitation periods")
+    start = check.choice("start", start, ("low", "high"))
+    guess = None if guess is None else check.state("guess", guess)
+    for w in (lo, hi):
+        check.steps(steps_per_period, w, model.harmonics)
     cfg = ContinuationSettings.resolve(settings, **options)
     problem = shooting_problem(model, period, "omega", steps_per_period=steps_per_period)
 
@@ -171,14 +164,33 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
                                 maxima=_MAXIMA)
 
     first, other = (lo, hi) if start == "low" else (hi, lo)
-    res = trace(first, guess)
-    origin = f"period-{period}" if period == 1 else f"period-{period} from Ω = {first:.6g}"
-    br = _to_branch(model, period, "omega", None, res, origin)
-    if abs(res.points[-1].lam - first) < 1e-12 * max(1.0, first) and len(res.points) > 1:
-        # the branch folded back and left through the starting end: the orbit settled on
-        # there was not on the branch that reaches the other end; trace that one too
-        br = _join(br, _to_branch(model, period, "omega", None, trace(other, None), origin))
+    try:
+        res = trace(first, guess)
+        origin = f"period-{period}" if period == 1 else f"period-{period} from Ω = {first:.6g}"
+        br = _to_branch(model, period, "omega", None, res, origin)
+        if abs(res.points[-1].lam - first) < 1e-12 * max(1.0, first) and len(res.points) > 1:
+            # the branch folded back and left through the starting end: the orbit settled on
+            # there was not on the branch that reaches the other end; trace that one too
+            br = _join(br, _to_branch(model, period, "omega", None, trace(other, None),
+                                      origin))
+    except (ShootingError, ContinuationError) as e:
+        if model.load == 0.0:
+            raise type(e)(f"{e}.  {ZERO_LOAD}") from e
+        raise
+    if model.load == 0.0:
+        floating = (br.u_min > -1.0) & (br.u_max < 1.0)
+        if np.any(floating):
+            w = br.omega[floating]
+            raise ShootingError(f"the branch contains motions that touch neither flank "
+                                f"(Ω {w.min():.4g}–{w.max():.4g}).  {ZERO_LOAD}")
     return br
+
+
+ZERO_LOAD = ("With no mean load (load = 0) the pair floats in the backlash: the motions "
+             "that touch neither flank form a continuum (a multiplier is exactly +1), so "
+             "they are not isolated orbits to continue.  Use a small load > 0, or "
+             "continue_orbit() from a double-sided impacting orbit (gear rattle) found with "
+             "periodic_orbit(..., guess=...)")
 
 
 def _join(a: Branch, b: Branch) -> Branch:
@@ -206,10 +218,13 @@ def load_response(model, omega, load=(0.05, 3.0), period=1, start="high", guess=
     """Branch of period-``period`` orbits against the mean load F at fixed Ω, traced from
     ``start`` ("high": heavy load, contact kept; or "low"); ``settings``/``options`` as in
     ``frequency_response``."""
-    lo, hi = _check_range("load", load, positive=False)
-    omega = float(omega)
-    if not omega > 0:
-        raise ValueError(f"omega must be > 0, got {omega!r}")
+    check.model(model)
+    lo, hi = check.interval("load", load, 0.0)
+    omega = check.omega(omega)
+    period = check.count("period", period, 1, MAX_PERIOD, what="excitation periods")
+    start = check.choice("start", start, ("low", "high"))
+    guess = None if guess is None else check.state("guess", guess)
+    check.steps(steps_per_period, omega, model.harmonics)
     cfg = ContinuationSettings.resolve(settings, **options)
     F0 = hi if start == "high" else lo
     m0 = model.replace(load=F0)
@@ -235,7 +250,7 @@ def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), **optio
         raise ValueError("model differs from the model of the branch the point was found "
                          "on; use point.switch(omega) (the point carries its model)")
     if point.model is None:
-        point.model = model.replace(load=point.load)
+        point.model = check.model(model).replace(load=point.load)
     return point.switch(omega, **options)
 
 
@@ -257,7 +272,11 @@ def switch_at_period_doubling(point: SpecialPoint, omega=(0.3, 2.5), steps_per_p
     """
     if point.kind != "period-doubling":
         raise ValueError(f"point must be a period-doubling point, got kind {point.kind!r}")
-    lo, hi = _check_range("omega", omega)
+    lo, hi = check.omega_interval(omega)
+    if not lo <= point.omega <= hi:
+        raise ValueError(f"the period-doubling point at Ω = {point.omega:.8g} lies outside "
+                         f"omega = ({lo:g}, {hi:g})")
+    check.steps(steps_per_period, lo, point.model.harmonics)
     cfg = ContinuationSettings.resolve(settings or FINE_SETTINGS, **options)
     model, n = point.model, point.period
     n2 = 2 * n
@@ -341,8 +360,8 @@ def _amplitude_stop(max_amplitude):
     """stop(point) ending a branch whose half peak-to-peak exceeds ``max_amplitude``."""
     if max_amplitude is None:
         return lambda q: None
-    if not (float(max_amplitude) > 0 and math.isfinite(max_amplitude)):
-        raise ValueError(f"max_amplitude must be finite and > 0, got {max_amplitude!r}")
+    max_amplitude = check.real("max_amplitude", max_amplitude, 0.0, None, lo_open=True,
+                               what="half peak-to-peak bound")
 
     def too_large(q):
         half = 0.5 * (q.data.u_max - q.data.u_min)
@@ -368,7 +387,7 @@ def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, set
     if not isinstance(orbit, Orbit):
         raise ValueError(f"orbit must be an Orbit (from periodic_orbit), got "
                          f"{type(orbit).__name__}")
-    lo, hi = _check_range("omega", omega)
+    lo, hi = check.omega_interval(omega)
     if not lo <= orbit.omega <= hi:
         raise ValueError(f"the orbit's Ω = {orbit.omega:.8g} lies outside omega = {omega!r}")
     cfg = ContinuationSettings.resolve(settings or FINE_SETTINGS, **options)

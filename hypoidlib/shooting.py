@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import validation as check
 from .engine import default_start, flow, steps_for
 from .model import regime_of
 
@@ -19,6 +20,7 @@ __all__ = ["Orbit", "ShootingError", "periodic_orbit", "multipliers_of"]
 
 # |μ| within this of 1 is neutral (a bifurcation point itself), not asymptotically stable
 NEUTRAL = 1e-9
+MAX_PERIOD = 1024  # longest period (in excitation periods) of a shot orbit
 
 
 class ShootingError(RuntimeError):
@@ -81,8 +83,10 @@ class Orbit:
 
     def time_history(self, periods=None, steps_per_period=None):
         """(τ, u, u', k(τ)) over the orbit (``periods`` excitation periods, default its own)."""
-        n = int(periods or self.period)
-        N = steps_for(self.model, self.omega, steps_per_period or self.steps_per_period)
+        n = self.period if periods is None else check.count("periods", periods, 1,
+                                                            check.MAX_PERIODS)
+        N = steps_for(self.model, self.omega, check.steps(
+            steps_per_period, self.omega, self.model.harmonics) or self.steps_per_period)
         fl = flow(self.model, self.omega, self.state0, periods=n, phase=self.phase,
                   steps_per_period=N, history=True)
         tau, u, du = fl.history.T
@@ -99,6 +103,8 @@ class Orbit:
 def _settled_guess(model, omega, N, phase, settle):
     """Initial guess: integrate ``settle`` periods from the static equilibrium 1 + F."""
     s = default_start(model)
+    if settle == 0:
+        return s
     fl = flow(model, omega, s, periods=settle, phase=phase, steps_per_period=N)
     return fl.state
 
@@ -111,19 +117,19 @@ def periodic_orbit(model, omega, period=1, guess=None, tol=1e-10, max_iter=30,
     integration from the static equilibrium.  Converged when ‖H‖ ≤ tol·max(1, ‖s‖).
     Raises ``ShootingError`` (with the residual history) when Newton fails.
     """
-    omega = float(omega)
-    if not math.isfinite(omega) or omega <= 0:
-        raise ValueError(f"omega (frequency ratio) must be finite and > 0, got {omega!r}")
-    period = int(period)
-    if period < 1:
-        raise ValueError(f"period must be an integer ≥ 1, got {period!r}")
-    if not (tol > 0):
-        raise ValueError(f"tol must be > 0, got {tol!r}")
+    check.model(model)
+    omega = check.omega(omega)
+    period = check.count("period", period, 1, MAX_PERIOD, what="excitation periods")
+    tol = check.real("tol", tol, 1e-15, 1e-3, what="Newton tolerance (relative)")
+    max_iter = check.count("max_iter", max_iter, 1, 1000)
+    phase = check.real("phase", phase, what="mesh phase [rad]")
+    settle = check.count("settle", settle, 0, check.MAX_PERIODS, what="periods")
+    steps_per_period = check.steps(steps_per_period, omega, model.harmonics)
     N = steps_for(model, omega, steps_per_period)
     if guess is None:
         s = _settled_guess(model, omega, N, phase, settle)
     else:
-        s = np.asarray(guess, dtype=float).reshape(2)
+        s = check.state("guess", guess)
     residuals = []
     I2 = np.eye(2)
     fl = flow(model, omega, s, periods=period, phase=phase, variational=True,
@@ -132,7 +138,13 @@ def periodic_orbit(model, omega, period=1, guess=None, tol=1e-10, max_iter=30,
     r = float(np.linalg.norm(H))
     residuals.append(r)
     for it in range(max_iter + 1):
-        if r <= tol * max(1.0, float(np.linalg.norm(s))):
+        scale = float(np.linalg.norm(s))
+        if not (math.isfinite(r) and math.isfinite(scale)):
+            raise ShootingError(
+                f"Newton shooting at Ω = {omega:.8g} (period {period}): the residual is not "
+                f"finite at iteration {it} (the trajectory overflowed from s = {s})",
+                omega, period, residuals)
+        if r <= tol * max(1.0, scale):
             break
         if it == max_iter:
             raise ShootingError(

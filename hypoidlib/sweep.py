@@ -15,6 +15,8 @@ import numba
 import numpy as np
 from numba import prange
 
+from ._runtime import parallel
+from . import validation as check
 from .engine import NV_STATE, SWEEP_H_MAX, advance, at_load, at_omega, default_start, kernel_params, steps_for
 from .model import REGIMES, regime_of
 
@@ -122,19 +124,20 @@ def sweep(model, omega, direction="up", periods=200, record=20, state=None,
     equilibrium 1 + F).  Steps per period default to ``default_steps(Ω, h_max=0.1)``.
     ``progress=True`` runs the grid in chunks behind a tqdm progress bar (same result).
     """
-    grid = np.asarray(omega, dtype=float).reshape(-1)
-    if grid.size < 1 or not np.all(np.isfinite(grid)) or np.any(grid <= 0):
-        raise ValueError("omega must be a non-empty grid of finite frequency ratios > 0")
-    if direction not in ("up", "down", "both"):
-        raise ValueError(f"direction must be 'up', 'down' or 'both', got {direction!r}")
-    periods, record = int(periods), int(record)
-    if not 1 <= record < periods:
-        raise ValueError(f"record must satisfy 1 ≤ record < periods, got record={record}, "
-                         f"periods={periods}")
+    check.model(model)
+    grid = check.grid("omega", omega, check.OMEGA_MIN, check.OMEGA_MAX)
+    direction = check.choice("direction", direction, ("up", "down", "both"))
+    periods = check.count("periods", periods, 2, check.MAX_PERIODS)
+    record = check.count("record", record, 1, periods - 1,
+                         what="recorded periods, fewer than periods")
+    rtol = check.real("rtol", rtol, 0.0, 1.0, lo_open=True)
+    check.flag("progress", progress)
+    for w in (grid.min(), grid.max()):
+        check.steps(steps_per_period, w, model.harmonics)
     up = np.sort(grid)
     sets = {"up": [up], "down": [up[::-1]], "both": [up, up[::-1].copy()]}[direction]
     names = {"up": ["up"], "down": ["down"], "both": ["up", "down"]}[direction]
-    s0 = default_start(model) if state is None else np.asarray(state, float)
+    s0 = default_start(model) if state is None else check.state("state", state)
     om = np.array(sets)
     Ns = np.array([[steps_for(model, w, steps_per_period, SWEEP_H_MAX) for w in row]
                    for row in om], dtype=np.int64)
@@ -142,17 +145,19 @@ def sweep(model, omega, direction="up", periods=200, record=20, state=None,
     loads = np.full(len(sets), model.load)
     starts = np.array([s0] * len(sets))
     if not progress:
-        ext, poinc, ends = _sweep_many(om, starts, periods, record, Ns, H, P, loads)
+        ext, poinc, ends = parallel(_sweep_many, om, starts, periods, record, Ns, H, P, loads)
     else:
         from tqdm.auto import tqdm
         parts = []
         for idx in tqdm(np.array_split(np.arange(om.shape[1]), min(20, om.shape[1])),
                         desc=f"sweep {direction}", leave=False):
-            part = _sweep_many(np.ascontiguousarray(om[:, idx]), starts, periods, record,
+            part = parallel(_sweep_many, np.ascontiguousarray(om[:, idx]), starts, periods, record,
                                np.ascontiguousarray(Ns[:, idx]), H, P, loads)
             starts = part[2][:, -1].copy()
             parts.append(part)
         ext, poinc, ends = (np.concatenate([p[k] for p in parts], axis=1) for k in range(3))
+    for j in range(len(names)):
+        check.finite_result(f"sweep {names[j]}: the response", ext[j], om[j])
     out = []
     for j, name in enumerate(names):
         per = np.array([detect_period(pc, rtol) for pc in poinc[j]])
@@ -194,12 +199,15 @@ def regime_map(model, omega, load, periods=150, record=10, progress=True,
                steps_per_period=None):
     """Up-sweeps in Ω for every mean load in ``load`` (run in parallel, a progress bar over
     batches of loads); regime from the located u_min, period from the Poincaré samples."""
-    om = np.sort(np.asarray(omega, dtype=float).reshape(-1))
-    loads = np.asarray(load, dtype=float).reshape(-1)
-    if np.any(loads < 0) or not np.all(np.isfinite(loads)):
-        raise ValueError("load must be a grid of finite mean loads ≥ 0")
-    if om.size < 1 or np.any(om <= 0):
-        raise ValueError("omega must be a grid of frequency ratios > 0")
+    check.model(model)
+    om = np.sort(check.grid("omega", omega, check.OMEGA_MIN, check.OMEGA_MAX))
+    loads = check.grid("load", load, 0.0)
+    periods = check.count("periods", periods, 2, check.MAX_PERIODS)
+    record = check.count("record", record, 1, periods - 1,
+                         what="recorded periods, fewer than periods")
+    check.flag("progress", progress)
+    for w in (om.min(), om.max()):
+        check.steps(steps_per_period, w, model.harmonics)
     H, P = model.harmonic_table(), kernel_params(model)
     Ns = np.array([steps_for(model, w, steps_per_period, SWEEP_H_MAX) for w in om],
                   dtype=np.int64)
@@ -214,7 +222,7 @@ def regime_map(model, omega, load, periods=150, record=10, progress=True,
         it = tqdm(batches, desc="regime map", leave=False)
     for b in it:
         s0 = np.array([default_start(model.replace(load=F)) for F in loads[b]])
-        ext, poinc, ends = _sweep_many(np.array([om] * len(b)), s0, int(periods), int(record),
+        ext, poinc, ends = parallel(_sweep_many, np.array([om] * len(b)), s0, int(periods), int(record),
                                        np.array([Ns] * len(b)), H, P,
                                        np.ascontiguousarray(loads[b]))
         for j, row in enumerate(b):

@@ -1,16 +1,26 @@
-"""Where numba keeps the compiled kernels: one directory per version of the sources.
+"""numba's runtime settings for the package: the cache directory per version of the
+sources, a fork-safe threading layer, and one lock around the parallel kernels.
 
+Cache.
 numba's on-disk cache checks only the source file of each cached function, not the
 functions it calls in other modules: after an edit of ``engine.py`` the cached sweep or
 Lyapunov kernels would silently keep running the old engine.  Keying the cache directory
 by a hash of every module of the package makes any change recompile everything once.
 Imported by ``hypoidlib/__init__.py`` before any kernel is defined.
+
+Processes and threads.  The GNU OpenMP layer that numba picks by default cannot survive a
+fork: after any parallel call, a fork-based ``multiprocessing`` pool (or a Dask worker
+forked from the process) hangs.  The package therefore selects numba's ``workqueue`` layer
+(fork-safe) unless ``NUMBA_THREADING_LAYER`` says otherwise; workqueue may not be entered
+by two threads at once, so every parallel kernel runs under ``PARALLEL_LOCK`` (concurrent
+callers from threads take turns instead of aborting the process).
 """
 from __future__ import annotations
 
 import hashlib
 import os
 import shutil
+import threading
 from pathlib import Path
 
 import numba
@@ -57,3 +67,14 @@ def configure() -> Path:
 
 
 CACHE_DIR = configure()
+
+if not os.environ.get("NUMBA_THREADING_LAYER"):
+    numba.config.THREADING_LAYER = "workqueue"
+
+PARALLEL_LOCK = threading.RLock()
+
+
+def parallel(kernel, *args):
+    """Run a ``parallel=True`` kernel under ``PARALLEL_LOCK``."""
+    with PARALLEL_LOCK:
+        return kernel(*args)

@@ -1,0 +1,210 @@
+"""Checks at the public boundary: every argument is of the right kind, finite and in its
+range before anything reaches a compiled kernel; a violation is a ``ValueError`` (or
+``TypeError`` for the wrong kind of object) that names the parameter and its allowed range.
+
+One helper per kind of argument, used by every public function:
+
+    real(name, x, lo, hi)      a finite real number (not a string, not a bool) in a range
+    count(name, n, lo, hi)     an integer (2.0 is accepted, 2.5 is not) in a range
+    state(name, s)             two finite numbers (u, u') of bounded size
+    states(name, s)            an (n, 2) array of them
+    grid(name, g, lo, hi)      a non-empty 1-D array of finite values in a range
+    interval(name, r, lo, hi)  a (low, high) pair with lo ≤ low < high ≤ hi
+    choice(name, x, options)   one of a few strings
+    omega / steps              the frequency ratio and the step grid (bounded work)
+"""
+from __future__ import annotations
+
+import math
+import numbers
+
+import numpy as np
+
+__all__ = ["real", "count", "state", "states", "grid", "interval", "choice", "omega",
+           "steps", "flag", "model", "finite_result", "OMEGA_MIN", "OMEGA_MAX", "STATE_MAX", "MIN_STEPS_PER_PERIOD",
+           "MAX_STEPS_PER_PERIOD", "H_LIMIT", "MAX_PERIODS"]
+
+OMEGA_MIN = 0.01      # below, a period needs > 10⁴ steps: quasi-static, use the statics
+OMEGA_MAX = 100.0     # far above every mesh resonance of the model
+STATE_MAX = 1e6       # |u|, |u'| of a start state (in half backlashes): beyond, overflow
+MIN_STEPS_PER_PERIOD = 16
+MAX_STEPS_PER_PERIOD = 100_000
+H_LIMIT = 0.5         # largest step in τ that keeps RK6 within 1e-6 per period (notebook 02)
+MAX_PERIODS = 10_000_000  # periods in one call (bounded work)
+
+
+def _fmt(x):
+    return f"{x:g}" if isinstance(x, float) else str(x)
+
+
+def _range_text(lo, hi, lo_open, hi_open):
+    if lo is not None and hi is not None:
+        return f"in {'(' if lo_open else '['}{_fmt(lo)}, {_fmt(hi)}{')' if hi_open else ']'}"
+    if lo is not None:
+        return f"{'>' if lo_open else '≥'} {_fmt(lo)}"
+    if hi is not None:
+        return f"{'<' if hi_open else '≤'} {_fmt(hi)}"
+    return ""
+
+
+def real(name, value, lo=None, hi=None, lo_open=False, hi_open=False, what="") -> float:
+    """``value`` as a float: a finite real number in the range (bounds inclusive unless
+    ``lo_open``/``hi_open``)."""
+    label = f"{name} ({what})" if what else name
+    rng = _range_text(lo, hi, lo_open, hi_open)
+    rng = f" {rng}" if rng else ""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{label} must be a finite real number{rng}, got {value!r} "
+                         f"({type(value).__name__})")
+    x = float(value)
+    ok = math.isfinite(x)
+    if ok and lo is not None:
+        ok = x > lo if lo_open else x >= lo
+    if ok and hi is not None:
+        ok = x < hi if hi_open else x <= hi
+    if not ok:
+        raise ValueError(f"{label} must be a finite real number{rng}, got {value!r}")
+    return x
+
+
+def count(name, value, lo=0, hi=None, what="") -> int:
+    """``value`` as an int: an integer (integer-valued floats accepted) in [lo, hi]."""
+    label = f"{name} ({what})" if what else name
+    rng = _range_text(lo, hi, False, False)
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{label} must be an integer {rng}, got {value!r} "
+                         f"({type(value).__name__})")
+    x = float(value)
+    if not math.isfinite(x) or x != math.floor(x):
+        raise ValueError(f"{label} must be an integer {rng}, got {value!r}")
+    n = int(x)
+    if (lo is not None and n < lo) or (hi is not None and n > hi):
+        raise ValueError(f"{label} must be an integer {rng}, got {value!r}")
+    return n
+
+
+def flag(name, value) -> bool:
+    """A bool (True/False, numpy bools accepted)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def _array(name, value, what):
+    if isinstance(value, (str, bytes)) or value is None:
+        raise ValueError(f"{name} must be {what}, got {value!r}")
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {what}, got {value!r}") from None
+    return a
+
+
+def state(name, value, bound=STATE_MAX) -> np.ndarray:
+    """(u, u') as a float array of shape (2,), finite, each |·| ≤ ``bound``."""
+    what = f"two finite numbers (u, u') with |u|, |u'| ≤ {bound:g}"
+    a = _array(name, value, what).reshape(-1) if np.ndim(value) <= 2 else None
+    if a is None or a.shape != (2,) or not np.all(np.isfinite(a)) or np.any(np.abs(a) > bound):
+        raise ValueError(f"{name} must be {what}, got {value!r}")
+    return a.copy()
+
+
+def states(name, value, n=None, bound=STATE_MAX) -> np.ndarray:
+    """An (n, 2) float array of finite states (n ≥ 1; ``n`` enforced when given)."""
+    what = (f"an ({'n' if n is None else n}, 2) array of finite states (u, u') with "
+            f"|u|, |u'| ≤ {bound:g}")
+    a = np.atleast_2d(_array(name, value, what))
+    if a.ndim != 2 or a.shape[1] != 2 or a.shape[0] < 1 or (n is not None and a.shape[0] != n) \
+            or not np.all(np.isfinite(a)) or np.any(np.abs(a) > bound):
+        raise ValueError(f"{name} must be {what}, got shape {np.shape(value)}"
+                         + ("" if a.size == 0 or np.all(np.isfinite(a)) else
+                            " with non-finite entries"))
+    return np.ascontiguousarray(a)
+
+
+def grid(name, value, lo=None, hi=None, lo_open=False, min_size=1) -> np.ndarray:
+    """A 1-D float array of at least ``min_size`` finite values in the range."""
+    rng = _range_text(lo, hi, lo_open, False)
+    what = f"a non-empty 1-D grid of finite values{' ' + rng if rng else ''}"
+    a = _array(name, value, what).reshape(-1)
+    bad = a.size < min_size or not np.all(np.isfinite(a))
+    if not bad and lo is not None:
+        bad = bool(np.any(a <= lo) if lo_open else np.any(a < lo))
+    if not bad and hi is not None:
+        bad = bool(np.any(a > hi))
+    if bad:
+        raise ValueError(f"{name} must be {what} (at least {min_size} value"
+                         f"{'s' if min_size > 1 else ''}), got {value!r}")
+    return a
+
+
+def interval(name, value, lo=None, hi=None, lo_open=False) -> tuple:
+    """A (low, high) pair of finite floats with low < high inside [lo, hi]."""
+    rng = (f"{'(' if lo_open else '['}{_fmt(lo) if lo is not None else '-inf'}, "
+           f"{_fmt(hi) if hi is not None else 'inf'}]")
+    try:
+        a, b = value
+        a, b = real(name, a), real(name, b)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a (low, high) pair of finite numbers in {rng} "
+                         f"with low < high, got {value!r}") from None
+    ok = a < b and (lo is None or (a > lo if lo_open else a >= lo)) and (hi is None or b <= hi)
+    if not ok:
+        raise ValueError(f"{name} must be a (low, high) pair in {rng} with low < high, "
+                         f"got {value!r}")
+    return a, b
+
+
+def choice(name, value, options) -> str:
+    if not isinstance(value, str) or value not in options:
+        raise ValueError(f"{name} must be one of {', '.join(repr(o) for o in options)}, "
+                         f"got {value!r}")
+    return value
+
+
+def model(value, name="model"):
+    """A nondimensional ``Model`` (duck-typed: the kernels need its harmonic table)."""
+    if not (hasattr(value, "harmonic_table") and hasattr(value, "zeta")
+            and hasattr(value, "coast_ratio")):
+        hint = " (a GearPair gives one with .model())" if hasattr(value, "teeth_pinion") else ""
+        raise TypeError(f"{name} must be a hypoidlib.Model{hint}, got "
+                        f"{type(value).__name__}")
+    return value
+
+
+def omega(value, name="omega") -> float:
+    """The frequency ratio Ω = ω_mesh/ω_n in [OMEGA_MIN, OMEGA_MAX]."""
+    return real(name, value, OMEGA_MIN, OMEGA_MAX, what="frequency ratio Ω = ω_mesh/ω_n")
+
+
+def omega_interval(value, name="omega") -> tuple:
+    return interval(name, value, OMEGA_MIN, OMEGA_MAX)
+
+
+def min_steps(om, harmonics=1) -> int:
+    """The fewest grid steps per period at Ω that keep the method accurate: 16, 8 per
+    harmonic, and a step ≤ H_LIMIT."""
+    return max(MIN_STEPS_PER_PERIOD, 8 * int(harmonics),
+               int(math.ceil(2 * math.pi / (om * H_LIMIT))))
+
+
+def steps(value, om, harmonics=1, name="steps_per_period"):
+    """None (the default step policy) or an integer number of grid steps per period in
+    [min_steps(Ω), MAX_STEPS_PER_PERIOD]."""
+    if value is None:
+        return None
+    return count(name, value, min_steps(om, harmonics), MAX_STEPS_PER_PERIOD,
+                 what=f"grid steps per excitation period at Ω = {om:g}")
+
+
+def finite_result(what, values, omegas):
+    """Raise FloatingPointError naming the frequencies where a kernel result is not finite
+    (a trajectory that overflowed): a result is never silently NaN or inf."""
+    v = np.asarray(values, dtype=float)
+    om = np.asarray(omegas, dtype=float).reshape(-1)
+    bad = ~np.all(np.isfinite(v.reshape(len(om), -1)), axis=1)
+    if np.any(bad):
+        where = ", ".join(f"{w:.6g}" for w in om[bad][:5])
+        raise FloatingPointError(f"{what} is not finite at Ω = {where}"
+                                 f"{' …' if bad.sum() > 5 else ''} (the trajectory overflowed)")
+    return values

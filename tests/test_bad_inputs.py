@@ -1,0 +1,240 @@
+"""Every public call either returns a correct answer or says why: a table of bad inputs
+across the public API, each expected to raise the stated exception naming the parameter
+(and, where there is one, its allowed range) before any computation starts."""
+import math
+import time
+
+import numpy as np
+import pytest
+
+import hypoidlib as hl
+
+M = hl.Model(zeta=0.05, load=0.1, stiffness=[0.3], te=[0.1])
+GRID = np.linspace(0.5, 1.0, 4)
+ORB = None  # an Orbit, made once (module fixture below) for the calls that need one
+
+
+def orbit():
+    global ORB
+    if ORB is None:
+        ORB = hl.periodic_orbit(M, 0.75)
+    return ORB
+
+
+def hill_pd():
+    br = hl.frequency_response(hl.Model(zeta=0.05, load=1.0, stiffness=[0.4], te=[0.02]),
+                               omega=(1.5, 2.5), guess=[2.0, 0.0])
+    return br.period_doublings()[0]
+
+
+nan, inf = float("nan"), float("inf")
+V, T = ValueError, TypeError
+
+CASES = [
+    # -- Model / GearPair ---------------------------------------------------------------
+    ("Model zeta NaN", lambda: hl.Model(zeta=nan, load=0.1), V, "zeta"),
+    ("Model zeta 1", lambda: hl.Model(zeta=1.0, load=0.1), V, "zeta"),
+    ("Model zeta bool", lambda: hl.Model(zeta=True, load=0.1), V, "zeta"),
+    ("Model load negative", lambda: hl.Model(zeta=0.05, load=-1), V, "load"),
+    ("Model load string", lambda: hl.Model(zeta=0.05, load="1"), V, "load"),
+    ("Model stiffness string", lambda: hl.Model(0.05, 0.1, stiffness="0.3"), V, "stiffness"),
+    ("Model stiffness sum ≥ 1", lambda: hl.Model(0.05, 0.1, stiffness=[0.6, 0.5]), V,
+     "stiffness"),
+    ("Model te inf", lambda: hl.Model(0.05, 0.1, te=[inf]), V, "te[0]"),
+    ("Model te_phase length", lambda: hl.Model(0.05, 0.1, te=[0.1], te_phase=[0, 1]), V,
+     "te_phase"),
+    ("Model coast_ratio 0", lambda: hl.Model(0.05, 0.1, coast_ratio=0), V, "coast_ratio"),
+    ("GearPair teeth 2.5", lambda: hl.presets.seed_hypoid().__class__(
+        **{**hl.presets.seed_hypoid().__dict__, "teeth_pinion": 2.5}), V, "teeth_pinion"),
+    ("GearPair backlash 0", lambda: hl.presets.seed_hypoid().__class__(
+        **{**hl.presets.seed_hypoid().__dict__, "backlash": 0.0}), V, "backlash"),
+    # -- flow ---------------------------------------------------------------------------
+    ("flow omega 0", lambda: hl.flow(M, 0, [1.1, 0]), V, "omega"),
+    ("flow omega NaN", lambda: hl.flow(M, nan, [1.1, 0]), V, "omega"),
+    ("flow omega 1e-6 (unbounded grid)", lambda: hl.flow(M, 1e-6, [1.1, 0]), V, "omega"),
+    ("flow omega string", lambda: hl.flow(M, "1", [1.1, 0]), V, "omega"),
+    ("flow state NaN", lambda: hl.flow(M, 1.0, [nan, 0]), V, "state"),
+    ("flow state 3 values", lambda: hl.flow(M, 1.0, [1, 2, 3]), V, "state"),
+    ("flow state huge", lambda: hl.flow(M, 1.0, [1e160, 0]), V, "state"),
+    ("flow periods 0", lambda: hl.flow(M, 1.0, [1.1, 0], periods=0), V, "periods"),
+    ("flow periods 2.5", lambda: hl.flow(M, 1.0, [1.1, 0], periods=2.5), V, "periods"),
+    ("flow steps 2", lambda: hl.flow(M, 0.9, [1.1, 0], steps_per_period=2), V,
+     "steps_per_period"),
+    ("flow steps -8", lambda: hl.flow(M, 0.9, [1.1, 0], steps_per_period=-8), V,
+     "steps_per_period"),
+    ("flow steps 1e9", lambda: hl.flow(M, 0.9, [1.1, 0], steps_per_period=10 ** 9), V,
+     "steps_per_period"),
+    ("flow record_from > periods", lambda: hl.flow(M, 1.0, [1.1, 0], periods=2,
+                                                   record_from=5), V, "record_from"),
+    ("flow phase inf", lambda: hl.flow(M, 1.0, [1.1, 0], phase=inf), V, "phase"),
+    ("flow sensitivity_to", lambda: hl.flow(M, 1.0, [1.1, 0], sensitivity=True,
+                                            sensitivity_to="zeta"), V, "sensitivity_to"),
+    ("flow history too long", lambda: hl.flow(M, 1.0, [1.1, 0], periods=10 ** 7,
+                                              history=True), V, "history"),
+    ("flow model GearPair", lambda: hl.flow(hl.presets.seed_hypoid(), 1.0, [1.1, 0]), T,
+     "model"),
+    ("flow_many states shape", lambda: hl.flow_many(M, 1.0, [[1, 2, 3]]), V, "states"),
+    ("flow_many states NaN", lambda: hl.flow_many(M, 1.0, [[nan, 0]]), V, "states"),
+    ("flow_many omega count", lambda: hl.flow_many(M, [0.5, 1.0, 1.5], [[1, 0], [1, 0]]), V,
+     "omega"),
+    ("flow_many periods 0", lambda: hl.flow_many(M, 1.0, [[1, 0]], periods=0), V, "periods"),
+    # -- periodic_orbit -----------------------------------------------------------------
+    ("orbit omega -1", lambda: hl.periodic_orbit(M, -1.0), V, "omega"),
+    ("orbit omega 1e-6", lambda: hl.periodic_orbit(M, 1e-6), V, "omega"),
+    ("orbit period 2.5", lambda: hl.periodic_orbit(M, 0.75, period=2.5), V, "period"),
+    ("orbit period 0", lambda: hl.periodic_orbit(M, 0.75, period=0), V, "period"),
+    ("orbit guess 1e160", lambda: hl.periodic_orbit(M, 0.75, guess=[1e160, 0]), V, "guess"),
+    ("orbit guess NaN", lambda: hl.periodic_orbit(M, 0.75, guess=[nan, 0]), V, "guess"),
+    ("orbit max_iter -1", lambda: hl.periodic_orbit(M, 0.75, max_iter=-1), V, "max_iter"),
+    ("orbit tol 0", lambda: hl.periodic_orbit(M, 0.75, tol=0), V, "tol"),
+    ("orbit tol NaN", lambda: hl.periodic_orbit(M, 0.75, tol=nan), V, "tol"),
+    ("orbit steps 3", lambda: hl.periodic_orbit(M, 0.75, steps_per_period=3), V,
+     "steps_per_period"),
+    ("orbit settle -1", lambda: hl.periodic_orbit(M, 0.75, settle=-1), V, "settle"),
+    ("orbit model None", lambda: hl.periodic_orbit(None, 0.75), T, "model"),
+    # -- time_response, Lyapunov ----------------------------------------------------------
+    ("time_response omega 0", lambda: hl.time_response(M, 0), V, "omega"),
+    ("time_response steps 2", lambda: hl.time_response(M, 0.9, steps_per_period=2), V,
+     "steps_per_period"),
+    ("time_response periods 0", lambda: hl.time_response(M, 0.9, periods=0), V, "periods"),
+    ("time_response transient -1", lambda: hl.time_response(M, 0.9, transient=-1), V,
+     "transient"),
+    ("time_response state NaN", lambda: hl.time_response(M, 0.9, state=[nan, 0]), V,
+     "state"),
+    ("lyapunov periods 0", lambda: hl.lyapunov_exponents(M, 1.0, periods=0), V, "periods"),
+    ("lyapunov steps 2", lambda: hl.lyapunov_exponents(M, 1.0, steps_per_period=2), V,
+     "steps_per_period"),
+    ("lyapunov state NaN", lambda: hl.lyapunov_exponents(M, 1.0, state=[nan, 0]), V,
+     "state"),
+    ("lyapunov_spectrum periods 0", lambda: hl.lyapunov_spectrum(M, GRID, periods=0), V,
+     "periods"),
+    ("lyapunov_spectrum omega NaN", lambda: hl.lyapunov_spectrum(M, [nan, 1.0]), V, "omega"),
+    ("lyapunov_spectrum states count", lambda: hl.lyapunov_spectrum(
+        M, GRID, states=[[1.1, 0]]), V, "states"),
+    # -- sweeps, regime map ---------------------------------------------------------------
+    ("sweep omega empty", lambda: hl.sweep(M, []), V, "omega"),
+    ("sweep omega 0", lambda: hl.sweep(M, [0.0, 1.0]), V, "omega"),
+    ("sweep direction", lambda: hl.sweep(M, GRID, direction="sideways"), V, "direction"),
+    ("sweep record ≥ periods", lambda: hl.sweep(M, GRID, periods=10, record=10), V,
+     "record"),
+    ("sweep periods 2.5", lambda: hl.sweep(M, GRID, periods=2.5), V, "periods"),
+    ("sweep steps -8", lambda: hl.sweep(M, GRID, steps_per_period=-8), V,
+     "steps_per_period"),
+    ("sweep state NaN", lambda: hl.sweep(M, GRID, state=[nan, 0.0]), V, "state"),
+    ("sweep rtol 0", lambda: hl.sweep(M, GRID, rtol=0), V, "rtol"),
+    ("bifurcation_diagram both", lambda: hl.bifurcation_diagram(M, GRID, direction="both"),
+     V, "direction"),
+    ("regime_map load empty", lambda: hl.regime_map(M, GRID, []), V, "load"),
+    ("regime_map load negative", lambda: hl.regime_map(M, GRID, [-1.0]), V, "load"),
+    ("regime_map record", lambda: hl.regime_map(M, GRID, [0.1], periods=10, record=20), V,
+     "record"),
+    ("regime_map omega NaN", lambda: hl.regime_map(M, [nan], [0.1]), V, "omega"),
+    # -- basins ---------------------------------------------------------------------------
+    ("basins no attractors", lambda: hl.basins_of_attraction(M, 0.75, []), V, "attractors"),
+    ("basins attractors wrong", lambda: hl.basins_of_attraction(M, 0.75, [1, 2]), V,
+     "attractors"),
+    ("basins n 1", lambda: hl.basins_of_attraction(M, 0.75, [orbit()], n=(1, 5)), V, "n[0]"),
+    ("basins n 2.5", lambda: hl.basins_of_attraction(M, 0.75, [orbit()], n=(2.5, 5)), V,
+     "n[0]"),
+    ("basins u_range", lambda: hl.basins_of_attraction(M, 0.75, [orbit()], u_range=(4, 2)),
+     V, "u_range"),
+    ("basins omega mismatch", lambda: hl.basins_of_attraction(M, 0.9, [orbit()]), V,
+     "omega"),
+    ("basins periods 0", lambda: hl.basins_of_attraction(M, 0.75, [orbit()], periods=0), V,
+     "periods"),
+    # -- continuation -----------------------------------------------------------------------
+    ("response omega reversed", lambda: hl.frequency_response(M, omega=(1.0, 0.5)), V,
+     "omega"),
+    ("response omega from 0", lambda: hl.frequency_response(M, omega=(0.0, 1.0)), V,
+     "omega"),
+    ("response omega NaN", lambda: hl.frequency_response(M, omega=(nan, 1.0)), V, "omega"),
+    ("response omega scalar", lambda: hl.frequency_response(M, omega=1.0), V, "omega"),
+    ("response period 2.5", lambda: hl.frequency_response(M, period=2.5), V, "period"),
+    ("response start", lambda: hl.frequency_response(M, start="middle"), V, "start"),
+    ("response ds NaN", lambda: hl.frequency_response(M, ds=nan), V, "ds"),
+    ("response ds inf", lambda: hl.frequency_response(M, ds=inf), V, "ds"),
+    ("response ds_max NaN", lambda: hl.frequency_response(M, ds_max=nan), V, "ds_max"),
+    ("response ds < 0", lambda: hl.frequency_response(M, ds=-0.01), V, "ds"),
+    ("response ds > ds_max", lambda: hl.frequency_response(M, ds=0.2), V, "ds_max"),
+    ("response max_points 1", lambda: hl.frequency_response(M, max_points=1), V,
+     "max_points"),
+    ("response max_points 2.5", lambda: hl.frequency_response(M, max_points=2.5), V,
+     "max_points"),
+    ("response max_angle 0", lambda: hl.frequency_response(M, max_angle=0), V, "max_angle"),
+    ("response unknown option", lambda: hl.frequency_response(M, step=0.1), T,
+     "unknown continuation option"),
+    ("response steps 3", lambda: hl.frequency_response(M, steps_per_period=3), V,
+     "steps_per_period"),
+    ("response guess NaN", lambda: hl.frequency_response(M, guess=[nan, 0]), V, "guess"),
+    ("load_response load negative", lambda: hl.load_response(M, 1.0, load=(-1, 2)), V,
+     "load"),
+    ("load_response omega 0", lambda: hl.load_response(M, 0.0), V, "omega"),
+    ("load_response ds NaN", lambda: hl.load_response(M, 1.0, ds=nan), V, "ds"),
+    ("pd branch point None", lambda: hl.period_doubling_branch(M, None), V, "point"),
+    ("pd branch outside range", lambda: hill_pd().switch(omega=(0.3, 1.0)), V, "outside"),
+    ("pd branch model differs", lambda: hl.period_doubling_branch(M, hill_pd()), V,
+     "model differs"),
+    ("continue_orbit not an orbit", lambda: hl.continue_orbit("orbit"), V, "orbit"),
+    ("continue_orbit outside", lambda: hl.continue_orbit(orbit(), omega=(1.0, 2.0)), V,
+     "outside"),
+    ("continue_orbit amplitude", lambda: hl.continue_orbit(orbit(), max_amplitude=-1), V,
+     "max_amplitude"),
+    ("settings ds_min > ds", lambda: hl.ContinuationSettings(ds_min=0.1), V, "ds_min"),
+    ("settings tol NaN", lambda: hl.ContinuationSettings(tol=nan), V, "tol"),
+    ("pseudo_arclength bad start", lambda: hl.pseudo_arclength(
+        hl.shooting_problem(M), [5.0, 5.0], 0.75, (0.5, 1.0)), hl.ContinuationError,
+     "does not solve"),
+    ("shooting_problem parameter", lambda: hl.shooting_problem(M, parameter="zeta"), V,
+     "parameter"),
+    # -- response diagram ----------------------------------------------------------------
+    ("diagram model", lambda: hl.response_diagram("seed"), V, "model"),
+    ("diagram max_period 0", lambda: hl.response_diagram(M, max_period=0), V, "max_period"),
+    ("diagram max_period 2.5", lambda: hl.response_diagram(M, max_period=2.5), V,
+     "max_period"),
+    ("diagram sweep_step NaN", lambda: hl.response_diagram(M, sweep_step=nan), V,
+     "sweep_step"),
+    ("diagram max_amplitude 0", lambda: hl.response_diagram(M, max_amplitude=0), V,
+     "max_amplitude"),
+    ("diagram record", lambda: hl.response_diagram(M, periods=100, record=200), V, "record"),
+    ("diagram omega reversed", lambda: hl.response_diagram(M, omega=(2.5, 0.3)), V,
+     "omega"),
+]
+
+
+@pytest.mark.parametrize("name, call, exc, needle", CASES, ids=[c[0] for c in CASES])
+def test_bad_input_is_refused_with_a_message_naming_it(name, call, exc, needle):
+    orbit()  # made once, outside the timing
+    t0 = time.perf_counter()
+    with pytest.raises(exc) as info:
+        call()
+    assert needle in str(info.value), f"{name}: {info.value}"
+    assert time.perf_counter() - t0 < 5.0 or name.startswith("pd branch")
+
+
+def test_the_table_is_large_enough():
+    assert len(CASES) >= 80
+
+
+def test_messages_state_the_allowed_range():
+    with pytest.raises(ValueError, match=r"omega .* in \[0\.01, 100\]"):
+        hl.flow(M, 1e-6, [1.1, 0])
+    with pytest.raises(ValueError, match=r"steps_per_period .* in \[16, 100000\]"):
+        hl.flow(M, 0.9, [1.1, 0], steps_per_period=2)
+    with pytest.raises(ValueError, match=r"period .* integer ≥ 1|period .* in \[1, 1024\]"):
+        hl.periodic_orbit(M, 0.75, period=2.5)
+
+
+def test_overflow_is_never_a_converged_orbit():
+    # the largest allowed guess integrates to finite numbers or fails loudly: never an
+    # "orbit" with u of 1e160 accepted because inf ≤ tol·inf
+    try:
+        o = hl.periodic_orbit(M, 0.75, guess=[1e6, 0], max_iter=5)
+    except hl.ShootingError as e:
+        assert "Ω = 0.75" in str(e)
+    else:
+        assert math.isfinite(o.u_max) and o.residuals[-1] <= 1e-10 * max(1, abs(o.u_max))
+
+
+def test_zero_load_says_why():
+    with pytest.raises((hl.ShootingError, hl.ContinuationError), match="no mean load"):
+        hl.frequency_response(hl.Model(zeta=0.05, load=0.0, stiffness=[0.3], te=[0.1]))
