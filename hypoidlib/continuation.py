@@ -238,6 +238,8 @@ def _correct(problem, z_pred, t0, tol, max_iter, start=None):
     tolerance.  Returns (z, the Evaluation at z, iterations) or (None, None, its)."""
     z = (z_pred if start is None else start).copy()
     m = z.size - 1
+    if m == 2:
+        return _correct_2(problem, z, z_pred, t0, tol, max_iter)
     for it in range(max_iter + 1):
         ev = problem(z[:m], z[m])
         G, Gx, Glam = ev.residual, ev.jacobian, ev.parameter_derivative
@@ -261,6 +263,38 @@ def _correct(problem, z_pred, t0, tol, max_iter, start=None):
         if dz is None:
             return None, None, it
         z = z + dz
+    return None, None, max_iter
+
+
+def _correct_2(problem, z, z_pred, t0, tol, max_iter):
+    """``_correct`` for two unknowns and λ (shooting a 2-state system): the same Newton
+    iteration in plain floats (numpy calls on 3-vectors cost more than the arithmetic)."""
+    x0, x1, lam = z.tolist()
+    p0, p1, p2 = z_pred.tolist()
+    t_0, t_1, t_2 = t0.tolist()
+    for it in range(max_iter + 1):
+        ev = problem(np.array((x0, x1)), lam)
+        g0, g1 = ev.residual.tolist()
+        g2 = g0 * g0 + g1 * g1
+        if not math.isfinite(g2):
+            return None, None, it
+        scale = tol * max(1.0, math.sqrt(x0 * x0 + x1 * x1 + lam * lam))
+        c = t_0 * (x0 - p0) + t_1 * (x1 - p1) + t_2 * (lam - p2)
+        if g2 <= scale * scale and abs(c) <= scale:
+            return np.array((x0, x1, lam)), ev, it
+        if it == max_iter:
+            break
+        (a, b), (d, e) = ev.jacobian.tolist()
+        cl, fl = ev.parameter_derivative.tolist()
+        # [[a b cl] [d e fl] [t0 t1 t2]] dz = (−g0, −g1, −c), by Cramer's rule
+        co0, co1, co2 = e * t_2 - fl * t_1, fl * t_0 - d * t_2, d * t_1 - e * t_0
+        det = a * co0 + b * co1 + cl * co2
+        if det == 0.0 or not math.isfinite(det):
+            return None, None, it
+        r0, r1, r2 = -g0, -g1, -c
+        x0 += (r0 * co0 + b * (fl * r2 - r1 * t_2) + cl * (r1 * t_1 - e * r2)) / det
+        x1 += (a * (r1 * t_2 - fl * r2) + r0 * co1 + cl * (d * r2 - r1 * t_0)) / det
+        lam += (a * (e * r2 - r1 * t_1) + b * (r1 * t_0 - d * r2) + r0 * co2) / det
     return None, None, max_iter
 
 
