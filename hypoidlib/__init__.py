@@ -18,7 +18,8 @@ from .branch import orbit_mesh_force as mesh_force_of_orbit
 from .continuation import (DEFAULT_SETTINGS, FINE_SETTINGS, ContinuationError,
                            ContinuationPoint, ContinuationResult, ContinuationSettings,
                            Evaluation, Status, natural_continuation, pseudo_arclength)
-from .engine import Flow, FlowBatch, PeriodMap, default_steps, flow, flow_many
+from .engine import (Flow, FlowBatch, PeriodMap, PeriodMapBatch, default_steps, flow,
+                     flow_many, period_map_many)
 from .model import GearPair, Model, regime_of
 from .response import (continue_orbit, frequency_response, load_response,
                        period_doubling_branch, shooting_problem)
@@ -36,7 +37,8 @@ from .widgets import Explorer, explore
 
 __all__ = [
     "Model", "GearPair", "presets", "plotting", "widgets",
-    "flow", "flow_many", "Flow", "FlowBatch", "PeriodMap", "default_steps",
+    "flow", "flow_many", "Flow", "FlowBatch", "PeriodMap", "PeriodMapBatch", "period_map_many",
+    "default_steps",
     "periodic_orbit", "Orbit", "ShootingError", "multipliers_of", "regime_of",
     "pseudo_arclength", "natural_continuation", "ContinuationError", "ContinuationSettings",
     "ContinuationResult", "ContinuationPoint", "Evaluation", "Status", "DEFAULT_SETTINGS",

@@ -40,7 +40,8 @@ from ._generated import (augmented_rhs, augmented_rhs_load, backlash_piece,
                          backlash_piece_slope, excitation, excitation_in_phase, state_rhs)
 
 __all__ = ["flow", "flow_many", "default_steps", "Flow", "FlowBatch", "region_of",
-           "KernelParams", "kernel_params", "PeriodMap", "period_map", "default_start", "steps_for", "phase_table",
+           "KernelParams", "kernel_params", "PeriodMap", "period_map", "PeriodMapBatch",
+           "period_map_many", "default_start", "steps_for", "phase_table",
            "STATE", "MONODROMY", "SENSITIVITY", "H_MAX", "SWEEP_H_MAX"]
 
 # ---------------------------------------------------------------------------------------
@@ -445,15 +446,16 @@ def _grid_step(t, hs, reg, nv, W, tab, j, H, P, R, have, Wp, use_prop):
 
 
 @numba.njit(cache=True)
-def _locate(tau, h, reg, nv, W, tab, H, P, comp, target, f0, f1):
+def _locate(tau, h, reg, nv, W, tab, H, P, comp, target, f0, f1, d0, d1):
     """Sub-step length s in (0, h] where component ``comp`` (0: u, 1: u') of the step
     solution equals ``target``; f0, f1 = value − target at s = 0 and s = h (opposite
-    signs).  Newton on s with the derivative of that component (u' or u''), kept inside a
-    shrinking bracket by bisection, on the state alone; then the first ``nv`` components
-    at s are left in W[_YN]."""
+    signs), d0, d1 its derivatives there.  Starts from the root of the cubic Hermite
+    interpolant of (f0, d0, f1, d1), then Newton on s with the derivative of that component
+    (u' or u''), kept inside a shrinking bracket by bisection, on the state alone; the first
+    ``nv`` components at s are left in W[_YN]."""
     lo, hi = 0.0, h
     flo = f0
-    s = h * f0 / (f0 - f1)  # secant start
+    s = _hermite_root(f0, d0, f1, d1, h)
     for it in range(LOCATE_MAX_ITER):
         _substep(tau, s, reg, NV_STATE, W, tab, -1, H, P)
         fs = W[_YN, comp] - target
@@ -471,14 +473,42 @@ def _locate(tau, h, reg, nv, W, tab, H, P, comp, target, f0, f1):
         if not (lo < snew < hi):
             snew = 0.5 * (lo + hi)
         if abs(snew - s) <= 1e-16 * h:
-            s = snew
-            if nv == NV_STATE:
-                _substep(tau, s, reg, NV_STATE, W, tab, -1, H, P)
-            break
+            break  # converged: the state at s (in W[_YN]) is within round-off of the root
         s = snew
     if nv > NV_STATE:  # Φ and S at the located point
         _substep(tau, s, reg, nv, W, tab, -1, H, P)
     return s
+
+
+@numba.njit(cache=True)
+def _hermite_root(f0, d0, f1, d1, h):
+    """Root in (0, h) of the cubic Hermite interpolant of f (f(0) = f0, f'(0) = d0,
+    f(h) = f1, f'(h) = d1; f0 and f1 of opposite signs), by safeguarded Newton from the
+    secant root; the secant root if the derivatives are not finite."""
+    x = f0 / (f0 - f1)
+    if not (math.isfinite(d0) and math.isfinite(d1)):
+        return h * x
+    a0, a1 = h * d0, h * d1
+    lo, hi = 0.0, 1.0
+    for it in range(8):
+        x2 = x * x
+        x3 = x2 * x
+        p = ((2 * x3 - 3 * x2 + 1) * f0 + (x3 - 2 * x2 + x) * a0 + (-2 * x3 + 3 * x2) * f1
+             + (x3 - x2) * a1)
+        if (p > 0.0) == (f0 > 0.0):
+            lo = x
+        else:
+            hi = x
+        dp = ((6 * x2 - 6 * x) * f0 + (3 * x2 - 4 * x + 1) * a0 + (-6 * x2 + 6 * x) * f1
+              + (3 * x2 - 2 * x) * a1)
+        xn = x - p / dp if dp != 0.0 else 0.5 * (lo + hi)
+        if not (lo < xn < hi):
+            xn = 0.5 * (lo + hi)
+        if abs(xn - x) <= 1e-15:
+            x = xn
+            break
+        x = xn
+    return h * x
 
 
 @numba.njit(cache=True)
@@ -487,7 +517,11 @@ def _locate_extremum(tau, h, reg, W, tab, H, P):
     u' = 0.  W[_YN] is left as it was."""
     for i in range(8):
         W[_KEEP, i] = W[_YN, i]
-    s_e = _locate(tau, h, reg, 2, W, tab, H, P, 1, 0.0, W[_Y, 1], W[_YN, 1])
+    k0, f0, df0, dk0 = _excite(tau, H, P)
+    k1, f1, df1, dk1 = _excite(tau + h, H, P)
+    a0 = _g2(W[_Y, 0], W[_Y, 1], reg, k0, f0, P)[1]
+    a1 = _g2(W[_YN, 0], W[_YN, 1], reg, k1, f1, P)[1]
+    s_e = _locate(tau, h, reg, 2, W, tab, H, P, 1, 0.0, W[_Y, 1], W[_YN, 1], a0, a1)
     ue = W[_YN, 0]
     for i in range(8):
         W[_YN, i] = W[_KEEP, i]
@@ -643,7 +677,9 @@ def _integrate(theta0, nper, N, y0, nv, rec_from, want_hist, tab, H, P, R, have)
                     reg = r1 if r1 != reg else (1 - abs(reg)) * (1 if c > 0 else -1)
                     nloc += 1
                     continue
-                s = _locate(t, s_end, reg, nv, W, tab, H, P, 0, c, f0, f1)
+                # u' at the ends: W[_YN] is the state at s_end, or s_end is an extremum
+                d1 = W[_YN, 1] if s_end == hs else 0.0
+                s = _locate(t, s_end, reg, nv, W, tab, H, P, 0, c, f0, f1, W[_Y, 1], d1)
                 if record:
                     umax, umin = _extremum(t, s, reg, W, tab, H, P, umax, umin)
                 for i in range(nv):
@@ -868,4 +904,61 @@ def flow_many(model, omega, states, periods=100, record_from=None,
     out = FlowBatch(*parallel(_many, om, states, int(periods), Ns, rec, model.harmonic_table(),
                             kernel_params(model)))
     check.finite_result("flow_many: the end state", out.states, om)
+    return out
+
+
+class PeriodMapBatch(NamedTuple):
+    """``period_map_many``: for each item, φ(s) (n, 2), M (n, 2, 2), ∂φ/∂λ (n, 2) and the
+    located (u_max, u_min) (n, 2)."""
+
+    states: np.ndarray
+    monodromy: np.ndarray
+    sensitivity: np.ndarray
+    extremes: np.ndarray
+
+
+@numba.njit(cache=True, parallel=True)
+def _period_maps(omegas, loads, states, nper, Ns, H, P0):
+    n = omegas.shape[0]
+    end = np.empty((n, 2))
+    mono = np.empty((n, 2, 2))
+    sens = np.empty((n, 2))
+    ext = np.empty((n, 2))
+    for i in prange(n):
+        P = at_load(at_omega(P0, omegas[i]), loads[i])
+        tab = _phase_table(0.0, Ns[i], H)
+        s, M, S, umax, umin, pc = _period_map(0.0, nper, Ns[i], states[i, 0], states[i, 1],
+                                              tab, H, P)
+        end[i] = s
+        mono[i] = M
+        sens[i] = S
+        ext[i, 0] = umax
+        ext[i, 1] = umin
+    return end, mono, sens, ext
+
+
+def period_map_many(model, omega, states, periods=1, load=None, sensitivity_to="omega",
+                    steps_per_period=None) -> PeriodMapBatch:
+    """The period map with its derivatives for many items in parallel (numba ``prange``):
+    item i is the state ``states[i]`` at phase 0, frequency ``omega[i]`` and mean load
+    ``load[i]`` (scalars broadcast; default the model's load); ``periods`` excitation periods
+    each.  ∂φ/∂λ is the Ω- or (``sensitivity_to="load"``) F-sensitivity."""
+    check.model(model)
+    states = check.states("states", states)
+    n = states.shape[0]
+    om = (np.full(n, check.omega(omega)) if np.ndim(omega) == 0 else
+          check.grid("omega", omega, check.OMEGA_MIN, check.OMEGA_MAX))
+    ld = (np.full(n, model.load if load is None else check.real("load", load, 0.0))
+          if np.ndim(load) == 0 else check.grid("load", load, 0.0))
+    if om.size != n or ld.size != n:
+        raise ValueError(f"omega and load must be scalars or one value per state ({n}), got "
+                         f"{om.size} and {ld.size} values")
+    periods = check.count("periods", periods, 1, check.MAX_PERIODS)
+    for w in np.unique(om):
+        check.steps(steps_per_period, w, model.harmonics)
+    Ns = np.array([steps_for(model, w, steps_per_period) for w in om], dtype=np.int64)
+    out = PeriodMapBatch(*parallel(_period_maps, om, ld, states, periods, Ns,
+                                   model.harmonic_table(),
+                                   kernel_params(model, 1.0, sensitivity_to)))
+    check.finite_result("period_map_many: the end state", out.states, om)
     return out

@@ -130,3 +130,22 @@ def test_results_and_plots_never_integrate_behind_the_callers_back(hill):
     tr = hl.time_response(hill.model, br.omega[i], state=br.state[i], transient=0,
                           periods=1)
     assert w[i, 0] == pytest.approx(tr.mesh_force.max(), rel=1e-12)
+
+
+def test_period_map_in_batches_equals_one_at_a_time():
+    om = np.array([0.7, 0.9, 1.3])
+    ld = np.array([0.1, 0.5, 0.1])
+    s = np.array([[1.1, 0.0], [1.4, -0.2], [0.8, 0.3]])
+    b = hl.period_map_many(SEED_LIKE, om, s, periods=2, load=ld)
+    bl = hl.period_map_many(SEED_LIKE, om, s, load=ld, sensitivity_to="load")
+    for i in range(3):
+        m = SEED_LIKE.replace(load=ld[i])
+        fl = hl.flow(m, om[i], s[i], periods=2, sensitivity=True)
+        np.testing.assert_array_equal(b.states[i], fl.state)
+        np.testing.assert_array_equal(b.monodromy[i], fl.monodromy)
+        np.testing.assert_array_equal(b.sensitivity[i], fl.sensitivity)
+        assert tuple(b.extremes[i]) == (fl.u_max, fl.u_min)
+        fl = hl.flow(m, om[i], s[i], sensitivity=True, sensitivity_to="load")
+        np.testing.assert_array_equal(bl.sensitivity[i], fl.sensitivity)
+    with pytest.raises(ValueError, match="one value per state"):
+        hl.period_map_many(SEED_LIKE, [0.7, 0.9], s)
