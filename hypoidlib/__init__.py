@@ -22,7 +22,7 @@ from .engine import (Flow, FlowBatch, PeriodMap, PeriodMapBatch, default_steps, 
                      flow_many, period_map_many)
 from .model import GearPair, Model, regime_of
 from .response import (continue_orbit, frequency_response, load_response,
-                       period_doubling_branch, shooting_problem)
+                       period_doubling_branch, rattle_response, shooting_problem)
 from .shooting import Orbit, ShootingError, multipliers_of, periodic_orbit
 from .basins import Basins, basins_of_attraction
 from .fourier import FourierFit, fit_mesh_series, read_mesh_curve
@@ -44,7 +44,7 @@ __all__ = [
     "ContinuationResult", "ContinuationPoint", "Evaluation", "Status", "DEFAULT_SETTINGS",
     "FINE_SETTINGS",
     "frequency_response", "load_response", "period_doubling_branch", "shooting_problem",
-    "continue_orbit", "response_diagram", "Diagram", "Envelope", "NonPeriodic",
+    "continue_orbit", "rattle_response", "response_diagram", "Diagram", "Envelope", "NonPeriodic",
     "Branch", "SpecialPoint", "mesh_force_of_orbit",
     "sweep", "Sweep", "SweepPair", "detect_period", "time_response", "TimeResponse",
     "bifurcation_diagram", "regime_map", "RegimeMap",

@@ -45,7 +45,7 @@ class SpecialPoint:
 
     @property
     def regime(self) -> str:
-        return regime_of(self.u_min)
+        return regime_of(self.u_min, self.u_max)
 
     @property
     def critical_vector(self) -> np.ndarray:
@@ -159,7 +159,7 @@ class Branch:
 
     @property
     def regime(self) -> np.ndarray:
-        return np.array([regime_of(u) for u in self.u_min])
+        return np.array([regime_of(a, b) for a, b in zip(self.u_min, self.u_max)])
 
     @property
     def values(self) -> np.ndarray:
@@ -263,7 +263,7 @@ class Branch:
             d = dict(omega=float(self.omega[i]), load=float(self.load[i]),
                      u0=float(self.state[i, 0]), du0=float(self.state[i, 1]),
                      u_max=float(self.u_max[i]), u_min=float(self.u_min[i]),
-                     stable=bool(self.stable[i]), regime=regime_of(self.u_min[i]),
+                     stable=bool(self.stable[i]), regime=regime_of(self.u_min[i], self.u_max[i]),
                      mu1_re=mu[0].real, mu1_im=mu[0].imag, mu2_re=mu[1].real,
                      mu2_im=mu[1].imag)
             if gear_pair is not None:

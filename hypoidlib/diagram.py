@@ -72,7 +72,7 @@ class NonPeriodic:
 
     @property
     def regime(self) -> str:
-        return regime_of(self.u_min)
+        return regime_of(self.u_min, self.u_max)
 
 
 @dataclass

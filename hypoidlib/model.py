@@ -25,15 +25,18 @@ from . import validation as check
 
 __all__ = ["Model", "GearPair", "regime_of", "REGIMES"]
 
-REGIMES = ("no-impact", "single-sided", "double-sided")
+REGIMES = ("no-impact", "single-sided", "double-sided", "floating")
 
 
-def regime_of(u_min: float) -> str:
-    """Impact regime of a motion of the drive-side loaded mesh from the located minimum of
-    its DTE: no-impact (u > 1 throughout), single-sided (tooth separation,
-    −1 ≤ u_min ≤ 1), double-sided (back-flank impacts, u_min < −1)."""
+def regime_of(u_min: float, u_max: float | None = None) -> str:
+    """Impact regime of a motion from the located extremes of its DTE: no-impact (u > 1
+    throughout: drive contact kept), single-sided (tooth separation, −1 ≤ u_min ≤ 1),
+    double-sided (back-flank impacts, u_min < −1); with ``u_max`` also "floating" (the
+    teeth touch neither flank, −1 < u < 1 throughout: possible only without mean load)."""
     if u_min > 1.0:
         return "no-impact"
+    if u_max is not None and u_max < 1.0 and u_min > -1.0:
+        return "floating"
     if u_min >= -1.0:
         return "single-sided"
     return "double-sided"

@@ -18,9 +18,10 @@ from .continuation import (FINE_SETTINGS, ContinuationError, ContinuationPoint,
 from .engine import KernelParams, kernel_params, period_map, steps_for
 from . import validation as check
 from .shooting import MAX_PERIOD, Orbit, ShootingError, multipliers_of, periodic_orbit
+from .sweep import sweep
 
 __all__ = ["frequency_response", "load_response", "period_doubling_branch",
-           "switch_at_period_doubling", "shooting_problem", "continue_orbit"]
+           "switch_at_period_doubling", "shooting_problem", "continue_orbit", "rattle_response"]
 
 
 def shooting_problem(model, period=1, parameter="omega", omega=None, steps_per_period=None,
@@ -154,6 +155,9 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
     for w in (lo, hi):
         check.steps(steps_per_period, w, model.harmonics)
     cfg = ContinuationSettings.resolve(settings, **options)
+    if model.load == 0.0 and period == 1 and guess is None:
+        return rattle_response(model, (lo, hi), steps_per_period=steps_per_period,
+                               settings=cfg)
     problem = shooting_problem(model, period, "omega", steps_per_period=steps_per_period)
 
     def trace(end, guess):
@@ -184,6 +188,59 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
             raise ShootingError(f"the branch contains motions that touch neither flank "
                                 f"(Ω {w.min():.4g}–{w.max():.4g}).  {ZERO_LOAD}")
     return br
+
+
+def rattle_response(model, omega, probes=25, steps_per_period=None, settings=None) -> Branch:
+    """Period-1 branches of a pair without mean load (load = 0, gear rattle at idle).
+
+    Without mean load the motions that touch neither flank form a continuum (any offset in
+    the backlash; a multiplier is exactly +1), so there is no branch to continue from the
+    static equilibrium.  The impacting orbits (single- or double-sided rattle) are isolated:
+    up and down sweeps over ``probes`` frequencies settle onto them, each one found is
+    refined by shooting and continued both ways until it stops touching a flank (the
+    "floating" end) or leaves the range.  The pieces are the ``segment`` s of one Branch.
+    Raises ``ShootingError`` when no impacting orbit is found (the pair floats throughout).
+    """
+    lo, hi = omega
+    grid = np.linspace(lo, hi, probes)
+    pair = sweep(model, grid, "both", periods=300, record=20)
+    found = []
+    for sw in pair:
+        for w, umax, umin, per, s in zip(sw.omega, sw.u_max, sw.u_min, sw.period,
+                                         sw.end_state):
+            if per == 1 and (umax > 1.0 or umin < -1.0):
+                try:
+                    o = periodic_orbit(model, w, guess=s, steps_per_period=steps_per_period)
+                except ShootingError:
+                    continue
+                if np.min(np.abs(o.multipliers - 1.0)) > 1e-6 and (o.u_max > 1.0 or
+                                                                    o.u_min < -1.0):
+                    found.append(o)
+    pieces = []
+    for o in sorted(found, key=lambda o: o.omega):
+        if any(_on_branch(b, o) for b in pieces):
+            continue
+        pieces.append(continue_orbit(o, omega=(lo, hi), settings=settings,
+                                     origin=f"rattle orbit at Ω = {o.omega:.6f} (load = 0)"))
+    if not pieces:
+        raise ShootingError(f"no impacting period-1 orbit found over Ω = ({lo:g}, {hi:g}) "
+                            f"(sweeps at {probes} frequencies settle on floating motions).  "
+                            f"{ZERO_LOAD}")
+    br = pieces[0]
+    for b in pieces[1:]:
+        br = _join(br, b)
+    return br
+
+
+def _on_branch(b, orbit, tol=1e-3):
+    """The orbit lies on branch ``b``: within ``tol`` of the chord between two consecutive
+    branch points that bracket its Ω."""
+    for i in np.flatnonzero(np.diff(np.sign(b.omega - orbit.omega)) != 0):
+        t = (orbit.omega - b.omega[i]) / (b.omega[i + 1] - b.omega[i])
+        s = b.state[i] + t * (b.state[i + 1] - b.state[i])
+        if np.linalg.norm(s - orbit.state0) < tol:
+            return True
+    return False
 
 
 ZERO_LOAD = ("With no mean load (load = 0) the pair floats in the backlash: the motions "
@@ -397,6 +454,9 @@ def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, set
     z_start = np.append(orbit.state0, orbit.omega)
     closed_loop = []
 
+    def floats(q):
+        return model.load == 0.0 and q.data.u_max < 1.0 and q.data.u_min > -1.0
+
     def trace(direction):
         far, near = [False], [np.inf]
         crossed = _branch_point_watch() if n > 1 else (lambda q: False)
@@ -405,6 +465,9 @@ def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, set
             if crossed(q):
                 return (f"branch point near Ω = {q.lam:.8g} (a period doubling of "
                         f"period-{n // 2 if n % 2 == 0 else n} orbits)")
+            if floats(q):
+                return (f"floating at Ω = {q.lam:.8g}: the orbit no longer touches a flank "
+                        "(no mean load: from here the motions form a continuum)")
             d = float(np.linalg.norm(np.append(q.x, q.lam) - z_start))
             if d > 20 * cfg.ds:
                 far[0] = True

@@ -71,7 +71,7 @@ class Orbit:
 
     @property
     def regime(self) -> str:
-        return regime_of(self.u_min)
+        return regime_of(self.u_min, self.u_max)
 
     @property
     def half_peak_to_peak(self) -> float:

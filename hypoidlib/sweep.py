@@ -17,7 +17,8 @@ from numba import prange
 
 from ._runtime import parallel
 from . import validation as check
-from .engine import NV_STATE, SWEEP_H_MAX, advance, at_load, at_omega, default_start, kernel_params, steps_for
+from .engine import (NV_STATE, SWEEP_H_MAX, advance, at_load, at_omega, default_start,
+                     kernel_params, steps_for)
 from .model import REGIMES, regime_of
 
 __all__ = ["Sweep", "SweepPair", "sweep", "detect_period", "SWEEP_H_MAX", "bifurcation_diagram",
@@ -42,7 +43,7 @@ class Sweep:
 
     @property
     def regime(self) -> np.ndarray:
-        return np.array([regime_of(u) for u in self.u_min])
+        return np.array([regime_of(a, b) for a, b in zip(self.u_min, self.u_max)])
 
     @property
     def half_peak_to_peak(self):
@@ -183,7 +184,8 @@ def bifurcation_diagram(model, omega, direction="up", periods=300, record=40, pr
 class RegimeMap:
     """Impact regime and detected period over an (Ω, load) grid from up-sweeps.
 
-    ``code``: 0 no impact, 1 single-sided, 2 double-sided; ``period`` as in ``Sweep``."""
+    ``code``: 0 no impact, 1 single-sided, 2 double-sided, 3 floating (only at load 0);
+    ``period`` as in ``Sweep``."""
 
     omega: np.ndarray
     load: np.ndarray
@@ -227,6 +229,6 @@ def regime_map(model, omega, load, periods=150, record=10, progress=True,
                                        np.ascontiguousarray(loads[b]))
         for j, row in enumerate(b):
             umax[row], umin[row] = ext[j, :, 0], ext[j, :, 1]
-            code[row] = [REGIMES.index(regime_of(u)) for u in umin[row]]
+            code[row] = [REGIMES.index(regime_of(a, b)) for a, b in zip(umin[row], umax[row])]
             per[row] = [detect_period(pc) for pc in poinc[j]]
     return RegimeMap(omega=om, load=loads, code=code, period=per, u_max=umax, u_min=umin)
