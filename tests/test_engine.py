@@ -149,3 +149,23 @@ def test_period_map_in_batches_equals_one_at_a_time():
         np.testing.assert_array_equal(bl.sensitivity[i], fl.sensitivity)
     with pytest.raises(ValueError, match="one value per state"):
         hl.period_map_many(SEED_LIKE, [0.7, 0.9], s)
+
+
+def test_default_grid_is_converged_along_a_branch_grazing_orbits_included():
+    # the reported case: at Ω = 2.2 the orbit dips below u = 1 by 2e-4 for a short time
+    m = SEED_LIKE
+    ref = hl.periodic_orbit(m, 2.2, steps_per_period=1024)
+    o = hl.periodic_orbit(m, 2.2)
+    assert o.u_min < 1 < o.u_max
+    assert abs(o.u_max - ref.u_max) < 1e-9 and abs(o.u_min - ref.u_min) < 1e-9
+    # along the whole branch, at its grazing points and at every 8th point: default grid
+    # against 4× the grid (1e-9)
+    br = hl.frequency_response(m, omega=(0.3, 2.5))
+    omegas = [p.omega for p in br.grazings()] + list(br.omega[::8])
+    assert len(br.grazings()) >= 2
+    for w in omegas:
+        i = int(np.argmin(np.abs(br.omega - w)))
+        a = hl.periodic_orbit(m, w, guess=br.state[i])
+        b = hl.periodic_orbit(m, w, guess=a.state0, steps_per_period=4 * a.steps_per_period)
+        assert np.abs(a.state0 - b.state0).max() < 1e-9, w
+        assert abs(a.u_max - b.u_max) < 1e-9 and abs(a.u_min - b.u_min) < 1e-9, w
