@@ -3,6 +3,8 @@
 
     hypoid example [--out DIR] [--torque N_m]   seed hypoid final drive (presets.seed_hypoid)
     hypoid response --zeta 0.05 --load 0.1 --stiffness 0.3 --te 0.1 [--omega 0.3 2.5]
+    hypoid response --pair pair.toml            a dimensional pair from a file (SI units)
+    hypoid example --preset kahraman-singh      a built-in pair by name
 """
 from __future__ import annotations
 
@@ -105,35 +107,108 @@ def _run(gp, model, omega, out, name, search, max_period):
         print(f"  {p}")
 
 
+PRESETS = {"seed": "seed_hypoid", "kahraman-singh": "kahraman_singh_1991"}
+OMEGA_WARN = 10.0  # above this the frequency ratio is far beyond the mesh resonances
+
+
+def _common(p, torque=False):
+    p.add_argument("--omega", type=float, nargs=2, default=(0.3, 2.5), metavar=("LO", "HI"),
+                   help="frequency range, as ratios Ω = ω_mesh/ω_n [-]")
+    p.add_argument("--out", default="results", metavar="DIR",
+                   help="directory for the CSV, JSON and PNG results (created)")
+    p.add_argument("--no-search", action="store_true",
+                   help="only the period-1 branch and its period doublings (no sweeps or "
+                        "multi-start attractor search)")
+    p.add_argument("--max-period", type=int, default=8, metavar="N",
+                   help="longest period followed [excitation periods]")
+    p.add_argument("--preset", choices=sorted(PRESETS),
+                   help="a built-in dimensional gear pair by name")
+    p.add_argument("--pair", metavar="FILE",
+                   help="a dimensional gear pair from a TOML or JSON file: the GearPair "
+                        "fields in SI units (inertia_pinion [kg m²], radius_pinion [m], "
+                        "mesh_stiffness [N/m], backlash [m] (total), te [m], "
+                        "torque_pinion [N m], teeth_pinion, damping_ratio, …)")
+    if torque:
+        p.add_argument("--torque", type=float, default=None, metavar="NM",
+                       help="pinion torque [N m] (default: the pair's; the seed's is 50)")
+
+
+def read_pair(path):
+    """A GearPair from a TOML or JSON file of its fields (SI units); unknown fields are an
+    error naming them."""
+    from dataclasses import fields
+
+    from .model import GearPair
+    path = Path(path)
+    text = path.read_text()
+    if path.suffix.lower() == ".json":
+        import json
+        data = json.loads(text)
+    else:
+        try:
+            import tomllib
+        except ModuleNotFoundError:  # Python 3.10
+            import tomli as tomllib
+        data = tomllib.loads(text)
+    if isinstance(data.get("gear_pair"), dict):
+        data = data["gear_pair"]
+    known = {f.name for f in fields(GearPair)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ValueError(f"{path}: unknown GearPair field(s) {', '.join(unknown)}; known: "
+                         f"{', '.join(sorted(known))}")
+    data.setdefault("name", path.stem)
+    return GearPair(**data)
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="hypoid", description="hypoid gear-pair dynamics")
+    fmt = argparse.ArgumentDefaultsHelpFormatter
+    ap = argparse.ArgumentParser(prog="hypoid", formatter_class=fmt,
+                                 description="hypoid gear-pair dynamics: the complete "
+                                             "frequency response (every branch and "
+                                             "attractor) with jumps, in Ω and in rpm")
     sub = ap.add_subparsers(dest="cmd", required=True)
-    ex = sub.add_parser("example", help="frequency response of the seed hypoid example")
-    ex.add_argument("--out", default="results")
-    ex.add_argument("--torque", type=float, default=50.0, help="pinion torque [N m]")
-    ex.add_argument("--omega", type=float, nargs=2, default=(0.3, 2.5))
-    ex.add_argument("--no-search", action="store_true",
-                    help="only the period-1 branch and its period doublings (no sweeps or "
-                         "multi-start attractor search)")
-    ex.add_argument("--max-period", type=int, default=8,
-                    help="longest period followed, in excitation periods (default 8)")
-    rs = sub.add_parser("response", help="frequency response of a nondimensional model")
-    rs.add_argument("--zeta", type=float, default=0.05)
-    rs.add_argument("--load", type=float, default=0.1)
-    rs.add_argument("--stiffness", type=float, nargs="*", default=[0.3])
-    rs.add_argument("--te", type=float, nargs="*", default=[0.1])
-    rs.add_argument("--coast-ratio", type=float, default=1.0)
-    rs.add_argument("--omega", type=float, nargs=2, default=(0.3, 2.5))
-    rs.add_argument("--out", default="results")
-    rs.add_argument("--no-search", action="store_true")
-    rs.add_argument("--max-period", type=int, default=8)
+    ex = sub.add_parser("example", formatter_class=fmt,
+                        help="response diagram of the seed hypoid pair (or --preset/--pair)")
+    _common(ex, torque=True)
+    rs = sub.add_parser("response", formatter_class=fmt,
+                        help="response diagram of a nondimensional model (or of a "
+                             "dimensional pair with --preset/--pair)")
+    rs.add_argument("--zeta", type=float, default=0.05, help="damping ratio ζ [-]")
+    rs.add_argument("--load", type=float, default=0.1,
+                    help="mean load F = F_mean/(k_mean b) [-]")
+    rs.add_argument("--stiffness", type=float, nargs="+", default=[0.3], metavar="ALPHA",
+                    help="mesh-stiffness variation α_r per mesh harmonic [-]")
+    rs.add_argument("--te", type=float, nargs="+", default=[0.1], metavar="EPS",
+                    help="static TE amplitudes ε_r per mesh harmonic, over the half "
+                         "backlash b [-]")
+    rs.add_argument("--coast-ratio", type=float, default=1.0,
+                    help="coast-side over drive-side mesh stiffness κ_c [-]")
+    _common(rs, torque=True)
     a = ap.parse_args(argv)
     from .model import Model
-    from .presets import seed_hypoid
+    from . import presets
     try:
-        if a.cmd == "example":
-            gp = seed_hypoid(torque_pinion=a.torque)
-            _run(gp, gp.model(), tuple(a.omega), a.out, "seed_hypoid", not a.no_search,
+        if a.preset and a.pair:
+            raise ValueError("give either --preset or --pair, not both")
+        gp = None
+        if a.pair:
+            gp = read_pair(a.pair)
+        elif a.preset or a.cmd == "example":
+            gp = getattr(presets, PRESETS[a.preset or "seed"])()
+        if gp is not None and a.torque is not None:
+            from dataclasses import replace
+            gp = replace(gp, torque_pinion=a.torque)
+        elif gp is None and a.torque is not None:
+            raise ValueError("--torque needs a dimensional pair (--preset or --pair)")
+        lo, hi = a.omega
+        if max(abs(lo), abs(hi)) > OMEGA_WARN:
+            print(f"hypoid: warning: --omega {lo:g} {hi:g} reaches beyond Ω = {OMEGA_WARN:g}, "
+                  "far above every mesh resonance of the model", file=sys.stderr)
+        if gp is not None:
+            name = "seed_hypoid" if (a.cmd == "example" and not a.pair and not a.preset) \
+                else _slug(gp.name)
+            _run(gp, gp.model(), tuple(a.omega), a.out, name, not a.no_search,
                  a.max_period)
         else:
             m = Model(zeta=a.zeta, load=a.load, stiffness=a.stiffness, te=a.te,
@@ -147,6 +222,13 @@ def main(argv=None) -> int:
         print(f"hypoid: error: {msg}", file=sys.stderr)
         return 2
     return 0
+
+
+def _slug(name):
+    out = "".join(c if c.isalnum() else "_" for c in name.lower()).strip("_")
+    while "__" in out:
+        out = out.replace("__", "_")
+    return out[:40] or "pair"
 
 
 if __name__ == "__main__":

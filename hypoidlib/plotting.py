@@ -63,6 +63,14 @@ def _quantity(obj, quantity, gear_pair):
     return np.asarray(getattr(obj, quantity))
 
 
+def _next_colour(ax):
+    """The next colour of the property cycle for a curve of this library on ``ax`` (one per
+    branch or sweep, however many line pieces and markers each draws)."""
+    n = getattr(ax, "_hypoidlib_curves", 0)
+    ax._hypoidlib_curves = n + 1
+    return f"C{n % 10}"
+
+
 def _ax(ax):
     if ax is None:
         import matplotlib.pyplot as plt
@@ -76,7 +84,7 @@ def plot_branch(branch, ax=None, quantity="u_max", x="omega", gear_pair=None, la
     X = axis_values(branch.omega, x, gear_pair, branch.load)
     Y = _quantity(branch, quantity, gear_pair)
     st = branch.stable
-    color = color or f"C{len(ax.get_lines()) % 10}"
+    color = color or _next_colour(ax)
     # split into runs of equal stability (each run overlaps its neighbour by one point)
     # and into separately traced segments (no line between them)
     seg = np.asarray(branch.segment)
