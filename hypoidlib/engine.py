@@ -795,7 +795,9 @@ class PeriodMap(NamedTuple):
 
 @numba.njit(cache=True)
 def _period_map(theta0, nper, N, u, v, tab, H, P):
-    """Compiled entry of ``period_map``: (state, M, S, u_max, u_min, poincare)."""
+    """Compiled entry of ``period_map``, packed in one array (one object to return to
+    Python costs a third of four): (state 2, M 4 row-major, S 2, u_max, u_min, the state
+    after each period 2·(nper + 1))."""
     y0 = np.zeros(8)
     y0[0] = u
     y0[1] = v
@@ -804,14 +806,21 @@ def _period_map(theta0, nper, N, u, v, tab, H, P):
     R, have = _workspace(N, False)
     y, reg, umax, umin, pc, hist, nev = _integrate(theta0, nper, N, y0, NV_SENSITIVITY, 0,
                                                    False, tab, H, P, R, have)
-    return y[0:2].copy(), y[2:6].reshape(2, 2), y[6:8].copy(), umax, umin, pc
+    out = np.empty(10 + 2 * (nper + 1))
+    out[:8] = y
+    out[8] = umax
+    out[9] = umin
+    out[10:] = pc.ravel()
+    return out
 
 
 def period_map(model, P, state, periods, N, phase=0.0) -> PeriodMap:
     """φ(s) with M, ∂φ/∂λ and the extremes after ``periods`` periods of N steps from
     ``phase`` (no argument checks: the inner loop of shooting and continuation)."""
-    return PeriodMap(*_period_map(phase, periods, N, state[0], state[1],
-                                  phase_table(model, N, phase), model.harmonic_table(), P))
+    out = _period_map(phase, periods, N, state[0], state[1], phase_table(model, N, phase),
+                      model.harmonic_table(), P)
+    return PeriodMap(out[0:2], out[2:6].reshape(2, 2), out[6:8], float(out[8]),
+                     float(out[9]), out[10:].reshape(-1, 2))
 
 
 class FlowBatch(NamedTuple):
@@ -927,13 +936,17 @@ def _period_maps(omegas, loads, states, nper, Ns, H, P0):
     for i in prange(n):
         P = at_load(at_omega(P0, omegas[i]), loads[i])
         tab = _phase_table(0.0, Ns[i], H)
-        s, M, S, umax, umin, pc = _period_map(0.0, nper, Ns[i], states[i, 0], states[i, 1],
-                                              tab, H, P)
-        end[i] = s
-        mono[i] = M
-        sens[i] = S
-        ext[i, 0] = umax
-        ext[i, 1] = umin
+        out = _period_map(0.0, nper, Ns[i], states[i, 0], states[i, 1], tab, H, P)
+        end[i, 0] = out[0]
+        end[i, 1] = out[1]
+        mono[i, 0, 0] = out[2]
+        mono[i, 0, 1] = out[3]
+        mono[i, 1, 0] = out[4]
+        mono[i, 1, 1] = out[5]
+        sens[i, 0] = out[6]
+        sens[i, 1] = out[7]
+        ext[i, 0] = out[8]
+        ext[i, 1] = out[9]
     return end, mono, sens, ext
 
 
