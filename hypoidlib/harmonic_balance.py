@@ -1,5 +1,5 @@
 """Single-term harmonic balance with closed-form describing functions of the dead zone
-(Kahraman & Singh 1990 type; VALIDATION.md §6.6): the classical approximate method, kept
+(Kahraman & Singh 1990 type; docs/validation.md §6.6): the classical approximate method, kept
 as an independent check of, and a contrast to, the exact shooting solution (notebook 06).
 
 For x ≈ x_m + x_a cos θ and a ramp max(x − c, 0), with u = (c − x_m)/x_a,

@@ -11,7 +11,7 @@ stiffness, ζ, backlash, TE and stiffness variation), completed where it is sile
   λ_g/λ_p = 3.2314 against 42/13 = 3.2308);
 * Δk/k_mean = 0.3 is read as the cosine amplitude α_1 of the first mesh harmonic;
 * pinion torque 50 N·m (F ≈ 1.24): a light final-drive load at which the teeth separate
-  near the primary resonance (VALIDATION.md §8.4; §6.4(c): no contact loss needs
+  near the primary resonance (docs/validation.md §8; §6.4(c): no contact loss needs
   0.2 F < ε < 0.4 F when k and TE are in phase).
 """
 from __future__ import annotations
@@ -51,7 +51,7 @@ def seed_hypoid(torque_pinion: float = 50.0) -> GearPair:
 
 def kahraman_singh_1991() -> GearPair:
     """Kahraman & Singh (1991) spur pair, as in a public reimplementation
-    (VALIDATION.md §1.1, §3.1): unity ratio, 16 teeth, base radius 50 mm,
+    (docs/validation.md §1.1): unity ratio, 16 teeth, base radius 50 mm,
     I = 0.00115 kg m², k_m = 3.8e8 N/m, b = 0.1 mm (half backlash), ζ = 0.05, F = 0.1,
     k = 1 − 0.2 cos Ωτ − 0.1 cos 2Ωτ − 0.05 cos 3Ωτ (phases π), TE/b = 0.01, 0.004, 0.002.
     """

@@ -9,7 +9,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 
 def fourier_galerkin(alpha, load, te, omega, zeta, n=30):
-    """Independent oracle (VALIDATION.md §6.5): periodic solution of
+    """Independent oracle (docs/validation.md §6.5): periodic solution of
     y'' + 2ζy' + (1 + α cos Ωτ) y = F + ε Ω² cos Ωτ by Fourier–Galerkin; x = 1 + y.
     Returns the complex coefficients c_{-n..n} of y."""
     idx = np.arange(-n, n + 1)

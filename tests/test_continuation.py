@@ -21,7 +21,7 @@ def fold_branch():
 
 
 def test_period_doubling_points_of_the_in_contact_branch(hill_branch):
-    # VALIDATION §6.4(a): Ω = 1.883144 and 2.106392 (1e-6), the Hill tongue edges
+    # docs/validation.md §6.4(a): Ω = 1.883144 and 2.106392 (1e-6), the Hill tongue edges
     pd = hill_branch.period_doublings()
     assert [p.omega for p in pd] == pytest.approx([1.883144, 2.106392], abs=1e-6)
     assert all(p.regime == "no-impact" for p in pd)
@@ -49,7 +49,7 @@ def test_liouville_identity_along_whole_branches(hill_branch, fold_branch):
 
 
 def test_folds_and_grazing_of_the_constant_stiffness_case(fold_branch):
-    # VALIDATION §6.7 gives folds 0.9269 and 0.8872 to ±1e-3 only ([CALC] without event
+    # docs/validation.md §6.7 gives folds 0.9269 and 0.8872 to ±1e-3 only ([CALC] without event
     # location); ours are located to 1e-10 in Ω, so assert the reference within its ±1e-3
     # and that a re-run with a finer grid agrees to 1e-7.
     f = sorted(p.omega for p in fold_branch.folds())
@@ -85,7 +85,7 @@ def test_linear_limit_branch_equals_closed_form():
 
 
 def test_coast_ratio_leaves_orbits_without_back_contact_unchanged(fold_branch):
-    # VALIDATION §6.9 (exact): κ_c only enters where u < −1
+    # docs/validation.md §6.9 (exact): κ_c only enters where u < −1
     m = fold_branch.model
     for om in (0.9, 1.0, 1.3):
         a = hl.periodic_orbit(m, om)

@@ -12,7 +12,7 @@ from hypoidlib import derivation
 
 
 def hand_rhs(u, v, theta, omega, zeta, load, kc, H):
-    """Independent hand-written evaluation of the canonical equation (DESIGN.md)."""
+    """Independent hand-written evaluation of the canonical equation (docs/validation.md, top)."""
     r = np.arange(1, H.shape[1] + 1)
     k = 1 + np.sum(H[0] * np.cos(r * theta + H[1]))
     med = np.sum(H[2] * (r * omega) ** 2 * np.cos(r * theta + H[3]))

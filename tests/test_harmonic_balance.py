@@ -1,4 +1,4 @@
-"""Single-term harmonic balance (VALIDATION.md §6.6) against its closed forms and the exact
+"""Single-term harmonic balance (docs/validation.md §6.6) against its closed forms and the exact
 shooting solution."""
 import numpy as np
 import pytest

@@ -16,7 +16,7 @@ Z = 0.05
      [3.5, 0.0], "back flank"),
 ])
 def test_liouville_det_monodromy(model, omega, s0, regime):
-    # VALIDATION §6.2: det Φ(nT) = exp(−2ζ nT) in every regime, to 1e-10
+    # docs/validation.md §6.2: det Φ(nT) = exp(−2ζ nT) in every regime, to 1e-10
     n = 3
     fl = flow(model, omega, s0, periods=n, variational=True, record_from=0)
     if regime == "contact":
@@ -64,7 +64,7 @@ def _steady_harmonics(m, om, s0, periods):
 @pytest.mark.parametrize("om, A_ref", [(0.5, 0.00665190), (1.5, 0.03574357),
                                        (2.5, 0.02378257), (3.0, 0.02248420)])
 def test_linear_limit_amplitude_and_phase(om, A_ref):
-    # VALIDATION §6.1: α = 0, NI: x = 1 + F + A cos(Ωτ − φ), amplitude and phase to 1e-9
+    # docs/validation.md §6.1: α = 0, NI: x = 1 + F + A cos(Ωτ − φ), amplitude and phase to 1e-9
     F, Fa = 0.1, 0.02
     m = hl.Model(zeta=Z, load=F, te=[Fa])
     A = Fa * om**2 / np.hypot(1 - om**2, 2 * Z * om)
@@ -85,7 +85,7 @@ def test_linear_limit_amplitude_and_phase(om, A_ref):
     (0.2, 0.1, 0.01, 1.5, 1.10019428, 0.00195681, 0.00002444),
 ])
 def test_fourier_galerkin_table_by_integration_to_steady_state(fg, alpha, F, Fa, om, xm, c1, c2):
-    # VALIDATION §6.5 (k = 1 + α cos Ωτ, forcing +F_aΩ² cos Ωτ): 1e-7 on x_mean, 2|c_n|
+    # docs/validation.md §6.5 (k = 1 + α cos Ωτ, forcing +F_aΩ² cos Ωτ): 1e-7 on x_mean, 2|c_n|
     m = hl.Model(zeta=Z, load=F, stiffness=[alpha], te=[Fa])
     idx, c = fg(alpha, F, Fa, om, Z)
     n = len(idx) // 2

@@ -85,7 +85,7 @@ def test_gear_pair_unit_round_trips():
 
 
 def test_seed_preset_matches_validation_section_8():
-    # VALIDATION.md §8 [CALC] for ISO F.3 with the seed inertias (given to 4 digits)
+    # docs/validation.md §8 [CALC] for ISO F.3 with the seed inertias (given to 4 digits)
     gp = presets.seed_hypoid()
     lam_p, lam_g = presets.iso_f3_effective_radii()
     assert lam_p == pytest.approx(16.12e-3, abs=0.01e-3)

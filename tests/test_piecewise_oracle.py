@@ -1,4 +1,4 @@
-"""Independent semi-analytic oracle (VALIDATION.md §6.10): with constant stiffness each
+"""Independent semi-analytic oracle (docs/validation.md §6.10): with constant stiffness each
 region is a linear ODE with harmonic forcing and a closed-form solution; a single-sided
 period-1 orbit is fixed by the time it leaves contact (u = 1, going down) and its velocity
 there, found from continuity after one period.  No numerical integration is involved."""

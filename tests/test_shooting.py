@@ -8,7 +8,7 @@ Z = 0.05
 
 
 def test_hill_multipliers_in_contact():
-    # VALIDATION §6.3/6.4: α = 0.3, Ω = 2: μ = {−0.6755226, −1.0812409} (1e-6), NI
+    # docs/validation.md §6.3/6.4: α = 0.3, Ω = 2: μ = {−0.6755226, −1.0812409} (1e-6), NI
     m = hl.Model(zeta=Z, load=1.0, stiffness=[0.3], te=[0.1])
     o = hl.periodic_orbit(m, 2.0, guess=[2.0, 0.0])
     assert o.regime == "no-impact" and not o.stable
@@ -28,7 +28,7 @@ def test_newton_converges_quadratically():
 
 
 def test_unique_ssi_orbit_at_resonance_matches_validation():
-    # VALIDATION §6.7 (α = 0, F = 0.1, F_a = 0.02, Ω = 1): max 1.23467, min 0.95779 (1e-3);
+    # docs/validation.md §6.7 (α = 0, F = 0.1, F_a = 0.02, Ω = 1): max 1.23467, min 0.95779 (1e-3);
     # a complex pair has |μ1| = |μ2| = exp(−ζT) because μ1μ2 = exp(−2ζT) (1e-10)
     m = hl.Model(zeta=Z, load=0.1, te=[0.02])
     o = hl.periodic_orbit(m, 1.0)

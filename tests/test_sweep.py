@@ -8,7 +8,7 @@ Z = 0.05
 
 
 def test_sweep_detects_period_two_inside_the_hill_tongue_and_period_one_outside():
-    # VALIDATION §6.3/6.4: α = 0.3, F = 1, ε = 0.1: the in-contact period-1 orbit is
+    # docs/validation.md §6.3/6.4: α = 0.3, F = 1, ε = 0.1: the in-contact period-1 orbit is
     # unstable by period doubling for 1.883144 < Ω < 2.106392 and stable outside
     m = hl.Model(zeta=Z, load=1.0, stiffness=[0.3], te=[0.1])
     sw = hl.sweep(m, [1.7, 1.8, 2.0, 2.3], direction="up", periods=300, record=40)

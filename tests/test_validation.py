@@ -1,4 +1,4 @@
-"""More reference values from VALIDATION.md (sections cited per test; tolerances as stated
+"""More reference values from docs/validation.md (sections cited per test; tolerances as stated
 there or tighter where our event-located method is more accurate)."""
 import numpy as np
 import pytest
