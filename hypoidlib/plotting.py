@@ -124,17 +124,20 @@ def plot_sweep(sw, ax=None, quantity="u_max", x="omega", gear_pair=None, label=N
     return ax
 
 
-def plot_multipliers(multipliers, ax=None, radius=None, **kw):
-    """Floquet multipliers in the complex plane with the unit circle (and, if given, the
-    circle of radius exp(−ζ nT) on which complex pairs must lie)."""
+def plot_multipliers(multipliers, ax=None, radius=None, marker="x", **kw):
+    """Floquet multipliers in the complex plane (``marker``) with the unit circle, drawn
+    once per axes (and, if given, the circle of radius exp(−ζ nT) on which complex pairs
+    must lie)."""
     ax = _ax(ax)
     th = np.linspace(0, 2 * np.pi, 400)
-    ax.plot(np.cos(th), np.sin(th), "k-", lw=0.8, label="unit circle")
+    if not getattr(ax, "_hypoidlib_unit_circle", False):
+        ax.plot(np.cos(th), np.sin(th), "k-", lw=0.8, label="unit circle")
+        ax._hypoidlib_unit_circle = True
     if radius is not None:
         ax.plot(radius * np.cos(th), radius * np.sin(th), "k:", lw=0.8,
                 label="|μ| = exp(−ζnT)")
     mu = np.asarray(multipliers).reshape(-1)
-    ax.plot(mu.real, mu.imag, "x", ms=8, **kw)
+    ax.plot(mu.real, mu.imag, marker, ms=8, ls="none", **kw)
     ax.set_aspect("equal")
     ax.set_xlabel("Re μ")
     ax.set_ylabel("Im μ")
