@@ -2,7 +2,7 @@
 """Set up a local virtual environment and run the workbook's main job or its tests.
 
     python3 tasks.py demo    # install into .venv (first time), run the seed example
-    python3 tasks.py test    # install into .venv (first time), unit tests + nbval notebooks
+    python3 tasks.py test    # install into .venv (first time), unit tests + strict nbval notebooks
     python3 tasks.py bench   # timing ratios against plain SciPy -> benchmarks/results.json
     python3 tasks.py lab     # JupyterLab on the notebooks
 
@@ -53,7 +53,9 @@ def main(argv) -> None:
         run([BIN / "hypoid", "example", "--out", "results", *extra])
     elif what == "test":
         ensure_env()
-        run([PY, "-m", "pytest", "tests", "--nbval-lax", "notebooks", "-q", *extra])
+        # strict nbval: stored outputs must reproduce (timings and round-off sanitized)
+        run([PY, "-m", "pytest", "tests", "--nbval", "notebooks", "--nbval-sanitize-with",
+             ROOT / "notebooks" / "nbval_sanitize.cfg", "-q", *extra])
     elif what == "bench":
         ensure_env()
         run([PY, ROOT / "benchmarks" / "run.py", "--json",
