@@ -22,7 +22,6 @@ the stable attractors found (stable branch parts and non-periodic attractors).
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 

@@ -886,14 +886,9 @@ def _many(omegas, states, nper, Ns, rec_from, H, P0):
     return ends, ext, poinc
 
 
-def flow_many(model, omega, states, periods=100, record_from=None,
-              steps_per_period=None) -> FlowBatch:
-    """Integrate many independent trajectories in parallel (numba ``prange``).
-
-    ``omega``: scalar or one value per trajectory; ``states``: (n, 2) initial states at
-    phase 0.  Returns a ``FlowBatch`` (end states, located extremes over the recorded
-    periods — by default the last one — and stroboscopic samples).
-    """
+def _batch(model, omega, states, steps_per_period):
+    """Checked (states (n, 2), Ω per item, grid steps per item) of a batch call; ``omega``
+    is a scalar or one value per state."""
     check.model(model)
     states = check.states("states", states)
     n = states.shape[0]
@@ -904,10 +899,35 @@ def flow_many(model, omega, states, periods=100, record_from=None,
         if om.size != n:
             raise ValueError(f"omega must be a scalar or one value per state ({n}), got "
                              f"{om.size} values")
-    periods = check.count("periods", periods, 1, check.MAX_PERIODS)
     for w in np.unique(om):
         check.steps(steps_per_period, w, model.harmonics)
     Ns = np.array([steps_for(model, w, steps_per_period) for w in om], dtype=np.int64)
+    return states, om, Ns
+
+
+def run_setup(model, omega, state, transient, periods, steps_per_period):
+    """Checked (Ω, transient, periods, N, start state) of a run at one frequency (time
+    responses, Lyapunov exponents); the start defaults to ``default_start``."""
+    check.model(model)
+    omega = check.omega(omega)
+    transient = check.count("transient", transient, 0, check.MAX_PERIODS, what="periods")
+    periods = check.count("periods", periods, 1, check.MAX_PERIODS)
+    N = steps_for(model, omega, check.steps(steps_per_period, omega, model.harmonics))
+    s0 = default_start(model) if state is None else check.state("state", state)
+    return omega, transient, periods, N, s0
+
+
+def flow_many(model, omega, states, periods=100, record_from=None,
+              steps_per_period=None) -> FlowBatch:
+    """Integrate many independent trajectories in parallel (numba ``prange``).
+
+    ``omega``: scalar or one value per trajectory; ``states``: (n, 2) initial states at
+    phase 0.  Returns a ``FlowBatch`` (end states, located extremes over the recorded
+    periods — by default the last one — and stroboscopic samples).
+    """
+    check.model(model)
+    states, om, Ns = _batch(model, omega, states, steps_per_period)
+    periods = check.count("periods", periods, 1, check.MAX_PERIODS)
     rec = periods - 1 if record_from is None else check.count("record_from", record_from, 0,
                                                                 periods)
     out = FlowBatch(*parallel(_many, om, states, int(periods), Ns, rec, model.harmonic_table(),
@@ -957,19 +977,14 @@ def period_map_many(model, omega, states, periods=1, load=None, sensitivity_to="
     ``load[i]`` (scalars broadcast; default the model's load); ``periods`` excitation periods
     each.  ∂φ/∂λ is the Ω- or (``sensitivity_to="load"``) F-sensitivity."""
     check.model(model)
-    states = check.states("states", states)
-    n = states.shape[0]
-    om = (np.full(n, check.omega(omega)) if np.ndim(omega) == 0 else
-          check.grid("omega", omega, check.OMEGA_MIN, check.OMEGA_MAX))
+    states, om, Ns = _batch(model, omega, states, steps_per_period)
+    n = len(om)
     ld = (np.full(n, model.load if load is None else check.real("load", load, 0.0))
           if np.ndim(load) == 0 else check.grid("load", load, 0.0))
-    if om.size != n or ld.size != n:
-        raise ValueError(f"omega and load must be scalars or one value per state ({n}), got "
-                         f"{om.size} and {ld.size} values")
+    if ld.size != n:
+        raise ValueError(f"load must be a scalar or one value per state ({n}), got {ld.size} "
+                         "values")
     periods = check.count("periods", periods, 1, check.MAX_PERIODS)
-    for w in np.unique(om):
-        check.steps(steps_per_period, w, model.harmonics)
-    Ns = np.array([steps_for(model, w, steps_per_period) for w in om], dtype=np.int64)
     out = PeriodMapBatch(*parallel(_period_maps, om, ld, states, periods, Ns,
                                    model.harmonic_table(),
                                    kernel_params(model, 1.0, sensitivity_to)))

@@ -20,7 +20,7 @@ from numba import prange
 from ._runtime import parallel
 from . import validation as check
 from .engine import (NV_STATE, advance, at_omega, default_start, kernel_params,
-                     monodromy_period, period_workspace, steps_for)
+                     monodromy_period, period_workspace, run_setup, steps_for)
 
 __all__ = ["lyapunov_exponents", "lyapunov_spectrum", "LyapunovExponents"]
 
@@ -86,12 +86,8 @@ def lyapunov_exponents(model, omega, state=None, transient=200, periods=500,
     """Lyapunov exponents (λ₁, λ₂) per unit τ at frequency ratio ``omega`` after
     ``transient`` periods, averaged over ``periods`` periods, with the running estimate of
     λ₁ (``LyapunovExponents``)."""
-    check.model(model)
-    omega = check.omega(omega)
-    transient = check.count("transient", transient, 0, check.MAX_PERIODS, what="periods")
-    periods = check.count("periods", periods, 1, check.MAX_PERIODS)
-    N = steps_for(model, omega, check.steps(steps_per_period, omega, model.harmonics))
-    s0 = default_start(model) if state is None else check.state("state", state)
+    omega, transient, periods, N, s0 = run_setup(model, omega, state, transient, periods,
+                                                 steps_per_period)
     l1, l2, run, end = _lyap_core(s0, transient, periods, N, model.harmonic_table(),
                                   kernel_params(model, omega))
     _check_finite(np.array([l1, l2]), [omega])

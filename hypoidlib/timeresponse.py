@@ -6,8 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import validation as check
-from .engine import default_start, flow, steps_for
+from .engine import flow, run_setup
 
 __all__ = ["TimeResponse", "time_response"]
 
@@ -46,12 +45,8 @@ class TimeResponse:
 def time_response(model, omega, state=None, transient=200, periods=10,
                   steps_per_period=None) -> TimeResponse:
     """Integrate ``transient`` periods, then record ``periods`` periods (API for figures)."""
-    check.model(model)
-    omega = check.omega(omega)
-    transient = check.count("transient", transient, 0, check.MAX_PERIODS, what="periods")
-    periods = check.count("periods", periods, 1, check.MAX_PERIODS)
-    N = steps_for(model, omega, check.steps(steps_per_period, omega, model.harmonics))
-    s = default_start(model) if state is None else check.state("state", state)
+    omega, transient, periods, N, s = run_setup(model, omega, state, transient, periods,
+                                                steps_per_period)
     if transient > 0:
         s = flow(model, omega, s, periods=transient, steps_per_period=N).state
     fl = flow(model, omega, s, periods=periods, steps_per_period=N, history=True)
