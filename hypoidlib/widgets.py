@@ -39,9 +39,12 @@ _ENVELOPE_YLABEL = {"dte_pp": "p-p DTE [-]", "dte_pp_um": "p-p DTE [µm]",
                     "force_max": "max force / (k b) [-]", "force_max_n": "max force [N]"}
 
 
+PNG_DPI = 100  # crisp on screen; the figures are sized for it
+
+
 def _png(fig) -> bytes:
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=72)
+    fig.savefig(buf, format="png", dpi=PNG_DPI)
     return buf.getvalue()
 
 
@@ -93,8 +96,16 @@ class Explorer:
                                         description="plot", style=style)
         c["pick"] = W.FloatSlider(value=0.5 * (lo + hi), min=lo, max=hi, step=0.005,
                                   description="orbit at Ω", readout_format=".3f", **sl)
+        c["orbit"] = W.Dropdown(options=[], description="orbit", style=style,
+                                layout=W.Layout(width="560px"))
         self.controls = c
-        self.sweep_button = W.Button(description="overlay up/down sweep", icon="line-chart")
+        self.sweep_button = W.Button(description="up/down sweep", icon="line-chart",
+                                     tooltip="overlay the swept response (run-up, run-down)")
+        self.export_button = W.Button(description="export", icon="download",
+                                      tooltip="write CSV, JSON, PNG and the Python code of "
+                                              "this view to explorer_export/")
+        self.code = W.Textarea(value="", description="as code", disabled=False,
+                               layout=W.Layout(width="98%", height="150px"), style=style)
         self.message = W.HTML(value="")
         self.timing = W.HTML(value="")
         self.response_image = W.Image(format="png")
@@ -110,14 +121,18 @@ class Explorer:
         c["units"].observe(lambda ch: self.redraw(), names="value")
         c["quantity"].observe(lambda ch: self.redraw(), names="value")
         c["pick"].observe(lambda ch: self.show_orbit(), names="value")
+        c["orbit"].observe(self._on_orbit_choice, names="value")
         self.last_update_seconds = (0.0, 0.0)  # (response shown, orbit shown) after a change
         self.sweep_button.on_click(lambda b: self.overlay_sweep())
+        self.export_button.on_click(lambda b: self.export())
+        self._previous = None  # the last curve before the current one (drawn faint)
         left = W.VBox([c[k] for k in ("zeta", "torque", "load", "backlash", "te", "stiffness",
                                       "coast_ratio", "omega") if k in c]
-                      + [c["units"], c["quantity"], self.sweep_button, self.message,
+                      + [c["units"], c["quantity"],
+                         W.HBox([self.sweep_button, self.export_button]), self.message,
                          self.timing])
         self.widget = W.VBox([W.HBox([left, self.response_image]),
-                              W.HBox([c["pick"]]), self.orbit_image])
+                              W.HBox([c["pick"], c["orbit"]]), self.orbit_image, self.code])
         self.update()
 
     # -- model from controls ---------------------------------------------------------------
@@ -162,6 +177,8 @@ class Explorer:
             self._fail(e)
             return False
         env = d.envelope(system if isinstance(system, GearPair) else None)
+        if self.diagram is not None:
+            self._previous = (self.system, self.diagram)
         self.system, self.model, self.diagram, self.envelope = system, model, d, env
         self.branch, self.sweeps = d.branches[0], None
         pick = self.controls["pick"]
@@ -216,6 +233,18 @@ class Explorer:
                                                                      "force_max")
         else:
             q, q_env = ("dte_pp_um", "dte_pp_um") if eng else ("half_peak_to_peak", "dte_pp")
+        if self._previous is not None and not force:
+            p_sys, p_d = self._previous
+            p_gp = p_sys if isinstance(p_sys, GearPair) else None
+            b0 = p_d.branches[0]
+            px = p_gp.pinion_rpm(b0.omega) if eng and p_gp is not None else b0.omega
+            py = (p_gp.dte_um(b0.u_max - b0.u_min) if eng and p_gp is not None
+                  else b0.half_peak_to_peak)
+            if not eng:
+                px, py = b0.omega, b0.half_peak_to_peak
+            if not eng or p_gp is not None:
+                ax.plot(px, py, "-", color="0.75", lw=2.5, zorder=0,
+                        label="previous setting (period 1)")
         self.diagram.plot(ax=ax, quantity=q, x=x, gear_pair=gp, sweeps=False)
         for sw in () if force else (self.sweeps or ()):
             plot_sweep(sw, ax=ax, quantity=q, x=x, gear_pair=gp, color="0.5")
@@ -228,6 +257,8 @@ class Explorer:
             a.axvline(gp.pinion_rpm(w) if eng else w, color="C3", lw=0.8, ls=":")
         ax.set_xlabel("")
         ax.set_title("branches by colour: solid stable, dashed unstable", fontsize=9)
+        if self._previous is not None and not force:
+            ax.legend(fontsize=7, loc="upper right")
         fig.subplots_adjust(left=0.12, right=0.97, bottom=0.09, top=0.94, hspace=0.08)
         self.response_image.value = _png(fig)
 
@@ -248,58 +279,136 @@ class Explorer:
             return best[1:]
         return 0, self.branch.state[int(np.argmin(np.abs(self.branch.omega - omega)))]
 
+    def orbits_at(self, omega):
+        """Every orbit of the diagram's branches at ``omega`` (interpolated between branch
+        points): a list of (branch number, period, stable, peak-to-peak u, state)."""
+        out = []
+        for k, b in enumerate(self.diagram.branches):
+            om, st = b.omega, b.stable
+            brackets = (((om[:-1] - omega) * (om[1:] - omega) <= 0)
+                        & (b.segment[:-1] == b.segment[1:]))
+            for i in np.flatnonzero(brackets):
+                t = 0.0 if om[i + 1] == om[i] else (omega - om[i]) / (om[i + 1] - om[i])
+                pp = (1 - t) * (b.u_max[i] - b.u_min[i]) + t * (b.u_max[i + 1] - b.u_min[i + 1])
+                state = (1 - t) * b.state[i] + t * b.state[i + 1]
+                if any(c[0] == k and np.linalg.norm(c[4] - state) < 1e-6 for c in out):
+                    continue  # a branch point exactly at omega brackets twice
+                out.append((k, b.period, bool(st[i] and st[i + 1]), float(pp), state))
+        return out
+
+    def _orbit_label(self, choice):
+        k, period, stable, pp, _ = choice
+        gp = self.system if isinstance(getattr(self, "system", None), GearPair) else None
+        size = (f"p-p DTE {float(gp.dte_um(pp)):.3g} µm" if self._engineering() and gp
+                else f"p-p u {pp:.4g}")
+        return f"branch {k}, period {period}, {'stable' if stable else 'unstable'}, {size}"
+
     def show_orbit(self, redraw=True):
-        """Orbit at the picked frequency (Newton from ``stable_guess``); with ``redraw``
-        also moves the frequency marker on the response."""
+        """The orbits at the picked frequency become the choices of the orbit menu (every
+        branch crossing it, stable or not); the default is the stable one of the largest
+        response (``stable_guess``).  With ``redraw`` also moves the frequency marker."""
         w = float(self.controls["pick"].value)
+        choices = self.orbits_at(w)
         k, guess = self.stable_guess(w)
-        period = self.diagram.branches[k].period
+        if not choices:
+            choices = [(k, self.diagram.branches[k].period, False, 0.0, guess)]
+        default = min(range(len(choices)), key=lambda j: (choices[j][0] != k, np.linalg.norm(
+            choices[j][4] - guess)))
+        self._choices = choices
+        menu = self.controls["orbit"]
+        self._choosing = True
+        try:
+            menu.options = [(self._orbit_label(c), j) for j, c in enumerate(choices)]
+            menu.value = default
+        finally:
+            self._choosing = False
+        self._show_choice(default)
+        if redraw:
+            self.redraw()
+
+    def _on_orbit_choice(self, change):
+        if not getattr(self, "_choosing", False) and change["new"] is not None:
+            self._show_choice(change["new"])
+
+    def _show_choice(self, j):
+        """Shoot the chosen orbit (Newton from its branch point) and draw the orbit panel."""
+        w = float(self.controls["pick"].value)
+        k, period, _, _, guess = self._choices[j]
         try:
             orb = periodic_orbit(self.model, w, period=period, guess=guess)
         except (ValueError, ShootingError) as e:
             self._fail(e)
             return
         self.orbit, self.orbit_branch = orb, k
-        n = 2 * period  # excitation periods shown: two orbit periods
-        tau, u, du, _ = orb.time_history(periods=n)
+        self._draw_orbit(orb, k)
+        self.code.value = self.as_code()
+
+    def _draw_orbit(self, orb, k):
+        n = 2 * orb.period  # excitation periods shown: two orbit periods
+        w = orb.omega
+        tau, u, du, kt = orb.time_history(periods=n)
+        force = kt * self.model.backlash(u) + 2 * self.model.zeta * du  # over k_mean b
         x = u[:-1] - u[:-1].mean()
         amp = 2 * np.abs(np.fft.rfft(x)) / len(x)
         if getattr(self, "_orbit_fig", None) is None:
             self._build_orbit_figure()
-        a = self._orbit_artists
-        a["u"].set_data(tau * w / (2 * np.pi), u)
-        a["phase"].set_data(u, du)
-        a["spec"].set_data(np.arange(len(amp)) / n, amp + 1e-16)
+        a, axs = self._orbit_artists, self._orbit_axes
+        gp = self.system if isinstance(getattr(self, "system", None), GearPair) else None
+        if self._engineering() and gp is not None:
+            t = tau / gp.omega_n * 1e3
+            a["u"].set_data(t, gp.dte_um(u))
+            a["w"].set_data(t, gp.force_scale * force)
+            a["phase"].set_data(gp.dte_um(u), gp.dte_um(du) * gp.omega_n * 1e-3)
+            a["spec"].set_data(np.arange(len(amp)) / n, gp.dte_um(amp) + 1e-16)
+            for line, b in zip(a["bounds"], (-1, 1)):
+                line.set_xdata([gp.dte_um(b)] * 2)
+            axs[0].set(xlabel="time [ms]", ylabel="DTE [µm]")
+            a["w_ax"].set_ylabel("mesh force [N]")
+            axs[1].set(xlabel="DTE [µm]", ylabel="DTE rate [mm/s]")
+            axs[2].set(ylabel="|DTE| [µm]", ylim=(1e-6 * gp.dte_um(1.0), 10 * gp.dte_um(1.0)))
+            where = f"{float(gp.pinion_rpm(w)):.0f} rpm (Ω = {w:.3f})"
+        else:
+            t = tau * w / (2 * np.pi)
+            a["u"].set_data(t, u)
+            a["w"].set_data(t, force)
+            a["phase"].set_data(u, du)
+            a["spec"].set_data(np.arange(len(amp)) / n, amp + 1e-16)
+            for line, b in zip(a["bounds"], (-1, 1)):
+                line.set_xdata([b, b])
+            axs[0].set(xlabel="mesh cycles [-]", ylabel="u [-]")
+            a["w_ax"].set_ylabel("mesh force / (k b) [-]")
+            axs[1].set(xlabel="u [-]", ylabel="u' [-]")
+            axs[2].set(ylabel="|U| [-]", ylim=(1e-6, 10))
+            where = f"Ω = {w:.3f}"
         a["mu"].set_data(orb.multipliers.real, orb.multipliers.imag)
-        axs = self._orbit_axes
-        for ax in axs[:2]:
+        for ax in (axs[0], a["w_ax"], axs[1]):
             ax.relim()
             ax.autoscale_view()
-        axs[0].set_title(f"Ω = {w:.3f}: branch {k}, period {period}", fontsize=10)
+        axs[0].set_title(f"{where}: branch {k}, period {orb.period}", fontsize=10)
         axs[1].set_title(f"phase portrait ({orb.regime})", fontsize=10)
         axs[3].set_title("stable" if orb.stable else "unstable")
         r = max(1.1, 1.1 * float(np.max(np.abs(orb.multipliers))))
         axs[3].set_xlim(-r, r)
         axs[3].set_ylim(-r, r)
         self.orbit_image.value = _png(self._orbit_fig)
-        if redraw:
-            self.redraw()
 
     def _build_orbit_figure(self):
         """Figure and artists of the orbit panel, created once and updated in place (a new
         figure per update would cost most of the update time)."""
         from matplotlib.figure import Figure
-        fig = Figure(figsize=(12, 3.0))
-        axs = fig.subplots(1, 4)
-        art = {"u": axs[0].plot([], [])[0], "phase": axs[1].plot([], [])[0],
-               "spec": axs[2].semilogy([1], [1])[0]}
-        axs[0].set(xlabel="mesh cycles [-]", ylabel="u [-]")
-        for b in (-1, 1):
-            axs[1].axvline(b, color="k", lw=0.6, ls="--")
-        axs[1].set(xlabel="u [-]", ylabel="u' [-]")
-        axs[2].set(xlim=(0, 5), ylim=(1e-6, 10), xlabel="mesh order [-]", ylabel="|U| [-]",
-                   title="spectrum")
         from matplotlib.ticker import LogLocator, NullLocator
+        fig = Figure(figsize=(12.5, 3.1))
+        axs = fig.subplots(1, 4, gridspec_kw=dict(width_ratios=[1.3, 1, 1, 0.8]))
+        w_ax = axs[0].twinx()
+        w_ax.tick_params(axis="y", colors="C1", labelsize=8)
+        w_ax.yaxis.label.set_color("C1")
+        art = {"u": axs[0].plot([], [], color="C0", label="DTE")[0],
+               "w": w_ax.plot([], [], color="C1", lw=0.9, label="mesh force")[0],
+               "w_ax": w_ax, "phase": axs[1].plot([], [])[0],
+               "spec": axs[2].semilogy([1], [1])[0],
+               "bounds": [axs[1].axvline(b, color="k", lw=0.6, ls="--") for b in (-1, 1)]}
+        axs[0].legend(handles=[art["u"], art["w"]], fontsize=7, loc="upper right")
+        axs[2].set(xlim=(0, 5), xlabel="mesh order [-]", title="spectrum")
         axs[2].yaxis.set_major_locator(LogLocator(numticks=4))
         axs[2].yaxis.set_minor_locator(NullLocator())  # minor log ticks cost drawing time
         th = np.linspace(0, 2 * np.pi, 200)
@@ -307,8 +416,52 @@ class Explorer:
         art["mu"] = axs[3].plot([], [], "x", ms=8)[0]
         axs[3].set_aspect("equal")
         axs[3].set(xlabel="Re μ", ylabel="Im μ")
-        fig.subplots_adjust(left=0.05, right=0.99, bottom=0.18, top=0.88, wspace=0.35)
+        fig.subplots_adjust(left=0.05, right=0.99, bottom=0.18, top=0.88, wspace=0.8)
         self._orbit_fig, self._orbit_axes, self._orbit_artists = fig, axs, art
+
+    # -- sharing the view ------------------------------------------------------------------
+    def as_code(self) -> str:
+        """Python that reproduces the current view: the system, its response diagram and
+        the orbit shown."""
+        sysrepr = repr(self.system).replace("GearPair(", "hl.GearPair(").replace(
+            "Model(", "hl.Model(")
+        lo, hi = self.controls["omega"].value
+        lines = ["import hypoidlib as hl", "", f"system = {sysrepr}",
+                 f"diagram = hl.response_diagram(system, omega=({lo!r}, {hi!r}), "
+                 f"max_period={WIDGET_DIAGRAM['max_period']}, search=False, progress=False)"]
+        if self.orbit is not None:
+            o = self.orbit
+            model = "system.model()" if isinstance(self.system, GearPair) else "system"
+            lines.append(f"orbit = hl.periodic_orbit({model}, {o.omega!r}, period={o.period}, "
+                         f"guess={[float(v) for v in o.state0]!r})")
+        return "\n".join(lines) + "\n"
+
+    def export(self, directory="explorer_export"):
+        """Write the current view: the diagram as CSV and JSON (engineering units with a
+        gear pair), the response and orbit figures as PNG, and ``as_code()`` as a .py file.
+        Returns the paths."""
+        from pathlib import Path
+        out = Path(directory)
+        out.mkdir(parents=True, exist_ok=True)
+        gp = self.system if isinstance(self.system, GearPair) else None
+        paths = [self.diagram.to_csv(out / "diagram.csv", gp),
+                 self.diagram.to_json(out / "diagram.json", gp)]
+        for name, img in (("response.png", self.response_image.value),
+                          ("orbit.png", self.orbit_image.value)):
+            (out / name).write_bytes(img)
+            paths.append(out / name)
+        (out / "view.py").write_text(self.as_code())
+        paths.append(out / "view.py")
+        self.message.value = "<small>wrote " + ", ".join(html.escape(str(p)) for p in paths) \
+            + "</small>"
+        return paths
+
+    def snapshot(self):
+        """Static images of the current response and orbit panels (for a saved notebook,
+        read without a kernel)."""
+        from IPython.display import Image, display
+        display(Image(data=self.response_image.value, format="png"),
+                Image(data=self.orbit_image.value, format="png"))
 
     def _ipython_display_(self):
         from IPython.display import display

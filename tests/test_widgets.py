@@ -88,3 +88,44 @@ def test_orbit_pick_takes_the_stable_period_2_orbit_where_period_1_is_unstable()
     p1 = ex.branch
     i = int(np.argmin(np.abs(p1.omega - 2.0)))
     assert not hl.periodic_orbit(ex.model, 2.0, guess=p1.state[i]).stable
+
+
+def test_coexisting_orbits_are_choosable_and_shown_in_engineering_units(tmp_path):
+    # seed pair at 50 N·m, Ω = 0.82: inside the hysteresis band three period-1 orbits coexist
+    ex = hl.explore(hl.presets.seed_hypoid())
+    ex.controls["pick"].value = 0.82
+    options = ex.controls["orbit"].options
+    labels = [lab for lab, _ in options]
+    assert len(options) == 3 and sum("unstable" in lab for lab in labels) == 1
+    assert all("µm" in lab for lab in labels)
+    unstable = [j for lab, j in options if "unstable" in lab][0]
+    ex.controls["orbit"].value = unstable
+    assert not ex.orbit.stable
+    k, period, _, _, guess = ex.orbits_at(0.82)[unstable]
+    want = hl.periodic_orbit(ex.model, 0.82, period=period, guess=guess)
+    assert ex.orbit.u_max == pytest.approx(want.u_max, abs=1e-12)
+    axs = ex._orbit_axes
+    assert axs[0].get_xlabel() == "time [ms]" and axs[0].get_ylabel() == "DTE [µm]"
+    assert "rpm" in axs[0].get_title()
+    ex.controls["units"].value = "nondimensional"
+    ex.controls["orbit"].value = 0
+    assert axs[0].get_ylabel() == "u [-]"
+    # copy as code reproduces the view
+    ns = {}
+    exec(ex.as_code(), ns)
+    assert [len(b) for b in ns["diagram"].branches] == [len(b) for b in ex.diagram.branches]
+    assert ns["orbit"].u_max == pytest.approx(ex.orbit.u_max, abs=1e-12)
+    # export writes the view
+    names = sorted(p.name for p in ex.export(tmp_path))
+    assert names == ["diagram.csv", "diagram.json", "orbit.png", "response.png", "view.py"]
+    assert (tmp_path / "response.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_previous_curve_stays_faint_for_comparison():
+    ex = hl.explore(hl.Model(zeta=0.05, load=0.1, te=[0.02]), omega=(0.5, 1.5))
+    assert ex._previous is None
+    ex.controls["load"].value = 0.2
+    prev_system, prev_diagram = ex._previous
+    assert prev_system.load == 0.1 and prev_diagram.branches[0].model.load == 0.1
+    labels = [line.get_label() for line in ex._response_axes[0].get_lines()]
+    assert "previous setting (period 1)" in labels
