@@ -5,12 +5,16 @@ ratio and the frequency range; when a slider is released (``continuous_update=Fa
 debounces dragging) the response diagram is recomputed by continuation: the period-1 branch
 and the period-2 branches born at its period doublings (``response_diagram`` with
 ``WIDGET_DIAGRAM``), drawn above the envelope of the stable attractors.  A button overlays the
-up/down swept response; a frequency slider picks the orbit shown below (time history, phase
-portrait with the contact boundaries, spectrum, multipliers), taken from the branch of the
-largest stable response at that frequency.  Branches that end before the frequency bound are
+up/down swept response.  The orbit shown below (time history with the mesh force, phase
+portrait with the contact boundaries, spectrum, multipliers; in µm, ms and N with a gear pair)
+is picked by clicking a curve of the response (the orbit of that branch at that point), or by
+the frequency slider and the orbit menu, which lists every coexisting orbit there (default: the
+stable one of the largest response).  Branches that end before the frequency bound are
 reported in the message area; invalid values or a failed continuation show a message there
-and keep the last good result on screen.  Figures are rendered to PNG ``Image`` widgets, so
-no interactive matplotlib backend is needed.
+and keep the last good result on screen.  The response figure is an ipympl canvas (chosen over
+bqplot because every figure of the library is matplotlib: the same plotting code draws the
+notebooks, the exports and the explorer, and ipympl delivers matplotlib's pick events to
+Python); both figures are also rendered to PNG (export, ``snapshot()`` for saved notebooks).
 """
 from __future__ import annotations
 
@@ -131,7 +135,9 @@ class Explorer:
                       + [c["units"], c["quantity"],
                          W.HBox([self.sweep_button, self.export_button]), self.message,
                          self.timing])
-        self.widget = W.VBox([W.HBox([left, self.response_image]),
+        self._build_response_figure()
+        response = self._canvas if self._canvas is not None else self.response_image
+        self.widget = W.VBox([W.HBox([left, response]),
                               W.HBox([c["pick"], c["orbit"]]), self.orbit_image, self.code])
         self.update()
 
@@ -216,11 +222,7 @@ class Explorer:
         """Every branch of the diagram (top) and the envelope of the stable attractors."""
         from matplotlib.figure import Figure
 
-        from .plotting import plot_sweep
-        if getattr(self, "_response_fig", None) is None:
-            self._response_fig = Figure(figsize=(6.4, 5.6))
-            self._response_axes = self._response_fig.subplots(
-                2, 1, sharex=True, gridspec_kw=dict(height_ratios=[2.2, 1]))
+        from .plotting import _quantity, axis_values, plot_sweep
         fig, (ax, ax_env) = self._response_fig, self._response_axes
         ax.cla()
         ax_env.cla()
@@ -246,6 +248,9 @@ class Explorer:
                 ax.plot(px, py, "-", color="0.75", lw=2.5, zorder=0,
                         label="previous setting (period 1)")
         self.diagram.plot(ax=ax, quantity=q, x=x, gear_pair=gp, sweeps=False)
+        # the plotted points of every branch, for picking an orbit by clicking
+        self._plotted = [(k, axis_values(b.omega, x, gp, b.load), _quantity(b, q, gp))
+                         for k, b in enumerate(self.diagram.branches)]
         for sw in () if force else (self.sweeps or ()):
             plot_sweep(sw, ax=ax, quantity=q, x=x, gear_pair=gp, color="0.5")
         self.envelope.plot(ax=ax_env, quantity=q_env, x=x, label="envelope of stable attractors",
@@ -261,6 +266,77 @@ class Explorer:
             ax.legend(fontsize=7, loc="upper right")
         fig.subplots_adjust(left=0.12, right=0.97, bottom=0.09, top=0.94, hspace=0.08)
         self.response_image.value = _png(fig)
+        if self._canvas is not None:
+            self._canvas.draw_idle()
+
+    def _build_response_figure(self):
+        """The response figure; on an interactive ipympl canvas (click a curve to pick an
+        orbit) when ipympl is installed, else drawn to the PNG image only."""
+        from matplotlib.figure import Figure
+        fig = Figure(figsize=(6.4, 5.6), dpi=PNG_DPI)
+        self._response_fig = fig
+        self._response_axes = fig.subplots(2, 1, sharex=True,
+                                           gridspec_kw=dict(height_ratios=[2.2, 1]))
+        self._canvas = None
+        try:
+            from ipympl.backend_nbagg import Canvas, FigureManager
+        except ImportError:
+            return
+        self._canvas = Canvas(fig)
+        FigureManager(self._canvas, 0)
+        self._canvas.header_visible = False
+        self._canvas.resizable = False
+        self._canvas.toolbar_visible = False  # a click picks an orbit (no zoom or pan mode)
+        self._canvas.mpl_connect("button_press_event", self._on_click)
+
+    # -- picking by clicking -----------------------------------------------------------------
+    PICK_RADIUS = 25.0  # [display px] a click farther than this from every curve is ignored
+
+    def nearest_point(self, x_px, y_px):
+        """(branch number, point index, distance in px) of the plotted branch point nearest
+        to display coordinates (x_px, y_px) of the response figure (origin bottom left)."""
+        ax = self._response_axes[0]
+        best = (None, None, np.inf)
+        for k, X, Y in self._plotted:
+            ok = np.isfinite(X) & np.isfinite(Y)
+            if not ok.any():
+                continue
+            d = ax.transData.transform(np.column_stack([X[ok], Y[ok]])) - (x_px, y_px)
+            dist = np.hypot(d[:, 0], d[:, 1])
+            j = int(np.argmin(dist))
+            if dist[j] < best[2]:
+                best = (k, int(np.flatnonzero(ok)[j]), float(dist[j]))
+        return best
+
+    def pixel_of(self, k, i):
+        """Where branch point i of branch k is drawn: (x, y) in pixels from the top left of
+        the response figure (what a click on the canvas uses)."""
+        X, Y = self._plotted[k][1], self._plotted[k][2]
+        x, y = self._response_axes[0].transData.transform((X[i], Y[i]))
+        return float(x), float(self._response_fig.bbox.height - y)
+
+    def _on_click(self, event):
+        if event.inaxes is not self._response_axes[0]:
+            return
+        k, i, dist = self.nearest_point(event.x, event.y)
+        if k is None or dist > self.PICK_RADIUS:
+            return
+        self.pick_point(k, i)
+
+    def pick_point(self, k, i):
+        """Show the orbit of point i of branch k (the frequency slider moves to its Ω and the
+        orbit menu to that branch)."""
+        b = self.diagram.branches[k]
+        self._clicked = (k, b.state[i])
+        try:
+            pick = self.controls["pick"]
+            w = float(b.omega[i])
+            if pick.value != w:
+                pick.value = w  # the observer shows the orbit
+            else:
+                self.show_orbit()
+        finally:
+            self._clicked = None
 
     def stable_guess(self, omega):
         """(branch number, state) of the largest stable branch point at ``omega``
@@ -309,7 +385,7 @@ class Explorer:
         response (``stable_guess``).  With ``redraw`` also moves the frequency marker."""
         w = float(self.controls["pick"].value)
         choices = self.orbits_at(w)
-        k, guess = self.stable_guess(w)
+        k, guess = getattr(self, "_clicked", None) or self.stable_guess(w)
         if not choices:
             choices = [(k, self.diagram.branches[k].period, False, 0.0, guess)]
         default = min(range(len(choices)), key=lambda j: (choices[j][0] != k, np.linalg.norm(

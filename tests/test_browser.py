@@ -1,8 +1,10 @@
 """End-to-end: JupyterLab in a real (Debian) Chromium driven by Playwright.
 
-Starts JupyterLab headless on localhost, opens notebook 08, runs all cells, moves the pinion
-torque slider of the explorer and checks that the frequency-response figure changes and that no
-error output appears.  A screenshot is saved in ``test-artifacts/``.  Skips with a reason where
+Starts JupyterLab headless on localhost, opens notebook 08, runs all cells, clicks the unstable
+middle branch of the explorer's response canvas and checks that the orbit panel then shows that
+orbit (compared with periodic_orbit at the clicked point, computed here on the same figure),
+moves the pinion torque slider and checks that the figures change and that no error output
+appears.  A screenshot is saved in ``test-artifacts/``.  Skips with a reason where
 Chromium or Playwright is missing, except in CI (CI=true), where that is a failure.
 """
 import os
@@ -105,6 +107,7 @@ def test_explorer_in_jupyterlab(lab):
         try:
             page.wait_for_timeout(2000)
             page.wait_for_function(busy, timeout=180_000)
+            clicked_label = _click_an_orbit(page, busy)
             img = page.locator(".widget-image").first
             img.wait_for(timeout=60_000)
             before = img.get_attribute("src")
@@ -128,6 +131,53 @@ def test_explorer_in_jupyterlab(lab):
         tracebacks = [t for t in texts if "Error" in t or "Traceback" in t]
         widget_errors = page.locator(".widget-html").filter(has_text="Not updated").count()
         browser.close()
+    # the kernel picked the clicked (unstable, middle) orbit of branch 0: its label names the
+    # branch and stability, and its size is that of periodic_orbit at the clicked point (the
+    # nearest drawn point to the click may be a neighbour: 3 %)
+    assert clicked_label.startswith("branch 0, period 1, unstable"), (clicked_label, EXPECTED)
+    pp = float(clicked_label.split("p-p DTE ")[1].split()[0])
+    assert abs(pp - EXPECTED["pp_um"]) <= 0.03 * EXPECTED["pp_um"], (clicked_label, EXPECTED)
     assert after != before, "the frequency-response figure did not change"
     assert not tracebacks, tracebacks
     assert widget_errors == 0
+
+
+EXPECTED = {}
+
+
+def _replica():
+    """The first explorer of notebook 08 as it stands after its cells ran (same code, same
+    figure): where to click, and what the click must show."""
+    import hypoidlib as hl
+    ex = hl.explore(hl.presets.seed_hypoid())
+    ex.controls["torque"].value = 30.0
+    ex.controls["pick"].value = 2.0
+    b = ex.diagram.branches[0]
+    mid = [i for i in range(len(b)) if not b.stable[i] and b.omega[i] < 1.2]
+    i = mid[len(mid) // 2]  # an unstable orbit inside the hysteresis band
+    x, y = ex.pixel_of(0, i)
+    ex.pick_point(0, i)
+    want = hl.periodic_orbit(ex.model, b.omega[i], guess=b.state[i])
+    assert not want.stable and abs(ex.orbit.u_max - want.u_max) < 1e-9
+    EXPECTED.update(label=ex.controls["orbit"].label, x=x, y=y,
+                    pp_um=float(ex.system.dte_um(want.u_max - want.u_min)))
+    return x, y
+
+
+def _click_an_orbit(page, busy):
+    """Click the unstable middle branch of the first explorer's response canvas; return the
+    orbit menu's label afterwards."""
+    x, y = _replica()
+    canvas = page.locator(".jupyter-matplotlib-canvas-div").first
+    canvas.wait_for(timeout=60_000)
+    canvas.scroll_into_view_if_needed()
+    box = canvas.bounding_box()
+    menu = page.locator(".widget-dropdown").filter(has_text="orbit").first.locator("select")
+    before = menu.evaluate("el => el.options[el.selectedIndex].text")
+    page.mouse.click(box["x"] + x, box["y"] + y)
+    page.wait_for_function(
+        "([el, old]) => el.options[el.selectedIndex] &&"
+        " el.options[el.selectedIndex].text !== old",
+        arg=[menu.element_handle(), before], timeout=60_000)
+    page.wait_for_function(busy, timeout=60_000)
+    return menu.evaluate("el => el.options[el.selectedIndex].text").replace("\xa0", " ")

@@ -129,3 +129,29 @@ def test_the_previous_curve_stays_faint_for_comparison():
     assert prev_system.load == 0.1 and prev_diagram.branches[0].model.load == 0.1
     labels = [line.get_label() for line in ex._response_axes[0].get_lines()]
     assert "previous setting (period 1)" in labels
+
+
+def test_clicking_a_curve_picks_the_orbit_of_that_branch():
+    from matplotlib.backend_bases import MouseEvent
+    ex = hl.explore(hl.presets.seed_hypoid())
+    if ex._canvas is None:
+        pytest.skip("ipympl not installed: no interactive canvas")
+    # the unstable middle orbit inside the hysteresis band, where the slider alone would
+    # show a stable one
+    b = ex.diagram.branches[0]
+    mid = [i for i in range(len(b)) if not b.stable[i] and 0.80 < b.omega[i] < 0.86]
+    i = mid[len(mid) // 2]
+    x, y = ex.pixel_of(0, i)
+    H = ex._response_fig.bbox.height
+    ev = MouseEvent("button_press_event", ex._canvas, x, H - y, button=1)
+    ex._canvas.callbacks.process("button_press_event", ev)
+    assert ex.controls["pick"].value == pytest.approx(b.omega[i], abs=1e-12)
+    assert not ex.orbit.stable and ex.orbit_branch == 0
+    want = hl.periodic_orbit(ex.model, b.omega[i], guess=b.state[i])
+    np.testing.assert_allclose(ex.orbit.state0, want.state0, atol=1e-9)
+    assert "unstable" in ex.controls["orbit"].label
+    # a click far from every curve changes nothing
+    before = ex.orbit
+    ev = MouseEvent("button_press_event", ex._canvas, 5, 5, button=1)
+    ex._canvas.callbacks.process("button_press_event", ev)
+    assert ex.orbit is before
