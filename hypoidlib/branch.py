@@ -109,6 +109,15 @@ def _engineering(gp, omega, u_max, u_min, force=None):
     return d
 
 
+def engineering_columns(gp, p, mesh_hz=False) -> str:
+    """A special point's table columns in engineering units: rpm, (mesh Hz,) p-p DTE [µm]
+    and the largest mesh force [N] ("-" until ``mesh_force_extremes`` has run)."""
+    e = _engineering(gp, p.omega, p.u_max, p.u_min, p.mesh_force_known)
+    w = e.get("mesh_force_max_n")
+    return (f"{e['pinion_rpm']:>9.0f}" + (f"{e['mesh_hz']:>10.1f}" if mesh_hz else "")
+            + f"{e['dte_pp_um']:>12.3f}" + (f"{w:>10.0f}" if w is not None else f"{'-':>10}"))
+
+
 def orbit_mesh_force(model, omega, state, period):
     """(max, min) over a periodic orbit of the dynamic mesh force w = k(τ) f(u) + 2ζ u'
     (units of k_mean b), sampled on the integration grid of the default step policy."""
@@ -246,10 +255,7 @@ class Branch:
             row = (f"{p.kind:<16}{p.period:>6}{p.omega:>13.8f}{p.load:>10.5g}{p.u_max:>11.6f}"
                    f"{p.u_min:>11.6f}  {p.regime:<13}{np.max(np.abs(p.multipliers)):>9.5f}")
             if gear_pair is not None:
-                e = _engineering(gear_pair, p.omega, p.u_max, p.u_min, p.mesh_force_known)
-                w = e.get("mesh_force_max_n")
-                row += (f"{e['pinion_rpm']:>9.0f}{e['mesh_hz']:>10.1f}{e['dte_pp_um']:>12.3f}"
-                        + (f"{w:>10.0f}" if w is not None else f"{'-':>10}"))
+                row += engineering_columns(gear_pair, p, mesh_hz=True)
             lines.append(row)
         if not self.special_points:
             lines.append("(none)")

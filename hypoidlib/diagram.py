@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .branch import _engineering, _model_dict, write_rows_csv
+from .branch import _model_dict, engineering_columns, write_rows_csv
 from .continuation import ContinuationError
 from . import validation as check
 from .engine import default_start, flow, flow_many, steps_for
@@ -329,10 +329,7 @@ class Diagram:
             row = (f"{p.branch:>3} {p.kind:<16}{p.period:>6}{p.omega:>13.8f}{p.u_max:>11.6f}"
                    f"{p.u_min:>11.6f}  {p.regime:<13}")
             if gear_pair is not None:
-                e = _engineering(gear_pair, p.omega, p.u_max, p.u_min, p.mesh_force_known)
-                w = e.get("mesh_force_max_n")
-                row += (f"{e['pinion_rpm']:>9.0f}{e['dte_pp_um']:>12.3f}"
-                        + (f"{w:>10.0f}" if w is not None else f"{'-':>10}"))
+                row += engineering_columns(gear_pair, p)
             if p.note:
                 row += f"  ({p.note.split(':')[0]})"
             lines.append(row)
