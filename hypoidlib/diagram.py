@@ -528,7 +528,7 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
         bar(f"branch {len(d.branches) - 1}: period {branch.period}")
         _follow_doublings(d, len(d.branches) - 1, opts, bar)
 
-    add(frequency_response(model, omega=(lo, hi)))
+    add(frequency_response(model, omega=(lo, hi), max_amplitude=max_amplitude))
     if not search:
         _note_amplitude_bounds(d)
         bar(None)

@@ -14,7 +14,7 @@ import numpy as np
 from .branch import Branch, SpecialPoint
 from .continuation import (FINE_SETTINGS, ContinuationError, ContinuationPoint,
                            ContinuationResult, ContinuationSettings, Evaluation, LocatedPoint,
-                           _correct, pseudo_arclength, tangent)
+                           Status, _correct, pseudo_arclength, tangent)
 from .engine import KernelParams, kernel_params, period_map, steps_for
 from . import validation as check
 from .shooting import MAX_PERIOD, Orbit, ShootingError, multipliers_of, periodic_orbit
@@ -135,14 +135,17 @@ def _distinct(points):
 
 
 def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=None,
-                       steps_per_period=None, settings=None, **options) -> Branch:
+                       steps_per_period=None, max_amplitude=None, settings=None,
+                       **options) -> Branch:
     """Period-``period`` branch over ``omega = (low, high)`` by pseudo-arclength
     continuation from a shooting solution at one end (``start`` = "low" or "high"),
     with stability and located folds and period-doubling points.
 
     Follows the branch through folds; stops when Ω leaves the range (or after
     ``max_points``).  ``settings``/``options``: the ``ContinuationSettings`` (ds, ds_max,
-    tol, max_angle, …; default ``DEFAULT_SETTINGS``).  If the branch folds back and leaves
+    tol, max_angle, …; default ``DEFAULT_SETTINGS``).  ``max_amplitude``: end the branch
+    where (u_max − u_min)/2 exceeds it (inside a parametric instability tongue at low damping
+    the in-contact response grows without bound).  If the branch folds back and leaves
     through the starting end, the branch through the other end is traced as well and joined
     as a second ``segment``.
     Raises ``ShootingError``/``ContinuationError`` saying where it failed.
@@ -159,22 +162,25 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
         return rattle_response(model, (lo, hi), steps_per_period=steps_per_period,
                                settings=cfg)
     problem = shooting_problem(model, period, "omega", steps_per_period=steps_per_period)
+    too_large = _amplitude_stop(max_amplitude)
 
     def trace(end, guess):
         orb = periodic_orbit(model, end, period=period, guess=guess, tol=cfg.tol,
                              steps_per_period=steps_per_period)
         return pseudo_arclength(problem, orb.state0, end, (lo, hi), cfg,
                                 direction=1.0 if end == lo else -1.0, tests=_TESTS,
-                                maxima=_MAXIMA)
+                                maxima=_MAXIMA, stop=too_large)
 
     first, other = (lo, hi) if start == "low" else (hi, lo)
     try:
         res = trace(first, guess)
         origin = f"period-{period}" if period == 1 else f"period-{period} from Ω = {first:.6g}"
         br = _to_branch(model, period, "omega", None, res, origin)
-        if abs(res.points[-1].lam - first) < 1e-12 * max(1.0, first) and len(res.points) > 1:
-            # the branch folded back and left through the starting end: the orbit settled on
-            # there was not on the branch that reaches the other end; trace that one too
+        back = abs(res.points[-1].lam - first) < 1e-12 * max(1.0, first) and len(res.points) > 1
+        if back or res.status is Status.STOPPED:
+            # the branch folded back and left through the starting end (the orbit settled on
+            # there was not on the branch that reaches the other end), or it grew past the
+            # amplitude bound: trace the branch through the other end too
             br = _join(br, _to_branch(model, period, "omega", None, trace(other, None),
                                       origin))
     except (ShootingError, ContinuationError) as e:

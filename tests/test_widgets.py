@@ -155,3 +155,14 @@ def test_clicking_a_curve_picks_the_orbit_of_that_branch():
     ev = MouseEvent("button_press_event", ex._canvas, 5, 5, button=1)
     ex._canvas.callbacks.process("button_press_event", ev)
     assert ex.orbit is before
+
+
+def test_low_damping_covers_the_whole_range_and_says_where_the_response_is_unbounded():
+    ex = hl.explore(hl.presets.seed_hypoid())
+    ex.controls["zeta"].value = 0.01  # near the bottom of the slider's range
+    b = ex.diagram.branches[0]
+    assert b.omega.min() == pytest.approx(0.3) and b.omega.max() == pytest.approx(2.5)
+    assert "amplitude bound" in ex.message.value and "Not updated" not in ex.message.value
+    assert np.all(b.half_peak_to_peak <= 20.1)  # cut at response_diagram's max_amplitude
+    ex.controls["torque"].value = 0.0  # no mean load: floats, or rattles; says which
+    assert "no mean load" in ex.message.value
