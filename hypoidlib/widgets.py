@@ -111,6 +111,7 @@ class Explorer:
         self.code = W.Textarea(value="", description="as code", disabled=False,
                                layout=W.Layout(width="98%", height="150px"), style=style)
         self.message = W.HTML(value="")
+        self.rpm_readout = W.HTML(value="")  # the Ω sliders in pinion rpm (a gear pair)
         self.timing = W.HTML(value="")
         self.response_image = W.Image(format="png")
         self.orbit_image = W.Image(format="png")
@@ -138,7 +139,8 @@ class Explorer:
         self._build_response_figure()
         response = self._canvas if self._canvas is not None else self.response_image
         self.widget = W.VBox([W.HBox([left, response]),
-                              W.HBox([c["pick"], c["orbit"]]), self.orbit_image, self.code])
+                              W.HBox([c["pick"], self.rpm_readout, c["orbit"]]),
+                              self.orbit_image, self.code])
         self.update()
 
     # -- model from controls ---------------------------------------------------------------
@@ -391,6 +393,7 @@ class Explorer:
         default = min(range(len(choices)), key=lambda j: (choices[j][0] != k, np.linalg.norm(
             choices[j][4] - guess)))
         self._choices = choices
+        self._show_rpm()
         menu = self.controls["orbit"]
         self._choosing = True
         try:
@@ -401,6 +404,17 @@ class Explorer:
         self._show_choice(default)
         if redraw:
             self.redraw()
+
+    def _show_rpm(self):
+        """The frequency range and the picked frequency in pinion rpm (gear pair only)."""
+        gp = self.system if isinstance(getattr(self, "system", None), GearPair) else None
+        if gp is None:
+            self.rpm_readout.value = ""
+            return
+        lo, hi = self.controls["omega"].value
+        r = gp.pinion_rpm(np.array([lo, hi, self.controls["pick"].value]))
+        self.rpm_readout.value = (f"<small>{r[2]:.0f} rpm (range {r[0]:.0f}–{r[1]:.0f} "
+                                  "rpm)</small>")
 
     def _on_orbit_choice(self, change):
         if not getattr(self, "_choosing", False) and change["new"] is not None:
