@@ -40,7 +40,7 @@ START_RESIDUAL_FACTOR = 1e3  # the start point may miss G = 0 by this × tol (re
 EASY_CORRECTION, HARD_CORRECTION = 3, 6  # corrector iterations
 STEP_GROWTH_MAX = 1.5
 TARGET_TURN = 0.6
-MAXIMUM_XTOL = 1e-8  # located maxima: arclength tolerance relative to the bracket
+MAXIMUM_XTOL = 1e-6  # located maxima: arclength tolerance relative to the bracket
 
 
 class ContinuationError(RuntimeError):
