@@ -33,6 +33,7 @@ from .sweep import (RegimeMap, Sweep, SweepPair, bifurcation_diagram, detect_per
                     regime_map, sweep)
 from .timeresponse import TimeResponse, time_response
 from .diagram import Diagram, Envelope, NonPeriodic, response_diagram
+from .curves import Curve, fold_curve
 from .widgets import Explorer, explore
 
 __all__ = [
@@ -44,7 +45,7 @@ __all__ = [
     "ContinuationResult", "ContinuationPoint", "Evaluation", "Status", "DEFAULT_SETTINGS",
     "FINE_SETTINGS",
     "frequency_response", "load_response", "period_doubling_branch", "shooting_problem",
-    "continue_orbit", "rattle_response", "response_diagram", "Diagram", "Envelope", "NonPeriodic",
+    "continue_orbit", "rattle_response", "response_diagram", "fold_curve", "Curve", "Diagram", "Envelope", "NonPeriodic",
     "Branch", "SpecialPoint", "mesh_force_of_orbit",
     "sweep", "Sweep", "SweepPair", "detect_period", "time_response", "TimeResponse",
     "bifurcation_diagram", "regime_map", "RegimeMap",
