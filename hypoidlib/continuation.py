@@ -211,20 +211,8 @@ def tangent(Gx, Glam, previous=None, direction=1.0):
 
 
 def _solve(A, b):
-    """A x = b; Cramer's rule for the 3x3 bordered systems of shooting (a plain-Python
-    product is several times faster than a LAPACK call at this size), else LAPACK.
-    None if singular."""
-    if A.shape == (3, 3):
-        (a, b_, c), (d, e, f), (g, h, i) = A.tolist()
-        x, y, z = b.tolist()
-        co0, co1, co2 = e * i - f * h, f * g - d * i, d * h - e * g
-        det = a * co0 + b_ * co1 + c * co2
-        if det == 0.0 or not math.isfinite(det):
-            return None
-        return np.array([
-            (x * co0 + b_ * (f * z - y * i) + c * (y * h - e * z)) / det,
-            (a * (y * i - f * z) + x * co1 + c * (d * z - y * g)) / det,
-            (a * (e * z - y * h) + b_ * (y * g - d * z) + x * co2) / det])
+    """A x = b by LAPACK; None if singular.  (Two unknowns and λ — shooting a 2-state system
+    — take the plain-float Cramer path of ``_correct_2`` instead.)"""
     try:
         return np.linalg.solve(A, b)
     except np.linalg.LinAlgError:

@@ -70,10 +70,12 @@ class Curve:
                 f"{len(self.cusps())} cusps, end_reason={self.end_reason!r})")
 
 
-def _setter(model, parameter):
-    """model_at(p): the model with ``parameter`` set to p."""
+def _parameter(model, parameter):
+    """(current value, model_at) of a scalar ``parameter`` of ``model``: model_at(p) is
+    the model with the parameter set to p."""
     if parameter in ("load", "zeta", "coast_ratio"):
-        return lambda p: model.replace(**{parameter: float(p)})
+        return float(getattr(model, parameter)), \
+            lambda p: model.replace(**{parameter: float(p)})
     for name in ("te", "stiffness"):
         if parameter.startswith(name + "[") and parameter.endswith("]"):
             r = check.count(f"{name} harmonic index", int(parameter[len(name) + 1:-1]), 0,
@@ -83,7 +85,7 @@ def _setter(model, parameter):
                 vals = list(getattr(model, name))
                 vals[r] = float(p)
                 return model.replace(**{name: vals})
-            return at
+            return float(getattr(model, name)[r]), at
     raise ValueError(f"parameter must be one of {', '.join(CURVE_PARAMETERS)} (r an existing "
                      f"harmonic index), got {parameter!r}")
 
@@ -135,10 +137,9 @@ def fold_curve(model, point, parameter="load", bounds=(0.0, 5.0), omega=(0.3, 2.
                          f"{getattr(point, 'kind', type(point).__name__)!r}")
     lo, hi = check.interval("bounds", bounds)
     w_lo, w_hi = check.omega_interval(omega)
-    model_at = _setter(model, parameter)
-    p0 = {"load": point.load}.get(parameter)
-    if p0 is None:
-        p0 = _current(model, parameter)
+    p0, model_at = _parameter(model, parameter)
+    if parameter == "load":
+        p0 = point.load  # the fold's own load (a load branch's point carries it)
     if not lo <= p0 <= hi:
         raise ValueError(f"the fold's {parameter} = {p0:g} lies outside bounds = {bounds!r}")
     cfg = ContinuationSettings.resolve(settings, **({"ds": 0.01, "ds_max": 0.05} | options))
@@ -163,9 +164,3 @@ def fold_curve(model, point, parameter="load", bounds=(0.0, 5.0), omega=(0.3, 2.
                             f"{parameter}: {runs[0].message}",
                  status=runs[0].status if runs[0].ok else runs[1].status)
 
-
-def _current(model, parameter):
-    if parameter in ("zeta", "coast_ratio", "load"):
-        return float(getattr(model, parameter))
-    name, r = parameter.split("[")
-    return float(getattr(model, name)[int(r[:-1])])

@@ -122,13 +122,21 @@ def default_start(model) -> np.ndarray:
     return np.array([1.0 + model.load, 0.0])
 
 
-def augmented_start(state, nv) -> np.ndarray:
-    """The augmented initial vector: state, Φ = I (nv ≥ 6), S = 0."""
+@numba.njit(cache=True)
+def start_vector(u, v, nv):
+    """The augmented initial vector: state (u, u'), Φ = I (nv ≥ 6), S = 0."""
     y0 = np.zeros(8)
-    y0[STATE] = state
+    y0[0] = u
+    y0[1] = v
     if nv > NV_STATE:
-        y0[2], y0[5] = 1.0, 1.0
+        y0[2] = 1.0
+        y0[5] = 1.0
     return y0
+
+
+def augmented_start(state, nv) -> np.ndarray:
+    """``start_vector`` of a state (u, u')."""
+    return start_vector(float(state[0]), float(state[1]), nv)
 
 
 # ---------------------------------------------------------------------------------------
@@ -717,12 +725,7 @@ def _workspace(N, use):
 def advance(state, nper, N, nv, rec_from, H, P):
     """Compiled-loop helper: ``nper`` periods from ``state`` (u, u') at phase 0, the phase
     table built for this grid.  Returns (y_end[8], u_max, u_min, poincare)."""
-    y0 = np.zeros(8)
-    y0[0] = state[0]
-    y0[1] = state[1]
-    if nv > NV_STATE:
-        y0[2] = 1.0
-        y0[5] = 1.0
+    y0 = start_vector(state[0], state[1], nv)
     tab = _phase_table(0.0, N, H)
     R, have = _workspace(N, nper >= PROPAGATE_FROM_PERIODS)
     y, reg, umax, umin, pc, hist, nev = _integrate(0.0, nper, N, y0, nv, rec_from, False,
@@ -741,11 +744,7 @@ def period_workspace(N, H):
 def monodromy_period(state, N, work, H, P):
     """One period from ``state`` at phase 0 with its monodromy, reusing ``work`` =
     ``period_workspace(N, H)``: (u, u', M00, M01, M10, M11)."""
-    y0 = np.zeros(8)
-    y0[0] = state[0]
-    y0[1] = state[1]
-    y0[2] = 1.0
-    y0[5] = 1.0
+    y0 = start_vector(state[0], state[1], NV_MONODROMY)
     tab, R, have = work
     y, reg, umax, umin, pc, hist, nev = _integrate(0.0, 1, N, y0, NV_MONODROMY, 1, False,
                                                    tab, H, P, R, have)
@@ -798,11 +797,7 @@ def _period_map(theta0, nper, N, u, v, tab, H, P):
     """Compiled entry of ``period_map``, packed in one array (one object to return to
     Python costs a third of four): (state 2, M 4 row-major, S 2, u_max, u_min, the state
     after each period 2·(nper + 1))."""
-    y0 = np.zeros(8)
-    y0[0] = u
-    y0[1] = v
-    y0[2] = 1.0
-    y0[5] = 1.0
+    y0 = start_vector(u, v, NV_SENSITIVITY)
     R, have = _workspace(N, False)
     y, reg, umax, umin, pc, hist, nev = _integrate(theta0, nper, N, y0, NV_SENSITIVITY, 0,
                                                    False, tab, H, P, R, have)

@@ -90,7 +90,7 @@ def lyapunov_exponents(model, omega, state=None, transient=200, periods=500,
                                                  steps_per_period)
     l1, l2, run, end = _lyap_core(s0, transient, periods, N, model.harmonic_table(),
                                   kernel_params(model, omega))
-    _check_finite(np.array([l1, l2]), [omega])
+    check.finite_result("a Lyapunov exponent", np.array([l1, l2]), [omega])
     return LyapunovExponents(float(l1), float(l2), run, end)
 
 
@@ -109,14 +109,6 @@ def lyapunov_spectrum(model, omega, states=None, transient=200, periods=500,
     Ns = np.array([steps_for(model, w, steps_per_period) for w in om], dtype=np.int64)
     out = parallel(_lyap_many, om, states, transient, periods, Ns, model.harmonic_table(),
                    kernel_params(model))
-    _check_finite(out, om)
+    check.finite_result("a Lyapunov exponent", out, om)
     return out
 
-
-def _check_finite(values, omegas):
-    """A trajectory that overflowed gives non-finite exponents: say where."""
-    bad = ~np.all(np.isfinite(np.atleast_2d(values)), axis=1)
-    if np.any(bad):
-        where = ", ".join(f"{w:.6g}" for w in np.asarray(omegas)[bad][:5])
-        raise FloatingPointError(f"Lyapunov exponents are not finite at Ω = {where} (the "
-                                 "trajectory overflowed: check the model and start states)")
