@@ -146,8 +146,10 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
     tol, max_angle, …; default ``DEFAULT_SETTINGS``).  ``max_amplitude``: end the branch
     where (u_max − u_min)/2 exceeds it (inside a parametric instability tongue at low damping
     the in-contact response grows without bound).  If the branch folds back and leaves
-    through the starting end, the branch through the other end is traced as well and joined
-    as a second ``segment``.
+    through the starting end, or is ended by ``max_amplitude``, the branch through the other
+    end is traced as well and joined as a second ``segment``.  Without mean load (load = 0,
+    period 1, no guess) the motions that touch neither flank form a continuum; the impacting
+    (rattle) orbits are traced instead (``rattle_response``).
     Raises ``ShootingError``/``ContinuationError`` saying where it failed.
     """
     check.model(model)
