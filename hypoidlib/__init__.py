@@ -33,7 +33,8 @@ from .sweep import (RegimeMap, Sweep, SweepPair, bifurcation_diagram, detect_per
                     regime_map, sweep)
 from .timeresponse import TimeResponse, time_response
 from .diagram import Diagram, Envelope, NonPeriodic, response_diagram
-from .curves import Curve, fold_curve
+from .curves import (Curve, CurvePoint, fold_curve, grazing_curve, parameter_in_units,
+                     period_doubling_curve)
 from .widgets import Explorer, explore
 
 __all__ = [
@@ -45,7 +46,8 @@ __all__ = [
     "ContinuationResult", "ContinuationPoint", "Evaluation", "Status", "DEFAULT_SETTINGS",
     "FINE_SETTINGS",
     "frequency_response", "load_response", "period_doubling_branch", "shooting_problem",
-    "continue_orbit", "rattle_response", "response_diagram", "fold_curve", "Curve", "Diagram", "Envelope", "NonPeriodic",
+    "continue_orbit", "rattle_response", "response_diagram", "fold_curve", "period_doubling_curve", "grazing_curve", "Curve",
+    "CurvePoint", "parameter_in_units", "Diagram", "Envelope", "NonPeriodic",
     "Branch", "SpecialPoint", "mesh_force_of_orbit",
     "sweep", "Sweep", "SweepPair", "detect_period", "time_response", "TimeResponse",
     "bifurcation_diagram", "regime_map", "RegimeMap",

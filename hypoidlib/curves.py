@@ -1,39 +1,102 @@
-"""Curves of codimension-one points in two parameters: folds of period-n orbits traced in
-(Ω, p) by continuation of their defining system, with the exact non-smooth shooting.
+"""Curves of codimension-one points in two parameters — folds, period doublings and grazing
+(contact-loss and back-flank boundaries) of period-n orbits traced in (Ω, p) by
+continuation of their defining systems, with the exact non-smooth shooting (notebook 10).
 
-The fold curve solves, for the unknowns (s, Ω) and the second parameter p (``load``,
-``zeta``, ``coast_ratio``, ``te[r]``, ``stiffness[r]``),
+Each curve solves, for the unknowns (s, Ω) and the second parameter p (``load``, ``zeta``,
+``coast_ratio``, ``te[r]``, ``stiffness[r]``),
 
-    φ(nT; s, Ω, p) − s = 0,        det(M(s, Ω, p) − I) = 0,
+    φ(nT; s, Ω, p) − s = 0,        g(s, Ω, p) = 0,
 
-three equations in four unknowns, continued by the generic pseudo-arclength engine.  The
-derivatives of φ in s and Ω are the monodromy and the Ω-sensitivity of the period map; those
-in p and all derivatives of det(M − I) are central differences of the period map (one
-parameter or state step each).  A **cusp** — where the two folds of a hysteresis loop meet
-and the jump ends — is a fold of this curve in p: the p-component of its tangent changes
-sign there; it is located by the engine like any fold.
+three equations in four unknowns, continued by the generic pseudo-arclength engine, with
+the test function
+
+    fold:              g = det(M − I)        (a multiplier at +1)
+    period doubling:   g = det(M + I)        (a multiplier at −1)
+    grazing:           g = u_min − 1, u_min + 1, u_max − 1 or u_max + 1
+                       (contact loss; back-flank contact; …: an extreme of the orbit on a
+                       flank boundary).
+
+The derivatives of φ in s and Ω are the monodromy and the Ω-sensitivity of the period map;
+those in p and all derivatives of g are central differences of the period map.  A **cusp**
+— where the two folds of a hysteresis loop meet and the jump ends — is a fold of the fold
+curve in p: the p-component of its tangent changes sign there; the engine locates it like
+any fold.
 """
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 from . import validation as check
+from .branch import _model_dict, write_rows_csv
 from .continuation import ContinuationSettings, Evaluation, Status, pseudo_arclength
 from .engine import kernel_params, period_map, steps_for
+from .model import regime_of
+from .shooting import multipliers_of
 
-__all__ = ["Curve", "fold_curve", "CURVE_PARAMETERS"]
+__all__ = ["Curve", "CurvePoint", "fold_curve", "period_doubling_curve", "grazing_curve",
+           "CURVE_PARAMETERS", "GRAZING_BOUNDARIES", "parameter_in_units"]
 
 CURVE_PARAMETERS = ("load", "zeta", "coast_ratio", "te[r]", "stiffness[r]")
 FD_STEP = 1e-6  # relative step of the central differences
+CURVE_STEPS = {"ds": 0.01, "ds_max": 0.05}  # the curves' default step lengths
+
+
+def _det_shift(M, shift):
+    return float((M[0, 0] + shift) * (M[1, 1] + shift) - M[0, 1] * M[1, 0])
+
+
+# test functions g(period-map evaluation) of each kind of curve
+GRAZING_BOUNDARIES = {
+    "u_min=1": (lambda e: e.u_min - 1.0, "contact loss (tooth separation starts)"),
+    "u_min=-1": (lambda e: e.u_min + 1.0, "back-flank (coast-side) contact starts"),
+    "u_max=1": (lambda e: e.u_max - 1.0, "the orbit no longer reaches the drive flank"),
+    "u_max=-1": (lambda e: e.u_max + 1.0, "the orbit stays on the back flank"),
+}
+_TEST_FUNCTIONS = {
+    "fold": lambda e: _det_shift(e.monodromy, -1.0),
+    "period-doubling": lambda e: _det_shift(e.monodromy, 1.0),
+} | {f"grazing:{k}": v[0] for k, v in GRAZING_BOUNDARIES.items()}
+
+
+class CurvePoint(NamedTuple):
+    """A special point of a Curve: ``kind`` "cusp", "corner" (the curve ends where its
+    orbit grazes a flank boundary: the period map is not differentiable there) or "end"
+    (it leaves the bounds or could not be continued); ``note`` says why."""
+
+    kind: str
+    omega: float
+    value: float
+    note: str = ""
+
+
+def parameter_in_units(parameter, values, gear_pair=None):
+    """(axis label, values) of a curve parameter, in engineering units with a gear pair:
+    the load as pinion torque [N m], a TE amplitude in µm."""
+    values = np.asarray(values, dtype=float)
+    if gear_pair is None:
+        names = {"load": "mean load F [-]", "zeta": "damping ratio ζ [-]",
+                 "coast_ratio": "coast stiffness ratio κ_c [-]"}
+        return names.get(parameter, f"{parameter} [-]"), values
+    if parameter == "load":
+        return "pinion torque [N m]", gear_pair.torque_from_load(values)
+    if parameter.startswith("te["):
+        return f"TE amplitude {parameter} [µm]", gear_pair.dte_um(values)
+    return parameter_in_units(parameter, values)[0], values
 
 
 @dataclass
 class Curve:
-    """Points of a curve of special points in (Ω, ``parameter``): ``omega``, ``values``
-    (the second parameter), ``state`` (n, 2); ``special_points``: (kind, Ω, value) with kind
-    "cusp"; ``end_reason``/``status`` as for a Branch."""
+    """Points of a curve of special points in (Ω, ``parameter``).
+
+    ``kind``: "fold", "period-doubling" or "grazing" (``boundary`` says which extreme
+    meets which flank, e.g. "u_min=1").  Arrays, one entry per point: ``omega``,
+    ``values`` (the second parameter), ``state`` (n, 2) at phase 0, ``u_max``, ``u_min``,
+    ``multipliers`` (n, 2).  ``special_points``: CurvePoint (kind "cusp", "corner", "end")."""
 
     model: object
     kind: str
@@ -42,6 +105,10 @@ class Curve:
     omega: np.ndarray
     values: np.ndarray
     state: np.ndarray
+    u_max: np.ndarray
+    u_min: np.ndarray
+    multipliers: np.ndarray
+    boundary: str = ""
     special_points: list = field(default_factory=list)
     end_reason: str = ""
     status: Status | None = None
@@ -50,21 +117,81 @@ class Curve:
         return len(self.omega)
 
     def cusps(self):
-        return [p for p in self.special_points if p[0] == "cusp"]
+        return [p for p in self.special_points if p.kind == "cusp"]
+
+    @property
+    def stable(self) -> np.ndarray:
+        """Stability of the orbit at each point: on a fold or period-doubling curve one
+        multiplier lies on the unit circle, so the orbit counts as stable when the other
+        lies inside it."""
+        mags = np.sort(np.abs(self.multipliers), axis=1)
+        if self.kind == "grazing":
+            return mags[:, 1] <= 1.0
+        return mags[:, 0] < 1.0
+
+    @property
+    def label(self) -> str:
+        name = {"fold": "fold", "period-doubling": "period doubling",
+                "grazing": f"grazing {self.boundary}"}[self.kind]
+        return name + (f" (period {self.period})" if self.period > 1 else "")
+
+    def values_in(self, gear_pair=None):
+        """(label, values) of the second parameter, in engineering units with a pair."""
+        return parameter_in_units(self.parameter, self.values, gear_pair)
+
+    def rows(self, gear_pair=None):
+        out = []
+        _, eng = self.values_in(gear_pair)
+        for i in range(len(self)):
+            mu = self.multipliers[i]
+            d = {"omega": float(self.omega[i]), self.parameter: float(self.values[i]),
+                 "u0": float(self.state[i, 0]), "du0": float(self.state[i, 1]),
+                 "u_max": float(self.u_max[i]), "u_min": float(self.u_min[i]),
+                 "stable": bool(self.stable[i]),
+                 "regime": regime_of(self.u_min[i], self.u_max[i]),
+                 "mu1_re": mu[0].real, "mu1_im": mu[0].imag, "mu2_re": mu[1].real,
+                 "mu2_im": mu[1].imag}
+            if gear_pair is not None:
+                d["pinion_rpm"] = float(gear_pair.pinion_rpm(self.omega[i]))
+                d["mesh_hz"] = float(gear_pair.mesh_hz(self.omega[i]))
+                if self.parameter == "load":
+                    d["torque_pinion_nm"] = float(eng[i])
+                elif self.parameter.startswith("te["):
+                    d[f"{self.parameter}_um"] = float(eng[i])
+            out.append(d)
+        return out
+
+    def to_csv(self, path, gear_pair=None) -> Path:
+        return write_rows_csv(path, self.rows(gear_pair))
+
+    def to_json(self, path, gear_pair=None) -> Path:
+        path = Path(path)
+        doc = dict(kind=self.kind, boundary=self.boundary, period=self.period,
+                   parameter=self.parameter, model=_model_dict(self.model),
+                   end_reason=self.end_reason, points=self.rows(gear_pair),
+                   special_points=[p._asdict() for p in self.special_points])
+        path.write_text(json.dumps(doc, indent=1))
+        return path
 
     def plot(self, ax=None, x="omega", gear_pair=None, **kw):
-        """The curve in (Ω or rpm, parameter); cusps marked ◆."""
-        from .plotting import _ax, axis_values
+        """The curve in (Ω or rpm/Hz, parameter or its engineering unit); cusps ◆."""
+        from .plotting import _XLABEL, _ax, axis_values
         ax = _ax(ax)
+        ylabel, Y = self.values_in(gear_pair)
         X = axis_values(self.omega, x, gear_pair)
-        ax.plot(X, self.values, **({"color": "k", "lw": 1.2} | kw))
-        for kind, w, v in self.cusps():
-            ax.plot(axis_values(np.array([w]), x, gear_pair)[0], v, "D", mfc="none", mec="k")
-        ax.set_ylabel(self.parameter)
+        ax.plot(X, Y, **({"color": "k", "lw": 1.2, "label": self.label} | kw))
+        for p in self.cusps():
+            ax.plot(axis_values(np.array([p.omega]), x, gear_pair)[0],
+                    parameter_in_units(self.parameter, [p.value], gear_pair)[1][0],
+                    "D", mfc="none", mec="k")
+        ax.set_xlabel(_XLABEL.get(x, x))
+        ax.set_ylabel(ylabel)
         return ax
 
     def __repr__(self):
-        return (f"Curve({self.kind}, period {self.period}, {len(self)} points, Ω in "
+        if not len(self):
+            return f"Curve({self.kind}, no points, end_reason={self.end_reason!r})"
+        return (f"Curve({self.label}, {len(self)} points, Ω in "
                 f"[{self.omega.min():.6g}, {self.omega.max():.6g}], {self.parameter} in "
                 f"[{self.values.min():.6g}, {self.values.max():.6g}], "
                 f"{len(self.cusps())} cusps, end_reason={self.end_reason!r})")
@@ -73,12 +200,18 @@ class Curve:
 def _parameter(model, parameter):
     """(current value, model_at) of a scalar ``parameter`` of ``model``: model_at(p) is
     the model with the parameter set to p."""
+    if not isinstance(parameter, str):
+        raise ValueError(f"parameter must be one of {', '.join(CURVE_PARAMETERS)}, got "
+                         f"{parameter!r}")
     if parameter in ("load", "zeta", "coast_ratio"):
         return float(getattr(model, parameter)), \
             lambda p: model.replace(**{parameter: float(p)})
     for name in ("te", "stiffness"):
         if parameter.startswith(name + "[") and parameter.endswith("]"):
-            r = check.count(f"{name} harmonic index", int(parameter[len(name) + 1:-1]), 0,
+            index = parameter[len(name) + 1:-1]
+            if not index.isdigit():
+                break
+            r = check.count(f"{name} harmonic index", int(index), 0,
                             len(getattr(model, name)) - 1)
 
             def at(p, name=name, r=r):
@@ -90,60 +223,75 @@ def _parameter(model, parameter):
                      f"harmonic index), got {parameter!r}")
 
 
-def _fold_problem(model_at, period, steps_per_period):
-    """problem(x = (s0, s1, Ω), p) -> Evaluation of [φ − s; det(M − I)]."""
-    I2 = np.eye(2)
+def _evaluator(model, parameter, model_at, period, steps_per_period):
+    """pm(s, Ω, p): the period map with the parameter at p.  The load enters only the
+    kernel record, so no model is built for it."""
+    if parameter == "load":
+        def pm(s, om, p):
+            return period_map(model, kernel_params(model, om, load=p), s, period,
+                              steps_for(model, om, steps_per_period))
+        return pm
 
     def pm(s, om, p):
         m = model_at(p)
         return period_map(m, kernel_params(m, om), s, period,
                           steps_for(m, om, steps_per_period))
+    return pm
 
-    def det(s, om, p):
-        return float(np.linalg.det(pm(s, om, p).monodromy - I2))
+
+def _curve_problem(pm, g):
+    """problem(x = (s0, s1, Ω), p) -> Evaluation of [φ − s; g]."""
+    I2 = np.eye(2)
 
     def problem(x, p):
         s, om = x[:2], float(x[2])
         base = pm(s, om, p)
         h = FD_STEP * max(1.0, abs(p))
-        dphi_dp = (pm(s, om, p + h).state - pm(s, om, p - h).state) / (2 * h)
-        grad = np.empty(4)  # ∂det/∂(s0, s1, Ω, p)
+        plus, minus = pm(s, om, p + h), pm(s, om, p - h)
+        grad = np.empty(3)  # ∂g/∂(s0, s1, Ω)
         for j in range(3):
             d = FD_STEP * max(1.0, abs(x[j]))
             xp, xm = x.copy(), x.copy()
             xp[j] += d
             xm[j] -= d
-            grad[j] = (det(xp[:2], float(xp[2]), p) - det(xm[:2], float(xm[2]), p)) / (2 * d)
-        grad[3] = (det(s, om, p + h) - det(s, om, p - h)) / (2 * h)
-        G = np.append(base.state - s, np.linalg.det(base.monodromy - I2))
+            grad[j] = (g(pm(xp[:2], float(xp[2]), p)) - g(pm(xm[:2], float(xm[2]), p))) \
+                / (2 * d)
+        G = np.append(base.state - s, g(base))
         Gx = np.zeros((3, 3))
         Gx[:2, :2] = base.monodromy - I2
         Gx[:2, 2] = base.sensitivity
-        Gx[2] = grad[:3]
-        Glam = np.append(dphi_dp, grad[3])
+        Gx[2] = grad
+        Glam = np.append((plus.state - minus.state) / (2 * h), (g(plus) - g(minus)) / (2 * h))
         return Evaluation(G, Gx, Glam, base)
     return problem
 
 
-def fold_curve(model, point, parameter="load", bounds=(0.0, 5.0), omega=(0.3, 2.5),
-               steps_per_period=None, settings=None, **options) -> Curve:
-    """The curve of folds through the fold ``point`` (a SpecialPoint of kind "fold" of a
-    frequency response of ``model``) in (Ω, ``parameter``), traced both ways until the
-    parameter leaves ``bounds`` or Ω leaves ``omega``; cusps located.  ``settings``/
-    ``options`` as for ``frequency_response`` (smaller steps by default)."""
+def _grazing_boundary(point):
+    """Which extreme of a grazing point lies on which flank: the boundary whose test
+    function is smallest there."""
+    return min(GRAZING_BOUNDARIES, key=lambda k: abs(GRAZING_BOUNDARIES[k][0](point)))
+
+
+def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, settings,
+           options) -> Curve:
     check.model(model)
-    if getattr(point, "kind", None) != "fold":
-        raise ValueError(f"point must be a fold (a SpecialPoint of kind 'fold'), got "
-                         f"{getattr(point, 'kind', type(point).__name__)!r}")
+    if getattr(point, "kind", None) != kind:
+        raise ValueError(f"point must be a {kind} point (a SpecialPoint of kind {kind!r}), "
+                         f"got {getattr(point, 'kind', type(point).__name__)!r}")
     lo, hi = check.interval("bounds", bounds)
     w_lo, w_hi = check.omega_interval(omega)
     p0, model_at = _parameter(model, parameter)
     if parameter == "load":
-        p0 = point.load  # the fold's own load (a load branch's point carries it)
+        p0 = point.load  # the point's own load (a load branch's point carries it)
     if not lo <= p0 <= hi:
-        raise ValueError(f"the fold's {parameter} = {p0:g} lies outside bounds = {bounds!r}")
-    cfg = ContinuationSettings.resolve(settings, **({"ds": 0.01, "ds_max": 0.05} | options))
-    problem = _fold_problem(model_at, point.period, steps_per_period)
+        raise ValueError(f"the point's {parameter} = {p0:g} lies outside bounds = {bounds!r}")
+    if not w_lo <= point.omega <= w_hi:
+        raise ValueError(f"the point's Ω = {point.omega:g} lies outside omega = {omega!r}")
+    boundary = _grazing_boundary(point) if kind == "grazing" else ""
+    g = _TEST_FUNCTIONS[f"grazing:{boundary}" if boundary else kind]
+    cfg = ContinuationSettings.resolve(settings, **(CURVE_STEPS | options))
+    problem = _curve_problem(_evaluator(model, parameter, model_at, point.period,
+                                        steps_per_period), g)
     x0 = np.append(point.state, point.omega)
 
     def leaves_omega(q):
@@ -151,16 +299,79 @@ def fold_curve(model, point, parameter="load", bounds=(0.0, 5.0), omega=(0.3, 2.
             return f"Ω left omega = ({w_lo:g}, {w_hi:g}) at {parameter} = {q.lam:.8g}"
         return None
 
-    tests = {"cusp": lambda q: float(q.tangent[-1])}
+    tests = {"cusp": lambda q: float(q.tangent[-1])} if kind == "fold" else None
     runs = [pseudo_arclength(problem, x0, p0, (lo, hi), cfg, direction=d, tests=tests,
-                             stop=leaves_omega, partial=True) for d in (1.0, -1.0)]
-    pts = runs[1].points[::-1] + runs[0].points[1:]
-    cusps = [("cusp", float(sp.point.x[2]), float(sp.point.lam)) for r in runs
-             for sp in r.special]
-    return Curve(model=model, kind="fold", parameter=parameter, period=point.period,
+                             stop=leaves_omega, partial=True) for d in (-1.0, 1.0)]
+    pts = runs[0].points[::-1] + runs[1].points[1:]
+    special = [CurvePoint("cusp", float(sp.point.x[2]), float(sp.point.lam),
+                          "two folds meet: hysteresis on one side only")
+               for r in runs for sp in r.special]
+    ends = [("end", r.message) if r.ok else _stall_reason(r, end, parameter)
+            for r, end in zip(runs, (pts[0], pts[-1]))]
+    for (kind_end, msg), end in zip(ends, (pts[0], pts[-1])):
+        special.append(CurvePoint(kind_end, float(end.x[2]), float(end.lam), msg))
+    return Curve(model=model, kind=kind, parameter=parameter, period=point.period,
                  omega=np.array([p.x[2] for p in pts]), values=np.array([p.lam for p in pts]),
-                 state=np.array([p.x[:2] for p in pts]), special_points=cusps,
-                 end_reason=f"decreasing {parameter}: {runs[1].message}; increasing "
-                            f"{parameter}: {runs[0].message}",
-                 status=runs[0].status if runs[0].ok else runs[1].status)
+                 state=np.array([p.x[:2] for p in pts]),
+                 u_max=np.array([p.data.u_max for p in pts]),
+                 u_min=np.array([p.data.u_min for p in pts]),
+                 multipliers=np.array([multipliers_of(p.data.monodromy) for p in pts]),
+                 boundary=boundary, special_points=special,
+                 end_reason=f"started towards lower {parameter}: {ends[0][1]}; started "
+                            f"towards higher {parameter}: {ends[1][1]}",
+                 status=runs[1].status if runs[1].ok else runs[0].status)
 
+
+CORNER_GAP = 1e-4  # a stalled end this close to a flank boundary is a grazing corner
+
+
+def _stall_reason(run, end, parameter):
+    """(kind, message) of a stalled end: "corner" at a grazing corner (an extreme of the orbit on a flank
+    boundary, where the period map is not differentiable and the test function has a
+    kink), else "end" with the engine's message."""
+    gaps = {b: abs(f(end.data)) for b, (f, _) in GRAZING_BOUNDARIES.items()}
+    b = min(gaps, key=gaps.get)
+    if gaps[b] > CORNER_GAP:
+        return "end", run.message
+    return "corner", (f"meets the grazing boundary {b} at Ω = {end.x[2]:.8g}, {parameter} = "
+            f"{end.lam:.8g}: a corner of the non-smooth system (the period map is not "
+            f"differentiable there); the curve beyond it is traced from a special point "
+            f"on the other side")
+
+
+_DOC_OPTIONS = """
+    Traced both ways until the parameter leaves ``bounds`` or Ω leaves ``omega``; the
+    ends are special points of kind "end" (or "corner" at a grazing corner) with the
+    reason.  ``settings``/``options`` as for
+    ``frequency_response`` (default steps ``CURVE_STEPS``)."""
+
+
+def fold_curve(model, point, parameter="load", bounds=(0.0, 5.0), omega=(0.3, 2.5),
+               steps_per_period=None, settings=None, **options) -> Curve:
+    """The curve of folds, det(M − I) = 0, through the fold ``point`` (a SpecialPoint of
+    kind "fold" of a response of ``model``) in (Ω, ``parameter``); cusps located."""
+    return _trace(model, point, "fold", parameter, bounds, omega, steps_per_period,
+                  settings, options)
+
+
+def period_doubling_curve(model, point, parameter="load", bounds=(0.0, 5.0),
+                          omega=(0.3, 2.5), steps_per_period=None, settings=None,
+                          **options) -> Curve:
+    """The curve of period doublings, det(M + I) = 0, through the period-doubling
+    ``point`` in (Ω, ``parameter``).  In permanent contact the system is linear: the curve
+    is vertical in the load at the transition frequencies of Hill's equation."""
+    return _trace(model, point, "period-doubling", parameter, bounds, omega,
+                  steps_per_period, settings, options)
+
+
+def grazing_curve(model, point, parameter="load", bounds=(0.0, 5.0), omega=(0.3, 2.5),
+                  steps_per_period=None, settings=None, **options) -> Curve:
+    """The grazing curve through the grazing ``point`` in (Ω, ``parameter``): u_min = 1
+    (the contact-loss boundary), u_min = −1 (the back-flank boundary), or u_max = ±1 —
+    whichever the point lies on (``Curve.boundary``)."""
+    return _trace(model, point, "grazing", parameter, bounds, omega, steps_per_period,
+                  settings, options)
+
+
+for _f in (fold_curve, period_doubling_curve, grazing_curve):
+    _f.__doc__ += _DOC_OPTIONS

@@ -347,6 +347,18 @@ class GearPair:
     def u_from_dte_um(self, dte_um):
         return np.asarray(dte_um) * 1e-6 / self.half_backlash
 
+    def load_from_torque(self, torque_pinion):
+        """F = F_eq(T_p)/(k_mean b) with balanced torques (T_g = T_p r_g/r_p); F_eq is
+        linear in T_p."""
+        per_nm = gen.equivalent_force(1.0, self.radius_gear / self.radius_pinion,
+                                      self.inertia_pinion, self.inertia_gear,
+                                      self.radius_pinion, self.radius_gear)
+        return np.asarray(torque_pinion) * per_nm / self.force_scale
+
+    def torque_from_load(self, load):
+        """The pinion torque T_p [N m] of the nondimensional mean load F."""
+        return np.asarray(load) / self.load_from_torque(1.0)
+
     def mesh_force_n(self, u, du=0.0, k=1.0):
         """Dynamic mesh force W = k_mean b [k(τ) f(u) + 2ζ u'] [N]."""
         m = self.model()
