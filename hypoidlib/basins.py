@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import validation as check
+from .cluster import check_client, run_chunks
 from .engine import flow, flow_many
 from .shooting import Orbit
 
@@ -33,11 +34,13 @@ class Basins:
 
 
 def basins_of_attraction(model, omega, attractors, u_range=(-2, 4), du_range=(-3, 3),
-                         n=(60, 60), periods=150, tol=1e-3, chunks=8, progress=True):
+                         n=(60, 60), periods=150, tol=1e-3, chunks=8, progress=True,
+                         client=None):
     """Label each initial state of an ``n = (nu, ndu)`` grid by the attractor it reaches.
 
     ``attractors``: list of ``Orbit`` (from ``periodic_orbit``).  The grid is integrated in
-    ``chunks`` parallel batches behind a tqdm progress bar.
+    ``chunks`` parallel batches behind a tqdm progress bar; ``client``: a
+    ``dask.distributed.Client`` runs the batches on its workers (identical results).
     """
     check.model(model)
     omega = check.omega(omega)
@@ -62,6 +65,7 @@ def basins_of_attraction(model, omega, attractors, u_range=(-2, 4), du_range=(-3
     tol = check.real("tol", tol, 0.0, None, lo_open=True)
     chunks = check.count("chunks", chunks, 1, 10_000)
     check.flag("progress", progress)
+    check_client(client)
     u0 = np.linspace(*u_range, nu)
     du0 = np.linspace(*du_range, ndu)
     U, V = np.meshgrid(u0, du0)
@@ -75,16 +79,10 @@ def basins_of_attraction(model, omega, attractors, u_range=(-2, 4), du_range=(-3
             s = flow(a.model, omega, s, periods=1, steps_per_period=a.steps_per_period).state
             pts.append(s)
         refs.append(np.array(pts))
-    ends = np.empty_like(states)
-    batches = np.array_split(np.arange(len(states)), max(1, int(chunks)))
-    it = batches
-    if progress:
-        from tqdm.auto import tqdm
-        it = tqdm(batches, desc=f"basins at Ω = {omega:g}", leave=False)
-    for b in it:
-        e, _, _ = flow_many(model, omega, states[b], periods=periods,
-                            steps_per_period=attractors[0].steps_per_period)
-        ends[b] = e
+    batches = np.array_split(states, max(1, int(chunks)))
+    ends = np.concatenate(run_chunks(_end_states, batches, model, omega, periods,
+                                     attractors[0].steps_per_period, client=client,
+                                     progress=progress, desc=f"basins at Ω = {omega:g}"))
     labels = np.full(len(states), -1)
     best = np.full(len(states), np.inf)
     for i, r in enumerate(refs):
@@ -94,3 +92,9 @@ def basins_of_attraction(model, omega, attractors, u_range=(-2, 4), du_range=(-3
         best[hit] = d[hit]
     return Basins(u0=u0, du0=du0, labels=labels.reshape(ndu, nu), attractors=list(attractors),
                   omega=float(omega))
+
+
+def _end_states(states, model, omega, periods, steps_per_period):
+    """End states of a block of the basin grid (one chunk; a Dask task with a client)."""
+    return flow_many(model, omega, states, periods=periods,
+                     steps_per_period=steps_per_period).states

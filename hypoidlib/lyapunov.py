@@ -19,6 +19,7 @@ from numba import prange
 
 from ._runtime import parallel
 from . import validation as check
+from .cluster import check_client, run_chunks
 from .engine import (NV_STATE, advance, at_omega, default_start, kernel_params,
                      monodromy_period, period_workspace, run_setup, steps_for)
 
@@ -95,20 +96,33 @@ def lyapunov_exponents(model, omega, state=None, transient=200, periods=500,
 
 
 def lyapunov_spectrum(model, omega, states=None, transient=200, periods=500,
-                      steps_per_period=None):
+                      steps_per_period=None, client=None):
     """(n, 2) Lyapunov exponents over a frequency grid, in parallel (numba prange); each
-    frequency starts from ``states[i]`` (default the static equilibrium)."""
+    frequency starts from ``states[i]`` (default the static equilibrium).  ``client``: a
+    ``dask.distributed.Client`` runs blocks of frequencies on its workers (identical
+    results)."""
     check.model(model)
     om = check.grid("omega", omega, check.OMEGA_MIN, check.OMEGA_MAX)
     transient = check.count("transient", transient, 0, check.MAX_PERIODS, what="periods")
     periods = check.count("periods", periods, 1, check.MAX_PERIODS)
     states = (np.tile(default_start(model), (len(om), 1)) if states is None
               else check.states("states", states, n=len(om)))
+    check_client(client)
     for w in (om.min(), om.max()):
         check.steps(steps_per_period, w, model.harmonics)
     Ns = np.array([steps_for(model, w, steps_per_period) for w in om], dtype=np.int64)
-    out = parallel(_lyap_many, om, states, transient, periods, Ns, model.harmonic_table(),
-                   kernel_params(model))
+    if client is None:
+        blocks = [np.arange(len(om))]
+    else:  # two blocks per worker
+        blocks = np.array_split(np.arange(len(om)),
+                                min(len(om), 2 * max(1, len(client.scheduler_info()["workers"]))))
+    out = np.concatenate(run_chunks(_spectrum_block, blocks, model, om, states, transient,
+                                    periods, Ns, client=client))
     check.finite_result("a Lyapunov exponent", out, om)
     return out
 
+
+def _spectrum_block(index, model, om, states, transient, periods, Ns):
+    """The exponents at the frequencies ``om[index]`` (one block; a Dask task)."""
+    return parallel(_lyap_many, om[index], states[index], transient, periods, Ns[index],
+                    model.harmonic_table(), kernel_params(model))

@@ -16,6 +16,7 @@ import numpy as np
 from numba import prange
 
 from ._runtime import parallel
+from .cluster import check_client, run_chunks
 from . import validation as check
 from .engine import (NV_STATE, SWEEP_H_MAX, advance, at_load, at_omega, default_start,
                      kernel_params, steps_for)
@@ -198,9 +199,11 @@ class RegimeMap:
 
 
 def regime_map(model, omega, load, periods=150, record=10, progress=True,
-               steps_per_period=None):
-    """Up-sweeps in Ω for every mean load in ``load`` (run in parallel, a progress bar over
-    batches of loads); regime from the located u_min, period from the Poincaré samples."""
+               steps_per_period=None, client=None):
+    """Up-sweeps in Ω for every mean load in ``load`` (batches of loads run in parallel, a
+    progress bar over the batches); regime from the located u_min, period from the
+    Poincaré samples.  ``client``: a ``dask.distributed.Client`` runs the batches on its
+    workers (identical results; see ``hypoidlib.cluster``)."""
     check.model(model)
     om = np.sort(check.grid("omega", omega, check.OMEGA_MIN, check.OMEGA_MAX))
     loads = check.grid("load", load, 0.0)
@@ -208,27 +211,28 @@ def regime_map(model, omega, load, periods=150, record=10, progress=True,
     record = check.count("record", record, 1, periods - 1,
                          what="recorded periods, fewer than periods")
     check.flag("progress", progress)
+    check_client(client)
     for w in (om.min(), om.max()):
         check.steps(steps_per_period, w, model.harmonics)
-    H, P = model.harmonic_table(), kernel_params(model)
     Ns = np.array([steps_for(model, w, steps_per_period, SWEEP_H_MAX) for w in om],
                   dtype=np.int64)
-    code = np.empty((len(loads), len(om)), dtype=int)
-    per = np.empty_like(code)
-    umax = np.empty((len(loads), len(om)))
-    umin = np.empty_like(umax)
-    batches = np.array_split(np.arange(len(loads)), max(1, len(loads) // 4))
-    it = batches
-    if progress:
-        from tqdm.auto import tqdm
-        it = tqdm(batches, desc="regime map", leave=False)
-    for b in it:
-        s0 = np.array([default_start(model.replace(load=F)) for F in loads[b]])
-        ext, poinc, ends = parallel(_sweep_many, np.array([om] * len(b)), s0, int(periods), int(record),
-                                       np.array([Ns] * len(b)), H, P,
-                                       np.ascontiguousarray(loads[b]))
-        for j, row in enumerate(b):
-            umax[row], umin[row] = ext[j, :, 0], ext[j, :, 1]
-            code[row] = [REGIMES.index(regime_of(a, b)) for a, b in zip(umin[row], umax[row])]
-            per[row] = [detect_period(pc) for pc in poinc[j]]
+    batches = np.array_split(loads, max(1, len(loads) // 4))
+    rows = run_chunks(_regime_rows, batches, model, om, Ns, periods, record, client=client,
+                      progress=progress, desc="regime map")
+    code, per, umax, umin = (np.concatenate([r[k] for r in rows]) for k in range(4))
     return RegimeMap(omega=om, load=loads, code=code, period=per, u_max=umax, u_min=umin)
+
+
+def _regime_rows(loads, model, om, Ns, periods, record):
+    """(code, period, u_max, u_min), one row per load of ``loads``: up-sweeps over ``om``
+    run in parallel (one chunk of ``regime_map``; a Dask task with a client)."""
+    s0 = np.array([default_start(model.replace(load=F)) for F in loads])
+    n = len(loads)
+    ext, poinc, _ = parallel(_sweep_many, np.array([om] * n), s0, int(periods), int(record),
+                             np.array([Ns] * n), model.harmonic_table(), kernel_params(model),
+                             np.ascontiguousarray(loads))
+    umax, umin = ext[:, :, 0], ext[:, :, 1]
+    code = np.array([[REGIMES.index(regime_of(a, b)) for a, b in zip(lo, hi)]
+                     for lo, hi in zip(umin, umax)], dtype=int)
+    per = np.array([[detect_period(pc) for pc in row] for row in poinc], dtype=int)
+    return code, per, umax, umin

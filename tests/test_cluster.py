@@ -1,0 +1,92 @@
+"""Scale-out on Dask: with a LocalCluster of two worker processes, regime maps, basins and
+Lyapunov spectra equal the in-process results exactly (the same compiled code computes
+every item); a client that is not a Client is refused."""
+import os
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import hypoidlib as hl
+
+distributed = pytest.importorskip("distributed")
+
+M = hl.Model(zeta=0.05, load=0.1, stiffness=[0.3], te=[0.1])
+
+
+@pytest.fixture(scope="module")
+def client():
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       dashboard_address=None, silence_logs=40)
+    c = distributed.Client(cluster)
+    yield c
+    c.close()
+    cluster.close()
+
+
+def test_regime_map_on_the_cluster_equals_in_process(client):
+    om, loads = np.linspace(0.5, 1.5, 12), np.linspace(0.05, 0.4, 9)
+    here = hl.regime_map(M, om, loads, periods=40, record=8, progress=False)
+    there = hl.regime_map(M, om, loads, periods=40, record=8, progress=False, client=client)
+    for name in ("code", "period", "u_max", "u_min", "load", "omega"):
+        assert np.array_equal(getattr(here, name), getattr(there, name)), name
+    assert len(set(here.code.ravel())) > 1  # the map is not trivially uniform
+
+
+def test_basins_on_the_cluster_equal_in_process(client):
+    orb = hl.periodic_orbit(M, 0.75)
+    kw = dict(n=(12, 10), periods=40, progress=False, chunks=4)
+    here = hl.basins_of_attraction(M, 0.75, [orb], **kw)
+    there = hl.basins_of_attraction(M, 0.75, [orb], client=client, **kw)
+    assert np.array_equal(here.labels, there.labels)
+
+
+def test_lyapunov_spectrum_on_the_cluster_equals_in_process(client):
+    om = np.linspace(0.6, 1.4, 7)
+    here = hl.lyapunov_spectrum(M, om, transient=20, periods=40)
+    there = hl.lyapunov_spectrum(M, om, transient=20, periods=40, client=client)
+    assert np.array_equal(here, there)
+    # Liouville (docs/validation.md §6.2): λ1 + λ2 = −2ζ exactly
+    assert np.allclose(here.sum(axis=1), -2 * 0.05, atol=1e-9)
+
+
+@pytest.mark.parametrize("bad", ["tcp://scheduler:8786", 3, object()])
+def test_a_client_that_is_not_a_client_is_refused(bad):
+    with pytest.raises(ValueError, match="client must be a dask.distributed.Client"):
+        hl.regime_map(M, [0.5, 1.0], [0.1], periods=10, record=2, client=bad)
+    with pytest.raises(ValueError, match="client must be a dask.distributed.Client"):
+        hl.lyapunov_spectrum(M, [0.5, 1.0], client=bad)
+
+
+def test_a_worker_lost_mid_run_is_retried_not_dropped():
+    # its own cluster: one worker process is killed while the map runs; the nanny restarts
+    # it, Dask reschedules its tasks, and the map is still complete and identical
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       dashboard_address=None, silence_logs=50)
+    c = distributed.Client(cluster)
+    try:
+        om, loads = np.linspace(0.5, 1.5, 40), np.linspace(0.05, 0.4, 48)
+        kw = dict(periods=150, record=8, progress=False)
+        pids = c.run(os.getpid)
+        victim = sorted(pids.values())[0]
+        killed = {}
+
+        def kill():
+            time.sleep(0.4)
+            os.kill(victim, signal.SIGKILL)
+            killed["at"] = time.perf_counter()
+
+        t = threading.Thread(target=kill)
+        t.start()
+        there = hl.regime_map(M, om, loads, client=c, **kw)
+        done = time.perf_counter()
+        t.join()
+        assert killed["at"] < done  # the worker died while the map was running
+        here = hl.regime_map(M, om, loads, **kw)
+        assert np.array_equal(here.code, there.code) and np.array_equal(here.u_min, there.u_min)
+        assert victim not in c.run(os.getpid).values()
+    finally:
+        c.close()
+        cluster.close()
