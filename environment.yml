@@ -9,12 +9,16 @@ dependencies:
   - sympy>=1.14,<1.15
   - matplotlib>=3.7
   - ipywidgets>=8
+  - ipympl>=0.9
   - numba>=0.58
   - tqdm>=4.60
   - jupyterlab>=4
   - ipykernel>=6
   - pytest>=7
   - nbval>=0.10
+  - hypothesis>=6.80
+  - dask>=2024.1
+  - distributed>=2024.1
   - pip
   - pip:
       - -e .

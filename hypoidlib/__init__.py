@@ -35,6 +35,7 @@ from .timeresponse import TimeResponse, time_response
 from .diagram import Diagram, Envelope, NonPeriodic, response_diagram
 from .curves import (Curve, CurvePoint, fold_curve, grazing_curve, parameter_in_units,
                      period_doubling_curve)
+from .maps import OperatingMap, operating_map
 from .widgets import Explorer, explore
 
 __all__ = [
@@ -47,7 +48,7 @@ __all__ = [
     "FINE_SETTINGS",
     "frequency_response", "load_response", "period_doubling_branch", "shooting_problem",
     "continue_orbit", "rattle_response", "response_diagram", "fold_curve", "period_doubling_curve", "grazing_curve", "Curve",
-    "CurvePoint", "parameter_in_units", "Diagram", "Envelope", "NonPeriodic",
+    "CurvePoint", "parameter_in_units", "operating_map", "OperatingMap", "Diagram", "Envelope", "NonPeriodic",
     "Branch", "SpecialPoint", "mesh_force_of_orbit",
     "sweep", "Sweep", "SweepPair", "detect_period", "time_response", "TimeResponse",
     "bifurcation_diagram", "regime_map", "RegimeMap",

@@ -294,20 +294,25 @@ def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, setti
                                         steps_per_period), g)
     x0 = np.append(point.state, point.omega)
 
-    def leaves_omega(q):
+    def stop(q):
         if not w_lo <= q.x[2] <= w_hi:
             return f"Ω left omega = ({w_lo:g}, {w_hi:g}) at {parameter} = {q.lam:.8g}"
+        if q.step < CORNER_STEP:  # creeping: at a grazing corner the steps shrink to nil
+            return _corner_message(q, parameter, boundary)
         return None
 
     tests = {"cusp": lambda q: float(q.tangent[-1])} if kind == "fold" else None
     runs = [pseudo_arclength(problem, x0, p0, (lo, hi), cfg, direction=d, tests=tests,
-                             stop=leaves_omega, partial=True) for d in (-1.0, 1.0)]
+                             stop=stop, partial=True) for d in (-1.0, 1.0)]
     pts = runs[0].points[::-1] + runs[1].points[1:]
     special = [CurvePoint("cusp", float(sp.point.x[2]), float(sp.point.lam),
                           "two folds meet: hysteresis on one side only")
                for r in runs for sp in r.special]
-    ends = [("end", r.message) if r.ok else _stall_reason(r, end, parameter)
-            for r, end in zip(runs, (pts[0], pts[-1]))]
+    ends = []
+    for r, end in zip(runs, (pts[0], pts[-1])):
+        corner = None if r.status is Status.BOUND else _corner_message(end, parameter,
+                                                                        boundary)
+        ends.append(("corner", corner) if corner else ("end", r.message))
     for (kind_end, msg), end in zip(ends, (pts[0], pts[-1])):
         special.append(CurvePoint(kind_end, float(end.x[2]), float(end.lam), msg))
     return Curve(model=model, kind=kind, parameter=parameter, period=point.period,
@@ -322,19 +327,21 @@ def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, setti
                  status=runs[1].status if runs[1].ok else runs[0].status)
 
 
-CORNER_GAP = 1e-4  # a stalled end this close to a flank boundary is a grazing corner
+CORNER_GAP = 1e-4  # an end this close to a flank boundary is a grazing corner
+CORNER_STEP = 1e-6  # a curve creeping with steps below this is stopped (at a corner)
 
 
-def _stall_reason(run, end, parameter):
-    """(kind, message) of a stalled end: "corner" at a grazing corner (an extreme of the orbit on a flank
-    boundary, where the period map is not differentiable and the test function has a
-    kink), else "end" with the engine's message."""
-    gaps = {b: abs(f(end.data)) for b, (f, _) in GRAZING_BOUNDARIES.items()}
+def _corner_message(q, parameter, own_boundary=""):
+    """At a grazing corner — an extreme of the orbit on a flank boundary (other than the
+    curve's own), where the period map is not differentiable — the message that says so;
+    else None."""
+    gaps = {b: abs(f(q.data)) for b, (f, _) in GRAZING_BOUNDARIES.items()
+            if b != own_boundary}
     b = min(gaps, key=gaps.get)
     if gaps[b] > CORNER_GAP:
-        return "end", run.message
-    return "corner", (f"meets the grazing boundary {b} at Ω = {end.x[2]:.8g}, {parameter} = "
-            f"{end.lam:.8g}: a corner of the non-smooth system (the period map is not "
+        return None
+    return (f"meets the grazing boundary {b} at Ω = {q.x[2]:.8g}, {parameter} = "
+            f"{q.lam:.8g}: a corner of the non-smooth system (the period map is not "
             f"differentiable there); the curve beyond it is traced from a special point "
             f"on the other side")
 

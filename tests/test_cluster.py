@@ -52,6 +52,17 @@ def test_lyapunov_spectrum_on_the_cluster_equals_in_process(client):
     assert np.allclose(here.sum(axis=1), -2 * 0.05, atol=1e-9)
 
 
+def test_operating_map_on_the_cluster_equals_in_process(client):
+    seed = hl.presets.seed_model()
+    here = hl.operating_map(seed, load=(0.4, 1.5), probes=3)
+    there = hl.operating_map(seed, load=(0.4, 1.5), probes=3, client=client)
+    assert len(here.curves) == len(there.curves) >= 5
+    for a, b in zip(here.curves, there.curves):
+        assert (a.kind, a.boundary, a.period) == (b.kind, b.boundary, b.period)
+        assert np.array_equal(a.omega, b.omega) and np.array_equal(a.values, b.values)
+    assert here.cusps() == there.cusps()
+
+
 @pytest.mark.parametrize("bad", ["tcp://scheduler:8786", 3, object()])
 def test_a_client_that_is_not_a_client_is_refused(bad):
     with pytest.raises(ValueError, match="client must be a dask.distributed.Client"):

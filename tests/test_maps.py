@@ -1,0 +1,100 @@
+"""Operating maps of the seed pair (5–200 N·m): the cusps are where two folds of the
+one-parameter response merge; a brute-force regime map on the same axes agrees with the
+continued boundaries to its grid spacing; Wang & Lim's jump criterion is tested."""
+import numpy as np
+import pytest
+
+import hypoidlib as hl
+
+GP = hl.presets.seed_hypoid()
+SEED = GP.model()
+
+
+@pytest.fixture(scope="module")
+def seed_map():
+    return hl.operating_map(GP, omega=(0.3, 2.5), torque=(5, 200))
+
+
+def test_the_map_has_the_boundaries_of_the_seed_pair(seed_map):
+    m = seed_map
+    assert m.load == pytest.approx(tuple(GP.load_from_torque([5.0, 200.0])), rel=1e-12)
+    assert len(m.cusps()) == 2 and len(m.of("period-doubling")) == 2
+    assert m.of("grazing", "u_min=1") and m.of("grazing", "u_min=-1")
+    # in contact the period-2 tongue is Hill's band at every load (docs/validation.md §6.3)
+    for F in (0.2, 1.0, 4.0):
+        (a, b), = m.subharmonic_intervals(F)
+        assert (a, b) == pytest.approx((1.883144, 2.106392), abs=1e-6)
+
+
+@pytest.mark.parametrize("which", [0, 1])
+def test_each_cusp_is_where_two_folds_of_the_frequency_response_merge(seed_map, which):
+    w_c, F_c = seed_map.cusps()[which]
+    near = []
+    for F in (F_c * 0.99, F_c * 1.01):
+        br = hl.frequency_response(SEED.replace(load=F), omega=(0.3, 2.5))
+        folds = sorted(p.omega for p in br.folds() if abs(p.omega - w_c) < 0.05)
+        near.append(folds)
+        if folds:  # the map's fold crossings at this load are these folds
+            cross = [w for w in seed_map.crossings(F, "fold") if abs(w - w_c) < 0.05]
+            assert cross == pytest.approx(folds, abs=1e-4)
+    # two folds close to the cusp on one side, none on the other
+    assert sorted(len(f) for f in near) == [0, 2]
+    two = max(near, key=len)
+    assert two[1] - two[0] < 0.03 and min(two) < w_c + 0.03 and max(two) > w_c - 0.03
+
+
+def test_a_brute_force_regime_map_agrees_with_the_boundaries(seed_map):
+    grid = np.arange(0.5, 2.4, 0.02)
+    loads = np.array([0.15, 0.3, 0.6, 1.2, 2.4, 4.0])
+    rm = hl.regime_map(SEED, grid, loads, progress=False)
+    h = grid[1] - grid[0]
+    checked = 0
+    for j, F in enumerate(loads):
+        cross = np.array(sum((seed_map.crossings(F, k, b) for k, b in hl.maps.MAP_BOUNDARIES),
+                             []))
+        for i in range(len(grid) - 1):
+            if rm.code[j, i] != rm.code[j, i + 1] and rm.period[j, i] == rm.period[j, i + 1] == 1:
+                # a change of the period-1 up-sweep's regime: a boundary lies within a step
+                assert np.any((cross > grid[i] - h) & (cross < grid[i + 1] + h)), (F, grid[i])
+                checked += 1
+        # inside the period-2 tongue (by a grid step) the up-sweep is not period 1
+        (a, b), = seed_map.subharmonic_intervals(F)
+        inside = (grid > a + h) & (grid < b - h)
+        assert np.all(rm.period[j, inside] != 1)
+    assert checked >= 10
+
+
+def test_wang_and_lim_jump_criterion_contact_loss_is_necessary_not_sufficient(seed_map):
+    # Wang & Lim (2011): the jump occurs when the dynamic mesh force exceeds the mean one,
+    # i.e. when the teeth separate.  Here every fold orbit has lost contact (u_min < 1) ...
+    for c in seed_map.of("fold"):
+        assert np.all(c.u_min < 1.0)
+    # ... but at each cusp the contact-loss region reaches beyond the jump region: a band
+    # of loads with tooth separation and no jump
+    for w_c, F_c in seed_map.cusps():
+        fold = [c for c in seed_map.of("fold") if any(p.kind == "cusp" and
+                                                      abs(p.value - F_c) < 1e-9
+                                                      for p in c.special_points)][0]
+        jumps_below = fold.values.max() < F_c + 1e-9
+        g = [c for c in seed_map.of("grazing", "u_min=1")
+             if c.omega.min() < w_c < c.omega.max()
+             and c.values.min() < F_c < c.values.max()]
+        assert len(g) == 1
+        edge = g[0].values.max() if jumps_below else g[0].values.min()
+        assert 0.03 < abs(edge - F_c) / F_c < 0.2  # the band: a few per cent of the load
+        F_between = 0.5 * (edge + F_c)
+        br = hl.frequency_response(SEED.replace(load=F_between), omega=(0.3, 2.5))
+        assert br.grazings() and not [p for p in br.folds() if abs(p.omega - w_c) < 0.1]
+
+
+def test_operating_map_refuses_bad_input():
+    with pytest.raises(ValueError, match="exactly one of load"):
+        hl.operating_map(GP, load=(0.1, 1), torque=(5, 200))
+    with pytest.raises(ValueError, match="torque= needs a GearPair"):
+        hl.operating_map(SEED, torque=(5, 200))
+    with pytest.raises(ValueError, match="above zero"):
+        hl.operating_map(SEED, load=(0.0, 1.0))
+    with pytest.raises(ValueError, match="probes"):
+        hl.operating_map(SEED, load=(0.1, 1.0), probes=0)
+    with pytest.raises(ValueError, match="client must be"):
+        hl.operating_map(SEED, load=(0.1, 1.0), client="tcp://scheduler:8786")
