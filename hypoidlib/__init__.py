@@ -36,6 +36,7 @@ from .diagram import Diagram, Envelope, NonPeriodic, response_diagram
 from .curves import (Curve, CurvePoint, fold_curve, grazing_curve, parameter_in_units,
                      period_doubling_curve)
 from .maps import OperatingMap, operating_map
+from .tolerance import ToleranceStudy, tolerance_study
 from .widgets import Explorer, explore
 
 __all__ = [
@@ -48,7 +49,8 @@ __all__ = [
     "FINE_SETTINGS",
     "frequency_response", "load_response", "period_doubling_branch", "shooting_problem",
     "continue_orbit", "rattle_response", "response_diagram", "fold_curve", "period_doubling_curve", "grazing_curve", "Curve",
-    "CurvePoint", "parameter_in_units", "operating_map", "OperatingMap", "Diagram", "Envelope", "NonPeriodic",
+    "CurvePoint", "parameter_in_units", "operating_map", "OperatingMap", "tolerance_study", "ToleranceStudy",
+    "Diagram", "Envelope", "NonPeriodic",
     "Branch", "SpecialPoint", "mesh_force_of_orbit",
     "sweep", "Sweep", "SweepPair", "detect_period", "time_response", "TimeResponse",
     "bifurcation_diagram", "regime_map", "RegimeMap",

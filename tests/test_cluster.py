@@ -19,7 +19,7 @@ M = hl.Model(zeta=0.05, load=0.1, stiffness=[0.3], te=[0.1])
 @pytest.fixture(scope="module")
 def client():
     cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=40)
+                                       dashboard_address=":0", silence_logs=40)
     c = distributed.Client(cluster)
     yield c
     c.close()
@@ -63,6 +63,16 @@ def test_operating_map_on_the_cluster_equals_in_process(client):
     assert here.cusps() == there.cusps()
 
 
+def test_tolerance_study_on_the_cluster_equals_in_process(client):
+    gp = hl.presets.seed_hypoid()
+    vary = {"te": ("normal", 1.0e-6, 0.15e-6), "torque_pinion": ("uniform", 20.0, 80.0)}
+    kw = dict(samples=10, vary=vary, seed=3, progress=False, speeds=50)
+    here = hl.tolerance_study(gp, **kw)
+    there = hl.tolerance_study(gp, client=client, **kw)
+    for name in ("peak_dte_um", "peak_force_n", "jump", "contact_loss", "back_flank"):
+        assert np.array_equal(getattr(here, name), getattr(there, name)), name
+
+
 @pytest.mark.parametrize("bad", ["tcp://scheduler:8786", 3, object()])
 def test_a_client_that_is_not_a_client_is_refused(bad):
     with pytest.raises(ValueError, match="client must be a dask.distributed.Client"):
@@ -75,7 +85,7 @@ def test_a_worker_lost_mid_run_is_retried_not_dropped():
     # its own cluster: one worker process is killed while the map runs; the nanny restarts
     # it, Dask reschedules its tasks, and the map is still complete and identical
     cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=50)
+                                       dashboard_address=":0", silence_logs=50)
     c = distributed.Client(cluster)
     try:
         om, loads = np.linspace(0.5, 1.5, 40), np.linspace(0.05, 0.4, 48)

@@ -1,0 +1,298 @@
+"""Tolerance studies (notebook 10): Monte Carlo over manufacturing and operating scatter.
+
+Each sample draws the varied parameters of a ``GearPair`` (TE amplitude, backlash, mesh
+stiffness variation, torque, damping) from the given distributions, computes its period-1
+frequency response (or, with ``diagram=True``, the response diagram up to period 2) and
+records:
+
+* the peak peak-to-peak DTE [µm] and the peak dynamic mesh force [N] over its stable orbits;
+* per speed of a common rpm grid: a jump (two stable orbits coexist: run-up and run-down
+  differ), contact loss (a stable orbit with u_min < 1) and back-flank impact (u_min < −1).
+
+Averaged over the samples these give the probabilities per rpm.  All draws are made up
+front from ``numpy.random.default_rng(seed)``, so a study is reproducible and identical
+in-process or on a Dask cluster (``client=``).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import validation as check
+from .branch import write_rows_csv
+from .cluster import check_client, run_chunks
+from .model import GearPair
+from .response import frequency_response
+
+__all__ = ["ToleranceStudy", "tolerance_study", "VARIABLE_PARAMETERS"]
+
+# what can vary: GearPair field (the first harmonic of te / stiffness_variation), unit
+VARIABLE_PARAMETERS = {
+    "te": "first static-TE harmonic amplitude [m]",
+    "backlash": "total backlash 2b [m]",
+    "stiffness_variation": "first mesh-stiffness harmonic α_1 [-]",
+    "torque_pinion": "pinion torque [N m]",
+    "damping_ratio": "mesh damping ratio ζ [-]",
+}
+DISTRIBUTIONS = ("normal", "uniform", "lognormal")
+SAMPLES_PER_TASK = 8
+MAX_SAMPLES = 100_000
+
+
+def _draw(name, spec, n, rng):
+    """``n`` draws of ``spec``: ("normal", mean, sd), ("uniform", low, high),
+    ("lognormal", median, sigma) or an object with ``rvs(size, random_state)``."""
+    if hasattr(spec, "rvs"):
+        return np.asarray(spec.rvs(size=n, random_state=rng), dtype=float)
+    try:
+        kind, a, b = spec
+    except (TypeError, ValueError):
+        raise ValueError(f"vary[{name!r}] must be (kind, a, b) with kind one of "
+                         f"{', '.join(DISTRIBUTIONS)}, or a scipy.stats distribution; got "
+                         f"{spec!r}") from None
+    a = check.real(f"vary[{name!r}] first value", a)
+    b = check.real(f"vary[{name!r}] second value", b)
+    if kind == "normal":
+        check.real(f"vary[{name!r}] standard deviation", b, 0.0)
+        return rng.normal(a, b, n)
+    if kind == "uniform":
+        if not a < b:
+            raise ValueError(f"vary[{name!r}]: uniform needs low < high, got ({a}, {b})")
+        return rng.uniform(a, b, n)
+    if kind == "lognormal":
+        check.real(f"vary[{name!r}] median", a, 0.0, None, lo_open=True)
+        check.real(f"vary[{name!r}] sigma", b, 0.0)
+        return a * np.exp(rng.normal(0.0, b, n))
+    raise ValueError(f"vary[{name!r}]: distribution must be one of {', '.join(DISTRIBUTIONS)}"
+                     f", got {kind!r}")
+
+
+def _sample_pair(gp, values):
+    """The GearPair of one sample: ``values`` {parameter: value}."""
+    changes = {}
+    for name, v in values.items():
+        if name in ("te", "stiffness_variation"):
+            seq = list(getattr(gp, name)) or [0.0]
+            seq[0] = float(v)
+            changes[name] = seq
+        elif name == "damping_ratio":
+            changes.update(damping_ratio=float(v), damping=None)
+        else:
+            changes[name] = float(v)
+    return dataclasses.replace(gp, **changes)
+
+
+@dataclass
+class ToleranceStudy:
+    """Results of ``tolerance_study``; arrays have one row per sample.
+
+    ``values`` {parameter: (n,) drawn values}; ``peak_dte_um``, ``peak_force_n`` (n,);
+    ``jump``, ``contact_loss``, ``back_flank`` (n, len(rpm)) booleans; ``failed``: sample
+    indices whose response could not be computed (NaN rows, the reason in ``notes``)."""
+
+    gear_pair: GearPair
+    omega: np.ndarray
+    rpm: np.ndarray
+    values: dict
+    peak_dte_um: np.ndarray
+    peak_force_n: np.ndarray
+    jump: np.ndarray
+    contact_loss: np.ndarray
+    back_flank: np.ndarray
+    seed: int
+    failed: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+
+    def __len__(self):
+        return len(self.peak_dte_um)
+
+    def _ok(self):
+        mask = np.ones(len(self), bool)
+        mask[self.failed] = False
+        return mask
+
+    def probability(self, event):
+        """Per rpm, the share of the computed samples with ``event`` ("jump",
+        "contact_loss" or "back_flank")."""
+        if event not in ("jump", "contact_loss", "back_flank"):
+            raise ValueError(f"event must be 'jump', 'contact_loss' or 'back_flank', got "
+                             f"{event!r}")
+        return getattr(self, event)[self._ok()].mean(axis=0)
+
+    def quantiles(self, q=(0.05, 0.5, 0.95)):
+        """{"peak_dte_um": …, "peak_force_n": …} at the quantiles ``q``."""
+        ok = self._ok()
+        return {k: np.quantile(getattr(self, k)[ok], q) for k in ("peak_dte_um",
+                                                                  "peak_force_n")}
+
+    def rows(self):
+        out = []
+        for i in range(len(self)):
+            d = {k: float(v[i]) for k, v in self.values.items()}
+            d.update(peak_dte_um=float(self.peak_dte_um[i]),
+                     peak_force_n=float(self.peak_force_n[i]),
+                     jump_anywhere=bool(self.jump[i].any()),
+                     contact_loss_anywhere=bool(self.contact_loss[i].any()),
+                     back_flank_anywhere=bool(self.back_flank[i].any()),
+                     failed=i in self.failed)
+            out.append(d)
+        return out
+
+    def to_csv(self, path):
+        return write_rows_csv(path, self.rows())
+
+    def summary(self) -> str:
+        qs = self.quantiles()
+        lines = [f"tolerance study: {len(self)} samples (seed {self.seed}), "
+                 f"{len(self.failed)} failed; varied: {', '.join(self.values)}",
+                 f"  peak p-p DTE [µm]      5/50/95 %: " + " / ".join(
+                     f"{v:.3g}" for v in qs["peak_dte_um"]),
+                 f"  peak mesh force [N]    5/50/95 %: " + " / ".join(
+                     f"{v:.4g}" for v in qs["peak_force_n"])]
+        for ev in ("jump", "contact_loss", "back_flank"):
+            p = self.probability(ev)
+            i = int(np.argmax(p))
+            lines.append(f"  P({ev.replace('_', ' ')}) max {p[i]:.3f} at {self.rpm[i]:.0f} rpm")
+        return "\n".join(lines + [f"  note: {n}" for n in self.notes])
+
+    def plot(self, axes=None):
+        """Histograms of the peak DTE and mesh force; the probabilities against rpm."""
+        import matplotlib.pyplot as plt
+        if axes is None:
+            _, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+        ok = self._ok()
+        axes[0].hist(self.peak_dte_um[ok], bins=30, color="0.6")
+        axes[0].set_xlabel("peak p-p DTE [µm]")
+        axes[0].set_ylabel("samples")
+        axes[1].hist(self.peak_force_n[ok] / 1e3, bins=30, color="0.6")
+        axes[1].set_xlabel("peak dynamic mesh force [kN]")
+        axes[1].set_ylabel("samples")
+        for ev, c in (("jump", "k"), ("contact_loss", "tab:green"), ("back_flank", "tab:red")):
+            axes[2].plot(self.rpm, self.probability(ev), color=c, label=ev.replace("_", " "))
+        axes[2].set_xlabel("pinion speed [rpm]")
+        axes[2].set_ylabel("probability [-]")
+        axes[2].set_ylim(-0.02, 1.02)
+        axes[2].legend(fontsize=8)
+        return axes
+
+    def __repr__(self):
+        return (f"ToleranceStudy({len(self)} samples, {len(self.failed)} failed, varied "
+                f"{list(self.values)}, {len(self.rpm)} speeds)")
+
+
+def _events(branches, omega):
+    """Per Ω of the grid: (jump, contact loss, back flank) from the stable parts of the
+    branches (linear interpolation between neighbouring stable points)."""
+    count = np.zeros(len(omega), int)
+    umin_low = np.full(len(omega), np.inf)
+    for b in branches:
+        st = b.stable
+        seg = b.segment if b.segment is not None else np.zeros(len(b), int)
+        for i in range(len(b) - 1):
+            if not (st[i] and st[i + 1]) or seg[i] != seg[i + 1]:
+                continue
+            w0, w1 = b.omega[i], b.omega[i + 1]
+            lo, hi = min(w0, w1), max(w0, w1)
+            sel = (omega >= lo) & (omega < hi)
+            if not sel.any():
+                continue
+            t = (omega[sel] - w0) / (w1 - w0)
+            count[sel] += 1
+            umin_low[sel] = np.minimum(umin_low[sel], b.u_min[i] + t * (b.u_min[i + 1]
+                                                                        - b.u_min[i]))
+    return count >= 2, umin_low < 1.0, umin_low < -1.0
+
+
+def _run_samples(index, gp, names, table, omega, omega_grid, diagram, max_amplitude):
+    """The results of samples ``index`` (one chunk; a Dask task with a client)."""
+    from .diagram import response_diagram
+    out = []
+    for i in index:
+        pair = _sample_pair(gp, dict(zip(names, table[i])))
+        try:
+            m = pair.model()
+            if diagram:
+                branches = response_diagram(m, omega, max_period=2, search=False,
+                                            progress=False,
+                                            max_amplitude=max_amplitude).branches
+            else:
+                branches = [frequency_response(m, omega=omega, max_amplitude=max_amplitude)]
+            dte, force = 0.0, 0.0
+            for b in branches:
+                st = b.stable
+                if st.any():
+                    dte = max(dte, float(np.max(b.u_max[st] - b.u_min[st])))
+                    force = max(force, float(np.max(b.mesh_force_extremes()[st, 0])))
+            events = _events(branches, omega_grid)
+            out.append((float(pair.dte_um(dte)), float(pair.force_scale * force), events,
+                        None))
+        except (ValueError, ArithmeticError, RuntimeError) as exc:
+            out.append((math.nan, math.nan, None, f"sample {i}: {type(exc).__name__}: {exc}"))
+    return out
+
+
+def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
+                    client=None, progress=True, speeds=200, diagram=False,
+                    max_amplitude=10.0) -> ToleranceStudy:
+    """Monte Carlo over the scatter ``vary`` = {parameter: distribution} of ``gear_pair``
+    (parameters: ``VARIABLE_PARAMETERS``; distributions ("normal", mean, sd), ("uniform",
+    low, high), ("lognormal", median, sigma) or a scipy.stats frozen distribution), in
+    SI units.  ``samples`` responses over ``omega``, reproducible with ``seed``; the
+    probabilities on ``speeds`` pinion speeds; a progress bar; ``client`` runs chunks of
+    samples on a Dask cluster (identical result)."""
+    if not isinstance(gear_pair, GearPair):
+        raise ValueError(f"gear_pair must be a GearPair (tolerances are in SI units), got "
+                         f"{type(gear_pair).__name__}")
+    w_lo, w_hi = check.omega_interval(omega)
+    samples = check.count("samples", samples, 1, MAX_SAMPLES)
+    speeds = check.count("speeds", speeds, 2, 10_000)
+    seed = check.count("seed", seed, 0, 2**63 - 1)
+    check.flag("progress", progress)
+    check.flag("diagram", diagram)
+    max_amplitude = check.real("max_amplitude", max_amplitude, 0.0, None, lo_open=True)
+    check_client(client)
+    if not isinstance(vary, dict) or not vary:
+        raise ValueError("vary must be a non-empty dict {parameter: distribution} with "
+                         f"parameters from {', '.join(VARIABLE_PARAMETERS)}, got {vary!r}")
+    for name in vary:
+        if name not in VARIABLE_PARAMETERS:
+            raise ValueError(f"vary: unknown parameter {name!r}; allowed: "
+                             f"{', '.join(VARIABLE_PARAMETERS)}")
+    rng = np.random.default_rng(seed)
+    names = list(vary)
+    table = np.column_stack([_draw(n, vary[n], samples, rng) for n in names])
+    for j, n in enumerate(names):  # every draw must make a valid pair: say which does not
+        bad = [i for i in range(samples) if not _valid(gear_pair, n, table[i, j])]
+        if bad:
+            raise ValueError(f"vary[{n!r}] drew {table[bad[0], j]!r} (sample {bad[0]}, "
+                             f"{len(bad)} of {samples}): {_valid(gear_pair, n, table[bad[0], j], True)}"
+                             "; choose a distribution inside the allowed range")
+    grid = np.linspace(w_lo, w_hi, speeds)
+    chunks = np.array_split(np.arange(samples), max(1, math.ceil(samples / SAMPLES_PER_TASK)))
+    parts = run_chunks(_run_samples, chunks, gear_pair, names, table, (w_lo, w_hi), grid,
+                       diagram, max_amplitude, client=client, progress=progress,
+                       desc="tolerance study")
+    results = [r for part in parts for r in part]
+    failed = [i for i, r in enumerate(results) if r[3] is not None]
+    none = np.zeros(len(grid), bool)
+    ev = [r[2] if r[2] is not None else (none, none, none) for r in results]
+    return ToleranceStudy(gear_pair=gear_pair, omega=grid, rpm=gear_pair.pinion_rpm(grid),
+                          values={n: table[:, j] for j, n in enumerate(names)},
+                          peak_dte_um=np.array([r[0] for r in results]),
+                          peak_force_n=np.array([r[1] for r in results]),
+                          jump=np.array([e[0] for e in ev]),
+                          contact_loss=np.array([e[1] for e in ev]),
+                          back_flank=np.array([e[2] for e in ev]), seed=seed,
+                          failed=failed, notes=[r[3] for r in results if r[3]])
+
+
+def _valid(gp, name, value, reason=False):
+    """Whether the GearPair with this one value is valid (or, with ``reason``, why not)."""
+    try:
+        _sample_pair(gp, {name: value})
+    except ValueError as exc:
+        return str(exc) if reason else False
+    return "" if reason else True

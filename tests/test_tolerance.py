@@ -1,0 +1,74 @@
+"""Tolerance studies: reproducible draws; each sample's peaks and events are those of its
+own frequency response (recomputed independently here); bad input is refused."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+import hypoidlib as hl
+
+GP = hl.presets.seed_hypoid()
+VARY = {"te": ("normal", 1.0e-6, 0.15e-6), "torque_pinion": ("uniform", 20.0, 80.0),
+        "damping_ratio": ("uniform", 0.04, 0.06)}
+
+
+@pytest.fixture(scope="module")
+def study():
+    return hl.tolerance_study(GP, samples=4, vary=VARY, seed=7, progress=False, speeds=120)
+
+
+def test_the_study_is_reproducible_and_the_seed_matters(study):
+    again = hl.tolerance_study(GP, samples=4, vary=VARY, seed=7, progress=False, speeds=120)
+    assert np.array_equal(again.peak_dte_um, study.peak_dte_um)
+    assert np.array_equal(again.contact_loss, study.contact_loss)
+    other = hl.tolerance_study(GP, samples=2, vary=VARY, seed=8, progress=False, speeds=10)
+    assert not np.array_equal(other.values["te"], study.values["te"][:2])
+    # the draws follow numpy's default_rng(seed) in the order of vary
+    rng = np.random.default_rng(7)
+    assert study.values["te"] == pytest.approx(rng.normal(1e-6, 0.15e-6, 4), rel=1e-15)
+    assert study.values["torque_pinion"] == pytest.approx(rng.uniform(20, 80, 4), rel=1e-15)
+
+
+def test_each_sample_is_its_own_frequency_response(study):
+    assert not study.failed
+    for i in range(len(study)):
+        pair = dataclasses.replace(GP, te=[study.values["te"][i]],
+                                   torque_pinion=study.values["torque_pinion"][i],
+                                   damping_ratio=study.values["damping_ratio"][i])
+        br = hl.frequency_response(pair.model(), omega=(0.3, 2.5), max_amplitude=10.0)
+        st = br.stable
+        assert study.peak_dte_um[i] == pytest.approx(
+            pair.dte_um(np.max(br.u_max[st] - br.u_min[st])), rel=1e-12)
+        force = br.mesh_force_extremes()[st, 0].max() * pair.force_scale
+        assert study.peak_force_n[i] == pytest.approx(force, rel=1e-12)
+        # a jump exactly between the folds (away from the fold frequencies by 1e-3)
+        folds = sorted(p.omega for p in br.folds())
+        assert len(folds) % 2 == 0
+        inside = np.zeros(len(study.omega), bool)
+        for a, b in zip(folds[::2], folds[1::2]):
+            inside |= (study.omega > a) & (study.omega < b)
+        far = np.all([np.abs(study.omega - w) > 1e-3 for w in folds], axis=0) \
+            if folds else np.ones(len(study.omega), bool)
+        assert np.array_equal(study.jump[i][far], inside[far])
+    for ev in ("jump", "contact_loss", "back_flank"):
+        p = study.probability(ev)
+        assert p.shape == study.rpm.shape and np.all((p >= 0) & (p <= 1))
+    # at 20–80 N·m the resonance loses contact in every sample
+    assert study.probability("contact_loss").max() == 1.0
+
+
+def test_tolerance_study_refuses_bad_input():
+    with pytest.raises(ValueError, match="gear_pair must be a GearPair"):
+        hl.tolerance_study(GP.model(), vary=VARY)
+    with pytest.raises(ValueError, match="vary must be a non-empty dict"):
+        hl.tolerance_study(GP, vary={})
+    with pytest.raises(ValueError, match="unknown parameter 'mass'"):
+        hl.tolerance_study(GP, vary={"mass": ("normal", 1, 0.1)})
+    with pytest.raises(ValueError, match="distribution must be one of"):
+        hl.tolerance_study(GP, vary={"te": ("gamma", 1, 0.1)})
+    with pytest.raises(ValueError, match="uniform needs low < high"):
+        hl.tolerance_study(GP, vary={"te": ("uniform", 2e-6, 1e-6)})
+    with pytest.raises(ValueError, match=r"vary\['backlash'\] drew .* backlash must be"):
+        hl.tolerance_study(GP, vary={"backlash": ("normal", 0.0, 1e-6)}, samples=20)
+    with pytest.raises(ValueError, match="samples"):
+        hl.tolerance_study(GP, vary=VARY, samples=0)
