@@ -281,8 +281,14 @@ def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, setti
     lo, hi = check.interval("bounds", bounds)
     w_lo, w_hi = check.omega_interval(omega)
     p0, model_at = _parameter(model, parameter)
-    if parameter == "load":
-        p0 = point.load  # the point's own load (a load branch's point carries it)
+    own = getattr(point, "model", None)
+    if own is not None:  # the point's own value (a point of a load branch carries its load)
+        p0 = _parameter(own, parameter)[0]
+        if model_at(p0) != own:
+            raise ValueError(f"the point belongs to another model than model (other than in "
+                             f"{parameter}): {own!r}")
+    elif parameter == "load":
+        p0 = point.load
     if not lo <= p0 <= hi:
         raise ValueError(f"the point's {parameter} = {p0:g} lies outside bounds = {bounds!r}")
     if not w_lo <= point.omega <= w_hi:

@@ -1,9 +1,10 @@
 """Operating maps (notebook 10): where in (speed, torque) a gear pair jumps, loses contact,
 hits the back flank or goes subharmonic — by continuation of the boundaries themselves.
 
-``operating_map`` computes the period-1 frequency response at a few probe loads, collects
-their folds, period doublings and grazing points (u_min = 1: contact loss; u_min = −1:
-back-flank contact), and continues each through (Ω, F) with ``fold_curve``,
+``operating_map`` computes the period-1 frequency response at a few probe loads (or values
+of another parameter, e.g. the TE amplitude), collects their folds, period doublings and
+grazing points (u_min = 1: contact loss; u_min = −1: back-flank contact), and continues
+each through (Ω, F) with ``fold_curve``,
 ``period_doubling_curve`` and ``grazing_curve``.  A probe's special point that lies on a
 curve already traced is not traced again, so each boundary is computed once; a curve that
 stops at a grazing corner is continued from a special point of another probe beyond it.
@@ -22,7 +23,8 @@ import numpy as np
 from . import validation as check
 from .cluster import check_client, run_chunks
 from .continuation import Status
-from .curves import _grazing_boundary, fold_curve, grazing_curve, period_doubling_curve
+from .curves import (_grazing_boundary, _parameter, fold_curve, grazing_curve,
+                     parameter_in_units, period_doubling_curve)
 from .model import GearPair, Model
 from .response import frequency_response
 
@@ -51,18 +53,18 @@ def _key(point_or_curve):
     return kind, b if b is not None else _grazing_boundary(point_or_curve)
 
 
-def curve_crossings(curve, load):
-    """Ω where ``curve`` crosses the value ``load`` of its parameter (linear
+def curve_crossings(curve, value):
+    """Ω where ``curve`` crosses ``value`` of its parameter (linear
     interpolation between its points), sorted."""
     v, w = curve.values, curve.omega
     out = []
     for i in range(len(v) - 1):
-        a, b = v[i] - load, v[i + 1] - load
+        a, b = v[i] - value, v[i + 1] - value
         if a == 0.0:
             out.append(float(w[i]))
         elif a * b < 0.0:
             out.append(float(w[i] + (w[i + 1] - w[i]) * a / (a - b)))
-    if len(v) and v[-1] == load:
+    if len(v) and v[-1] == value:
         out.append(float(w[-1]))
     return sorted(out)
 
@@ -73,17 +75,25 @@ class OperatingMap:
     period-doubling or grazing curve of the period-1 orbits, or a fold curve of the
     period-2 orbits), the ``probes`` (the period-1 frequency responses whose special
     points started them) and their ``subharmonic_branches`` (period 2), the axes' ``omega``
-    and ``load`` bounds and, when made from one, the ``gear_pair`` (plots and exports in
-    rpm and N·m)."""
+    bounds and the second ``parameter``'s ``bounds`` (default the load) and, when made from
+    one, the ``gear_pair`` (plots in rpm and N·m or µm)."""
 
     model: Model
     omega: tuple
-    load: tuple
+    bounds: tuple
     curves: list
     probes: list
     subharmonic_branches: list = field(default_factory=list)
     gear_pair: GearPair | None = None
+    parameter: str = "load"
     notes: list = field(default_factory=list)
+
+    @property
+    def load(self):
+        """The load bounds (F_lo, F_hi) of a map over the load."""
+        if self.parameter != "load":
+            raise ValueError(f"this map is over {self.parameter}, not the load: see bounds")
+        return self.bounds
 
     def of(self, kind, boundary="", period=1):
         """The curves of one kind ("fold", "period-doubling", "grazing" with boundary
@@ -95,42 +105,44 @@ class OperatingMap:
         return sorted({(round(p.omega, 10), round(p.value, 10)) for c in self.of("fold")
                        for p in c.cusps()})
 
-    def crossings(self, load, kind, boundary="", period=1):
-        """Ω at which the boundaries of one kind cross the mean load ``load``, sorted."""
+    def crossings(self, value, kind, boundary="", period=1):
+        """Ω at which the boundaries of one kind cross ``value`` of the parameter (the
+        mean load F by default), sorted."""
         return sorted(w for c in self.of(kind, boundary, period)
-                      for w in curve_crossings(c, load))
+                      for w in curve_crossings(c, value))
 
-    def jump_intervals(self, load):
+    def jump_intervals(self, value):
         """Ω intervals with two stable period-1 orbits (between consecutive fold
-        crossings) at mean load ``load``."""
-        w = self.crossings(load, "fold")
+        crossings) at ``value`` of the parameter."""
+        w = self.crossings(value, "fold")
         return [(w[i], w[i + 1]) for i in range(0, len(w) - 1, 2)]
 
-    def subharmonic_intervals(self, load):
-        """Ω intervals between consecutive period-doubling crossings at ``load``."""
-        w = self.crossings(load, "period-doubling")
+    def subharmonic_intervals(self, value):
+        """Ω intervals between consecutive period-doubling crossings at ``value``."""
+        w = self.crossings(value, "period-doubling")
         return [(w[i], w[i + 1]) for i in range(0, len(w) - 1, 2)]
 
     def summary(self) -> str:
-        lines = [f"operating map: Ω in [{self.omega[0]:g}, {self.omega[1]:g}], F in "
-                 f"[{self.load[0]:.6g}, {self.load[1]:.6g}]; {len(self.curves)} curves from "
+        lines = [f"operating map: Ω in [{self.omega[0]:g}, {self.omega[1]:g}], "
+                 f"{self.parameter} in [{self.bounds[0]:.6g}, {self.bounds[1]:.6g}]; "
+                 f"{len(self.curves)} curves from "
                  f"{len(self.probes)} probe responses"]
         for c in self.curves:
             lines.append(f"  {c.label:<28} {len(c):>4} points, Ω {c.omega.min():.5f}–"
-                         f"{c.omega.max():.5f}, F {c.values.min():.5f}–{c.values.max():.5f}"
-                         + (f", cusp at Ω = {c.cusps()[0].omega:.6f}, F = "
+                         f"{c.omega.max():.5f}, {self.parameter} {c.values.min():.5f}–{c.values.max():.5f}"
+                         + (f", cusp at Ω = {c.cusps()[0].omega:.6f}, {self.parameter} = "
                             f"{c.cusps()[0].value:.6f}" if c.cusps() else ""))
         return "\n".join(lines + [f"  note: {n}" for n in self.notes])
 
     def plot(self, ax=None, x="omega", gear_pair=None, shade=True, legend=True):
-        """The boundaries in (Ω or rpm, F or pinion torque); with ``shade`` the jump
+        """The boundaries in (Ω or rpm, the parameter or its engineering unit: pinion
+        torque, TE in µm); with ``shade`` the jump
         region (grey) and the period-2 tongue (light blue); cusps ◆."""
         from .plotting import _ax, axis_values
-        from .curves import parameter_in_units
         gp = gear_pair if gear_pair is not None else self.gear_pair
         ax = _ax(ax)
         if shade:
-            loads = np.linspace(self.load[0], self.load[1], 241)
+            loads = np.linspace(self.bounds[0], self.bounds[1], 241)
             dF = loads[1] - loads[0]
             for intervals, colour, label in ((self.jump_intervals, "0.82",
                                               "jump (two stable orbits)"),
@@ -140,8 +152,8 @@ class OperatingMap:
                 for F in loads:
                     for a, b in intervals(F):
                         xa, xb = axis_values(np.array([a, b]), x, gp)
-                        y0 = parameter_in_units("load", [F - dF / 2], gp)[1][0]
-                        y1 = parameter_in_units("load", [F + dF / 2], gp)[1][0]
+                        y0 = parameter_in_units(self.parameter, [F - dF / 2], gp)[1][0]
+                        y1 = parameter_in_units(self.parameter, [F + dF / 2], gp)[1][0]
                         ax.fill_between([xa, xb], y0, y1, color=colour, lw=0,
                                         label=label if first else None)
                         first = False
@@ -157,23 +169,26 @@ class OperatingMap:
             c.plot(ax, x=x, gear_pair=gp, **style)
         for w, F in self.cusps():
             ax.plot(axis_values(np.array([w]), x, gp)[0],
-                    parameter_in_units("load", [F], gp)[1][0], "D", mfc="w", mec="k",
+                    parameter_in_units(self.parameter, [F], gp)[1][0], "D", mfc="w", mec="k",
                     ms=7, label="cusp" if (w, F) == self.cusps()[0] else None, zorder=5)
         ax.set_xlim(*axis_values(np.array(self.omega), x, gp))
-        ax.set_ylim(*parameter_in_units("load", self.load, gp)[1])
+        ax.set_ylim(*parameter_in_units(self.parameter, self.bounds, gp)[1])
         if legend:
             ax.legend(fontsize=8, loc="upper right")
         return ax
 
     def __repr__(self):
         return (f"OperatingMap({len(self.curves)} curves, {len(self.cusps())} cusps, Ω in "
-                f"{self.omega}, F in ({self.load[0]:.6g}, {self.load[1]:.6g}))")
+                f"{self.omega}, {self.parameter} in ({self.bounds[0]:.6g}, "
+                f"{self.bounds[1]:.6g}))")
 
 
-def _covered(point, curves):
+def _covered(point, value, curves):
+    """Whether a probe's special point (at ``value`` of the parameter) lies on a traced
+    curve of its kind."""
     key = _key(point)
     return any(_key(c) == key and c.period == point.period
-               and any(abs(w - point.omega) < COVER_TOL for w in curve_crossings(c, point.load))
+               and any(abs(w - point.omega) < COVER_TOL for w in curve_crossings(c, value))
                for c in curves)
 
 
@@ -181,86 +196,101 @@ def _on_period_doubling(point, doublings):
     return any(abs(point.omega - d.omega) < COVER_TOL for d in doublings)
 
 
-def _probe(load, model, omega, settings, subharmonics, max_amplitude):
-    """One probe: the period-1 frequency response at mean load ``load`` and, with
+def _probe(value, model, parameter, omega, settings, subharmonics, max_amplitude):
+    """One probe: the period-1 frequency response at ``value`` of the parameter and, with
     ``subharmonics``, the period-2 branches born at its period doublings."""
-    br = frequency_response(model.replace(load=float(load)), omega=omega, settings=settings,
-                            max_amplitude=max_amplitude)
+    br = frequency_response(_parameter(model, parameter)[1](value), omega=omega,
+                            settings=settings, max_amplitude=max_amplitude)
     subs = ([p.switch(omega=omega, max_amplitude=max_amplitude)
              for p in br.period_doublings()] if subharmonics else [])
     return br, subs
 
 
-def _trace(point, model, omega, bounds, settings):
+def _trace(point, model, parameter, omega, bounds, settings):
     """The curve of a probe's special point (one task with a client)."""
-    return _TRACE[point.kind](model, point, "load", bounds=bounds, omega=omega,
+    return _TRACE[point.kind](model, point, parameter, bounds=bounds, omega=omega,
                               settings=settings)
 
 
-def operating_map(model_or_gear_pair, omega=(0.3, 2.5), load=None, torque=None, probes=5,
-                  subharmonics=True, max_amplitude=MAP_MAX_AMPLITUDE, client=None,
-                  progress=False, settings=None) -> OperatingMap:
+def operating_map(model_or_gear_pair, omega=(0.3, 2.5), load=None, torque=None,
+                  parameter=None, bounds=None, probes=5, subharmonics=True,
+                  max_amplitude=MAP_MAX_AMPLITUDE, client=None, progress=False,
+                  settings=None) -> OperatingMap:
     """The operating map over ``omega`` = (Ω_lo, Ω_hi) and the mean load: ``load`` = (F_lo,
-    F_hi) nondimensional, or with a GearPair ``torque`` = (T_lo, T_hi) pinion torque [N m].
+    F_hi) nondimensional, or with a GearPair ``torque`` = (T_lo, T_hi) pinion torque [N m];
+    or over another scalar ``parameter`` of the model (``te[0]``, ``stiffness[0]``,
+    ``zeta``, ``coast_ratio``) within ``bounds``.
 
-    ``probes`` frequency responses at loads spaced geometrically over the range supply the
-    special points; their fold, period-doubling and grazing (u_min = ±1) curves are
-    continued over the load range; with ``subharmonics`` also the fold curves of the
-    period-2 branches born at the period doublings (where a subcritical period-2 orbit
-    ends: it coexists with the period-1 orbit between that curve and the period-doubling
-    curve).  Branches end where the response amplitude passes ``max_amplitude`` (in
-    units of the half backlash b: beyond it the teeth would have to survive impacts of
-    many backlashes).  ``client``: a ``dask.distributed.Client`` runs the
-    probes and the curves of each probe on its workers (identical result)."""
+    ``probes`` frequency responses at values spaced geometrically over the range supply
+    the special points; their fold, period-doubling and grazing (u_min = ±1) curves are
+    continued over the range; with ``subharmonics`` also the fold curves of the period-2
+    branches born at the period doublings (where a subcritical period-2 orbit ends: it
+    coexists with the period-1 orbit between that curve and the period-doubling curve).
+    Branches end where the response amplitude passes ``max_amplitude`` (in units of the
+    half backlash b: beyond it the teeth would have to survive impacts of many
+    backlashes).  ``client``: a ``dask.distributed.Client`` runs the probes and the curves
+    of each probe on its workers (identical result)."""
     gp = model_or_gear_pair if isinstance(model_or_gear_pair, GearPair) else None
     model = gp.model() if gp is not None else model_or_gear_pair
     check.model(model)
     w_lo, w_hi = check.omega_interval(omega)
-    if (load is None) == (torque is None):
-        raise ValueError("give exactly one of load (F_lo, F_hi), nondimensional, and "
-                         "torque (T_lo, T_hi) [N m], which needs a GearPair")
+    given = [n for n, v in (("load", load), ("torque", torque), ("parameter", parameter))
+             if v is not None]
+    if len(given) != 1:
+        raise ValueError("give exactly one of load (F_lo, F_hi), nondimensional, torque "
+                         "(T_lo, T_hi) [N m], which needs a GearPair, and parameter (with "
+                         f"bounds); got {', '.join(given) or 'none'}")
     if torque is not None:
         if gp is None:
             raise ValueError("torque= needs a GearPair (a Model has no torque scale); give "
                              "load= for a Model")
         t_lo, t_hi = check.interval("torque", torque, 0.0)
         lo, hi = (float(v) for v in gp.load_from_torque([t_lo, t_hi]))
-    else:
+        parameter = "load"
+    elif load is not None:
         lo, hi = check.interval("load", load, 0.0)
-    if lo <= 0.0:
+        parameter = "load"
+    else:
+        _parameter(model, parameter)  # a known parameter
+        if bounds is None:
+            raise ValueError(f"parameter={parameter!r} needs bounds=(low, high)")
+        lo, hi = check.interval("bounds", bounds, 0.0)
+    if parameter == "load" and lo <= 0.0:
         raise ValueError("the load range must be above zero (at zero load the orbits "
                          f"float: see rattle_response), got lower bound {lo!r}")
     probes = check.count("probes", probes, 1, 50)
     check.flag("progress", progress)
     check.flag("subharmonics", subharmonics)
-    check_client(client)
-    loads = np.geomspace(lo, hi, probes) if probes > 1 else np.array([np.sqrt(lo * hi)])
     max_amplitude = check.real("max_amplitude", max_amplitude, 0.0, None, lo_open=True)
-    probed = run_chunks(_probe, loads, model, (w_lo, w_hi), settings, subharmonics,
-                        max_amplitude,
-                        client=client, progress=progress, desc="probe responses")
+    check_client(client)
+    if probes == 1:
+        values = np.array([0.5 * (lo + hi)])
+    else:
+        values = np.geomspace(lo, hi, probes) if lo > 0 else np.linspace(lo, hi, probes)
+    probed = run_chunks(_probe, values, model, parameter, (w_lo, w_hi), settings,
+                        subharmonics, max_amplitude, client=client, progress=progress,
+                        desc="probe responses")
     wanted = set(MAP_BOUNDARIES)
     curves, notes = [], []
-    for br, subs in probed:
+    for value, (br, subs) in zip(values, probed):
         points = [p for p in br.special_points if _key(p) in wanted]
         # a period doubling is also a fold of the doubled map (μ = −1, μ² = 1): those
         # period-2 "folds" are the period-doubling curve itself, not a new boundary
         points += [p for b2 in subs for p in b2.folds()
                    if not _on_period_doubling(p, br.period_doublings())]
-        todo = [p for p in points if not _covered(p, curves)]
+        todo = [p for p in points if not _covered(p, value, curves)]
+        args = (model, parameter, (w_lo, w_hi), (lo, hi), settings)
         if client is None:  # trace as we go: a point covered by a new curve is skipped
             for p in todo:
-                if not _covered(p, curves):
-                    curves.append(_trace(p, model, (w_lo, w_hi), (lo, hi), settings))
+                if not _covered(p, value, curves):
+                    curves.append(_trace(p, *args))
         else:  # trace the probe's points in parallel, keep those not covered (same result)
-            traced = run_chunks(_trace, todo, model, (w_lo, w_hi), (lo, hi), settings,
-                                client=client)
-            for p, c in zip(todo, traced):
-                if not _covered(p, curves):
+            for p, c in zip(todo, run_chunks(_trace, todo, *args, client=client)):
+                if not _covered(p, value, curves):
                     curves.append(c)
         if br.status in (Status.STALLED, Status.FAILED):
-            notes.append(f"probe at F = {br.model.load:.6g}: {br.end_reason}")
-    return OperatingMap(model=model, omega=(w_lo, w_hi), load=(lo, hi), curves=curves,
+            notes.append(f"probe at {parameter} = {value:.6g}: {br.end_reason}")
+    return OperatingMap(model=model, omega=(w_lo, w_hi), bounds=(lo, hi), curves=curves,
                         probes=[br for br, _ in probed],
                         subharmonic_branches=[b2 for _, subs in probed for b2 in subs],
-                        gear_pair=gp, notes=notes)
+                        gear_pair=gp, parameter=parameter, notes=notes)

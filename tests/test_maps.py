@@ -88,6 +88,10 @@ def test_wang_and_lim_jump_criterion_contact_loss_is_necessary_not_sufficient(se
 
 
 def test_operating_map_refuses_bad_input():
+    with pytest.raises(ValueError, match="needs bounds"):
+        hl.operating_map(GP, parameter="te[0]")
+    with pytest.raises(ValueError, match="parameter must be one of"):
+        hl.operating_map(GP, parameter="mass", bounds=(0, 1))
     with pytest.raises(ValueError, match="exactly one of load"):
         hl.operating_map(GP, load=(0.1, 1), torque=(5, 200))
     with pytest.raises(ValueError, match="torque= needs a GearPair"):
@@ -98,3 +102,15 @@ def test_operating_map_refuses_bad_input():
         hl.operating_map(SEED, load=(0.1, 1.0), probes=0)
     with pytest.raises(ValueError, match="client must be"):
         hl.operating_map(SEED, load=(0.1, 1.0), client="tcp://scheduler:8786")
+
+
+def test_a_map_over_the_te_amplitude_at_50_nm(seed_map):
+    # the fold curve in (Ω, ε) crosses ε = 0.1 (the seed's TE) at the folds of the
+    # seed's response at 50 N·m
+    tm = hl.operating_map(GP, parameter="te[0]", bounds=(0.01, 0.4), probes=4)
+    assert tm.parameter == "te[0]" and len(tm.cusps()) >= 1
+    br = hl.frequency_response(SEED, omega=(0.3, 2.5))
+    folds = sorted(p.omega for p in br.folds())
+    assert tm.crossings(SEED.te[0], "fold") == pytest.approx(folds, abs=1e-4)
+    with pytest.raises(ValueError, match="not the load"):
+        _ = tm.load
