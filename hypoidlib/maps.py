@@ -141,22 +141,23 @@ class OperatingMap:
         from .plotting import _ax, axis_values
         gp = gear_pair if gear_pair is not None else self.gear_pair
         ax = _ax(ax)
-        if shade:
-            loads = np.linspace(self.bounds[0], self.bounds[1], 241)
-            dF = loads[1] - loads[0]
+        if shade:  # one polygon collection per region: strips of the intervals over a grid
+            from matplotlib.collections import PolyCollection
+            values = np.linspace(self.bounds[0], self.bounds[1], 241)
+            half = 0.5 * (values[1] - values[0])
             for intervals, colour, label in ((self.jump_intervals, "0.82",
                                               "jump (two stable orbits)"),
                                              (self.subharmonic_intervals, "#cfe3f5",
                                               "period-2 tongue")):
-                first = True
-                for F in loads:
-                    for a, b in intervals(F):
+                strips = []
+                for v in values:
+                    y0, y1 = parameter_in_units(self.parameter, [v - half, v + half], gp)[1]
+                    for a, b in intervals(v):
                         xa, xb = axis_values(np.array([a, b]), x, gp)
-                        y0 = parameter_in_units(self.parameter, [F - dF / 2], gp)[1][0]
-                        y1 = parameter_in_units(self.parameter, [F + dF / 2], gp)[1][0]
-                        ax.fill_between([xa, xb], y0, y1, color=colour, lw=0,
-                                        label=label if first else None)
-                        first = False
+                        strips.append([(xa, y0), (xb, y0), (xb, y1), (xa, y1)])
+                if strips:
+                    ax.add_collection(PolyCollection(strips, facecolors=colour,
+                                                     edgecolors="none", label=label))
         seen = set()
         for c in self.curves:
             key = _key(c) + (c.period,)

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import validation as check
-from .branch import write_rows_csv
+from .branch import orbit_mesh_force, write_rows_csv
 from .cluster import check_client, run_chunks
 from .model import GearPair
 from .response import frequency_response
@@ -225,7 +225,10 @@ def _run_samples(index, gp, names, table, omega, omega_grid, diagram, max_amplit
                 st = b.stable
                 if st.any():
                     dte = max(dte, float(np.max(b.u_max[st] - b.u_min[st])))
-                    force = max(force, float(np.max(b.mesh_force_extremes()[st, 0])))
+                    # the mesh force of the stable orbits only (one integration each)
+                    force = max(force, max(orbit_mesh_force(b.model_at(k), b.omega[k],
+                                                            b.state[k], b.period)[0]
+                                           for k in np.flatnonzero(st)))
             events = _events(branches, omega_grid)
             out.append((float(pair.dte_um(dte)), float(pair.force_scale * force), events,
                         None))
