@@ -85,6 +85,21 @@ def seed_branch():
     return ours, theirs, len(br), len(pts)
 
 
+def seed_operating_map():
+    """The seed pair's operating map over 5–200 N·m (fold, period-doubling and grazing
+    curves continued to the continuation tolerance, about 1e-8 in Ω) against the brute-force
+    regime_map on the same axes at a grid of 0.001 in Ω (boundaries to ±5e-4) at 30 loads."""
+    gp = hl.presets.seed_hypoid()
+    m = gp.model()
+    om = hl.operating_map(gp, torque=(5, 200))
+    ours = best(lambda: hl.operating_map(gp, torque=(5, 200)), repeat=3)
+    grid = np.linspace(0.3, 2.5, 2201)
+    loads = gp.load_from_torque(np.geomspace(5.5, 195, 30))
+    hl.regime_map(m, grid[:5], loads[:2], progress=False)
+    brute = best(lambda: hl.regime_map(m, grid, loads, progress=False), repeat=1)
+    return ours, brute, len(om.curves)
+
+
 def machine():
     cpu = platform.processor() or platform.machine()
     try:
@@ -118,16 +133,25 @@ def main(argv=None):
                      hypoidlib_s=ours, scipy_s=theirs))
     for r in rows:
         r["ratio"] = r["scipy_s"] / r["hypoidlib_s"]
+    ours, brute, n_curves = seed_operating_map()
+    maps = [dict(name=f"seed operating map 5–200 N·m ({n_curves} curves, Ω to ~1e-8)",
+                 hypoidlib_s=ours, reference_s=brute,
+                 reference="regime_map 2201 Ω × 30 loads (Ω to ±5e-4)",
+                 ratio=brute / ours)]
     mach = machine()
     lines = [f"{'benchmark':<56}{'hypoidlib':>12}{'SciPy':>12}{'ratio':>9}"]
     for r in rows:
         lines.append(f"{r['name']:<56}{r['hypoidlib_s'] * 1e3:>10.2f}ms"
                      f"{r['scipy_s'] * 1e3:>10.0f}ms{r['ratio']:>8.0f}x")
+    for r in maps:
+        lines.append(f"{r['name']:<56}{r['hypoidlib_s'] * 1e3:>10.0f}ms"
+                     f"{r['reference_s'] * 1e3:>10.0f}ms{r['ratio']:>8.1f}x  "
+                     f"(against {r['reference']}, same process)")
     lines.append(f"machine: {mach['cpu']}, {mach['cores']} cores, Python {mach['python']}, "
                  f"numba {mach['numba']}, {mach['date']}")
     print("\n".join(lines))
     if a.json:
-        a.json.write_text(json.dumps(dict(machine=mach, benchmarks=rows, table=lines),
+        a.json.write_text(json.dumps(dict(machine=mach, benchmarks=rows, maps=maps, table=lines),
                                      indent=1, ensure_ascii=False) + "\n")
         print(f"wrote {a.json}")
 

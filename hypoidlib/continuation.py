@@ -223,10 +223,15 @@ def _correct(problem, z_pred, t0, tol, max_iter, start=None):
     """Bordered Newton on [G(z); t0·(z − z_pred)] = 0, from ``start`` (default z_pred).
 
     Converged when ‖G‖ ≤ tol·max(1, ‖z‖) and the arclength condition holds to the same
-    tolerance.  Returns (z, the Evaluation at z, iterations) or (None, None, its)."""
+    tolerance.  Returns (z, the Evaluation at z, iterations) or (None, None, its).  A
+    problem with a ``correct(z, z_pred, t0, tol, max_iter)`` attribute (the shooting
+    problem: the iteration compiled) does the two-unknown correction itself."""
     z = (z_pred if start is None else start).copy()
     m = z.size - 1
     if m == 2:
+        compiled = getattr(problem, "correct", None)  # a problem may bring its own
+        if compiled is not None:
+            return compiled(z, z_pred, t0, tol, max_iter)
         return _correct_2(problem, z, z_pred, t0, tol, max_iter)
     for it in range(max_iter + 1):
         ev = problem(z[:m], z[m])

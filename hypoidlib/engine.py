@@ -809,13 +809,76 @@ def _period_map(theta0, nper, N, u, v, tab, H, P):
     return out
 
 
+@numba.njit(cache=True)
+def _steps(omega, harmonics, h_max):
+    """``default_steps`` inside compiled code (the same formula)."""
+    n = max(STEPS_PER_HARMONIC * harmonics, 2.0 * math.pi / (omega * h_max))
+    return int(8 * math.ceil(n / 8))
+
+
+@numba.njit(cache=True)
+def _shooting_correct(z, z_pred, t, tol, max_iter, nper, phase, N_fixed, harmonics, N0,
+                      tab0, H, P0, in_load):
+    """The bordered Newton corrector of pseudo-arclength continuation for shooting a
+    2-state period map, compiled: solves [φ(s; λ) − s; t·(z − z_pred)] = 0 for z = (s, λ),
+    λ = Ω (``in_load`` False, N steps by the step policy unless ``N_fixed`` > 0) or F.
+    The same iteration as ``continuation._correct_2`` (Cramer's rule on the 3×3 system),
+    in one call instead of one Python round trip per iteration.
+
+    Returns (status, iterations, z, packed period map of the last evaluation): status 1
+    converged, 0 not converged, −1 a non-finite residual or singular system."""
+    x0, x1, lam = z[0], z[1], z[2]
+    p0, p1, p2 = z_pred[0], z_pred[1], z_pred[2]
+    t_0, t_1, t_2 = t[0], t[1], t[2]
+    out = np.empty(10 + 2 * (nper + 1))
+    for it in range(max_iter + 1):
+        ok = (lam >= 0.0 if in_load else lam > 0.0) and math.isfinite(x0) \
+            and math.isfinite(x1)
+        if not ok:
+            return -1, it, np.array((x0, x1, lam)), out
+        if in_load:
+            P = at_load(P0, lam)
+            N = N_fixed
+        else:
+            P = at_omega(P0, lam)
+            N = N_fixed if N_fixed > 0 else _steps(lam, harmonics, H_MAX)
+        tab = tab0 if N == N0 else _phase_table(phase, N, H)
+        out = _period_map(phase, nper, N, x0, x1, tab, H, P)
+        g0, g1 = out[0] - x0, out[1] - x1
+        g2 = g0 * g0 + g1 * g1
+        if not math.isfinite(g2):
+            return -1, it, np.array((x0, x1, lam)), out
+        scale = tol * max(1.0, math.sqrt(x0 * x0 + x1 * x1 + lam * lam))
+        c = t_0 * (x0 - p0) + t_1 * (x1 - p1) + t_2 * (lam - p2)
+        if g2 <= scale * scale and abs(c) <= scale:
+            return 1, it, np.array((x0, x1, lam)), out
+        if it == max_iter:
+            break
+        a, b, d, e = out[2] - 1.0, out[3], out[4], out[5] - 1.0
+        cl, fl = out[6], out[7]
+        co0, co1, co2 = e * t_2 - fl * t_1, fl * t_0 - d * t_2, d * t_1 - e * t_0
+        det = a * co0 + b * co1 + cl * co2
+        if det == 0.0 or not math.isfinite(det):
+            return -1, it, np.array((x0, x1, lam)), out
+        r0, r1, r2 = -g0, -g1, -c
+        x0 += (r0 * co0 + b * (fl * r2 - r1 * t_2) + cl * (r1 * t_1 - e * r2)) / det
+        x1 += (a * (r1 * t_2 - fl * r2) + r0 * co1 + cl * (d * r2 - r1 * t_0)) / det
+        lam += (a * (e * r2 - r1 * t_1) + b * (r1 * t_0 - d * r2) + r0 * co2) / det
+    return 0, max_iter, np.array((x0, x1, lam)), out
+
+
+def unpack_period_map(out) -> PeriodMap:
+    """The PeriodMap of a packed ``_period_map`` result."""
+    return PeriodMap(out[0:2], out[2:6].reshape(2, 2), out[6:8], float(out[8]),
+                     float(out[9]), out[10:].reshape(-1, 2))
+
+
 def period_map(model, P, state, periods, N, phase=0.0) -> PeriodMap:
     """φ(s) with M, ∂φ/∂λ and the extremes after ``periods`` periods of N steps from
     ``phase`` (no argument checks: the inner loop of shooting and continuation)."""
     out = _period_map(phase, periods, N, state[0], state[1], phase_table(model, N, phase),
                       model.harmonic_table(), P)
-    return PeriodMap(out[0:2], out[2:6].reshape(2, 2), out[6:8], float(out[8]),
-                     float(out[9]), out[10:].reshape(-1, 2))
+    return unpack_period_map(out)
 
 
 class FlowBatch(NamedTuple):

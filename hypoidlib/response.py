@@ -15,7 +15,8 @@ from .branch import Branch, SpecialPoint
 from .continuation import (FINE_SETTINGS, ContinuationError, ContinuationPoint,
                            ContinuationResult, ContinuationSettings, Evaluation, LocatedPoint,
                            Status, _correct, pseudo_arclength, tangent)
-from .engine import KernelParams, kernel_params, period_map, steps_for
+from .engine import (KernelParams, _shooting_correct, kernel_params, period_map, phase_table,
+                     steps_for, unpack_period_map)
 from . import validation as check
 from .shooting import MAX_PERIOD, Orbit, ShootingError, multipliers_of, periodic_orbit
 from .sweep import sweep
@@ -55,6 +56,26 @@ def shooting_problem(model, period=1, parameter="omega", omega=None, steps_per_p
                 return nan
             pm = period_map(model, base._replace(load=lam), s, period, N, phase)
             return Evaluation(pm.state - s, pm.monodromy - I2, pm.sensitivity, pm)
+    H, R = model.harmonic_table(), model.harmonics
+    in_load = parameter == "load"
+    fixed = N if in_load else (0 if steps_per_period is None else int(steps_per_period))
+    no_table = np.empty((1, 5, 3))
+
+    def correct(z, z_pred, t0, tol, max_iter):
+        """The whole Newton correction in one compiled call (``engine._shooting_correct``,
+        the same iteration as ``continuation._correct_2``)."""
+        lam = float(z[2])
+        N0 = fixed if fixed else (steps_for(model, lam, None) if lam > 0 else -1)
+        tab0 = phase_table(model, N0, phase) if N0 > 0 else no_table
+        status, its, zz, out = _shooting_correct(z, z_pred, t0, tol, max_iter, period,
+                                                 phase, fixed, R, N0, tab0, H, base,
+                                                 in_load)
+        if status != 1:
+            return None, None, its
+        pm = unpack_period_map(out)
+        return zz, Evaluation(pm.state - zz[:2], pm.monodromy - I2, pm.sensitivity, pm), its
+
+    problem.correct = correct
     return problem
 
 
