@@ -191,14 +191,15 @@ class ContinuationResult:
 def tangent(Gx, Glam, previous=None, direction=1.0):
     """Unit null vector of [G_x G_λ], oriented along ``previous`` (or with sign(dλ) =
     ``direction`` at the start)."""
-    Gx = np.atleast_2d(Gx)
+    if np.ndim(Gx) != 2:
+        Gx = np.atleast_2d(Gx)
     t = None
     if Gx.shape == (2, 2):  # the null vector of two rows is their cross product
         (a0, a1), (b0, b1) = Gx.tolist()
         a2, b2 = float(Glam[0]), float(Glam[1])
-        t = np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
-        if not np.any(t):
-            t = None
+        c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+        if c0 or c1 or c2:
+            t = np.array((c0, c1, c2))
     if t is None:
         A = np.column_stack([Gx, np.asarray(Glam).reshape(-1, 1)])
         t = np.linalg.svd(A)[2][-1]
@@ -332,7 +333,8 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, settings=None, direction=1.0
         t = tangent(Gx, Glam, direction=direction)
     pts = [ContinuationPoint(x0.copy(), float(lam0), t, ev.data, 0, 0.0)]
     tests = tests or {}
-    psi_prev = {k: (f[0] if isinstance(f, tuple) else f)(pts[0]) for k, f in tests.items()}
+    psi_prev = {k: float((f[0] if isinstance(f, tuple) else f)(pts[0]))
+                for k, f in tests.items()}
     special = []
     h = cfg.ds
     tol, max_iter = cfg.tol, cfg.max_iter
@@ -342,7 +344,7 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, settings=None, direction=1.0
 
     while len(pts) < cfg.max_points:
         p = pts[-1]
-        z0 = np.append(p.x, p.lam)
+        z0 = _joined(p)
         z_pred = z0 + h * p.tangent
         # Newton starts from the second-order predictor z0 + h t0 + h²/2 κ, the curvature
         # κ ≈ (t0 − t₋₁)/Δs₋₁ from the last two tangents (the equations, hence the point,
@@ -375,9 +377,12 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, settings=None, direction=1.0
         # special points between p and q
         for name, test in tests.items():
             detect, locate = test if isinstance(test, tuple) else (test, test)
-            psi_q = detect(q)
-            if np.sign(psi_q) != np.sign(psi_prev[name]) and min(
-                    abs(psi_q), abs(psi_prev[name])) > cfg.detect_guard:
+            psi_q = float(detect(q))
+            psi_p = psi_prev[name]
+            # a sign change with both values clear of zero (plain floats: np.sign on
+            # scalars costs more than the test function)
+            if (psi_q > 0.0) != (psi_p > 0.0) and min(abs(psi_q), abs(psi_p)) > \
+                    cfg.detect_guard:
                 sp = _locate(problem, p, q, locate, tol, max_iter, cfg.locate_tol)
                 if sp is not None:
                     special.append(LocatedPoint(name, sp, len(pts)))
@@ -404,8 +409,13 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, settings=None, direction=1.0
     return result(Status.MAX_POINTS, f"max_points = {cfg.max_points} reached")
 
 
+def _joined(p):
+    """z = (x, λ) of a point, a new array."""
+    return np.concatenate((p.x, (p.lam,)))
+
+
 def _point_at(problem, p, sigma, tol, max_iter):
-    z0 = np.append(p.x, p.lam)
+    z0 = _joined(p)
     z, ev, its = _correct(problem, z0 + sigma * p.tangent, p.tangent, tol, max_iter)
     if z is None:
         return None
@@ -416,8 +426,8 @@ def _point_at(problem, p, sigma, tol, max_iter):
 
 def _locate(problem, p, q, f, tol, max_iter, locate_tol):
     """Root of ψ between p and q, parametrised by the arclength σ along p's tangent."""
-    z0 = np.append(p.x, p.lam)
-    s_q = float(p.tangent @ (np.append(q.x, q.lam) - z0))
+    z0 = _joined(p)
+    s_q = float(p.tangent @ (_joined(q) - z0))
     cache = {}
 
     def psi(sigma):
@@ -442,8 +452,8 @@ def _locate_maximum(problem, a, b, c, value, tol, max_iter, locate_tol):
     va, vb, vc = value(a), value(b), value(c)
     if not (vb > va and vb >= vc and vb - max(va, vc) > 1e-13 * max(1.0, abs(vb))):
         return None
-    z0 = np.append(a.x, a.lam)
-    s_c = float(a.tangent @ (np.append(c.x, c.lam) - z0))
+    z0 = _joined(a)
+    s_c = float(a.tangent @ (_joined(c) - z0))
     if not s_c > 0:
         return None
     cache = {}

@@ -15,8 +15,8 @@ from .branch import Branch, SpecialPoint
 from .continuation import (FINE_SETTINGS, ContinuationError, ContinuationPoint,
                            ContinuationResult, ContinuationSettings, Evaluation, LocatedPoint,
                            Status, _correct, pseudo_arclength, tangent)
-from .engine import (KernelParams, _shooting_correct, kernel_params, period_map, phase_table,
-                     steps_for, unpack_period_map)
+from .engine import (KernelParams, _shooting_correct, default_steps, kernel_params, period_map,
+                     phase_table, steps_for, unpack_period_map)
 from . import validation as check
 from .shooting import MAX_PERIOD, Orbit, ShootingError, multipliers_of, periodic_orbit
 from .sweep import sweep
@@ -65,7 +65,7 @@ def shooting_problem(model, period=1, parameter="omega", omega=None, steps_per_p
         """The whole Newton correction in one compiled call (``engine._shooting_correct``,
         the same iteration as ``continuation._correct_2``)."""
         lam = float(z[2])
-        N0 = fixed if fixed else (steps_for(model, lam, None) if lam > 0 else -1)
+        N0 = fixed if fixed else (default_steps(lam, R) if lam > 0 else -1)
         tab0 = phase_table(model, N0, phase) if N0 > 0 else no_table
         status, its, zz, out = _shooting_correct(z, z_pred, t0, tol, max_iter, period,
                                                  phase, fixed, R, N0, tab0, H, base,
