@@ -53,18 +53,22 @@ def _key(point_or_curve):
     return kind, b if b is not None else _grazing_boundary(point_or_curve)
 
 
-def curve_crossings(curve, value):
+def curve_crossings(curve, value, stable_only=False):
     """Ω where ``curve`` crosses ``value`` of its parameter (linear
-    interpolation between its points), sorted."""
+    interpolation between its points), sorted; with ``stable_only`` only where the curve's
+    orbit is stable."""
     v, w = curve.values, curve.omega
+    st = curve.stable
     out = []
     for i in range(len(v) - 1):
+        if stable_only and not (st[i] and st[i + 1]):
+            continue
         a, b = v[i] - value, v[i + 1] - value
         if a == 0.0:
             out.append(float(w[i]))
         elif a * b < 0.0:
             out.append(float(w[i] + (w[i + 1] - w[i]) * a / (a - b)))
-    if len(v) and v[-1] == value:
+    if len(v) and v[-1] == value and not (stable_only and not st[-1]):
         out.append(float(w[-1]))
     return sorted(out)
 
@@ -105,11 +109,11 @@ class OperatingMap:
         return sorted({(round(p.omega, 10), round(p.value, 10)) for c in self.of("fold")
                        for p in c.cusps()})
 
-    def crossings(self, value, kind, boundary="", period=1):
+    def crossings(self, value, kind, boundary="", period=1, stable_only=False):
         """Ω at which the boundaries of one kind cross ``value`` of the parameter (the
-        mean load F by default), sorted."""
+        mean load F by default), sorted; ``stable_only``: where the orbit there is stable."""
         return sorted(w for c in self.of(kind, boundary, period)
-                      for w in curve_crossings(c, value))
+                      for w in curve_crossings(c, value, stable_only))
 
     def jump_intervals(self, value):
         """Ω intervals with two stable period-1 orbits (between consecutive fold
@@ -134,21 +138,24 @@ class OperatingMap:
                             f"{c.cusps()[0].value:.6f}" if c.cusps() else ""))
         return "\n".join(lines + [f"  note: {n}" for n in self.notes])
 
-    def plot(self, ax=None, x="omega", gear_pair=None, shade=True, legend=True):
+    def plot(self, ax=None, x="omega", gear_pair=None, shade=True, legend=True,
+             regime_map=None):
         """The boundaries in (Ω or rpm, the parameter or its engineering unit: pinion
-        torque, TE in µm); with ``shade`` the jump
-        region (grey) and the period-2 tongue (light blue); cusps ◆."""
+        torque, TE in µm); with ``shade`` the jump region (grey) and the period-2 tongue
+        (light blue); cusps ◆.  ``regime_map``: a ``RegimeMap`` on the same axes drawn
+        underneath (the run-up's regime: no impact, single- or double-sided)."""
         from .plotting import _ax, axis_values
         gp = gear_pair if gear_pair is not None else self.gear_pair
         ax = _ax(ax)
+        if regime_map is not None:  # the brute-force run-up regimes as the background
+            _draw_regimes(ax, regime_map, self.parameter, x, gp)
         if shade:  # one polygon collection per region: strips of the intervals over a grid
             from matplotlib.collections import PolyCollection
             values = np.linspace(self.bounds[0], self.bounds[1], 241)
             half = 0.5 * (values[1] - values[0])
-            for intervals, colour, label in ((self.jump_intervals, "0.82",
-                                              "jump (two stable orbits)"),
-                                             (self.subharmonic_intervals, "#cfe3f5",
-                                              "period-2 tongue")):
+            regions = ((self.jump_intervals, "0.78", "jump (two stable orbits)"),
+                       (self.subharmonic_intervals, "#cfe3f5", "period-2 tongue"))
+            for intervals, colour, label in regions:
                 strips = []
                 for v in values:
                     y0, y1 = parameter_in_units(self.parameter, [v - half, v + half], gp)[1]
@@ -182,6 +189,29 @@ class OperatingMap:
         return (f"OperatingMap({len(self.curves)} curves, {len(self.cusps())} cusps, Ω in "
                 f"{self.omega}, {self.parameter} in ({self.bounds[0]:.6g}, "
                 f"{self.bounds[1]:.6g}))")
+
+
+REGIME_COLOURS = ("#ffffff", "#e0f2d8", "#f6d3cf", "#e6e6e6")  # no/single/double/floating
+
+
+def _draw_regimes(ax, rm, parameter, x, gp):
+    """A RegimeMap as coloured cells (its regime codes) with × where the run-up is not
+    period 1."""
+    from matplotlib.colors import ListedColormap
+    from .plotting import axis_values
+    if parameter != "load":
+        raise ValueError("regime_map= needs a map over the load (a RegimeMap is over F)")
+    X = axis_values(rm.omega, x, gp)
+    Y = parameter_in_units("load", rm.load, gp)[1]
+    ax.pcolormesh(X, Y, rm.code, cmap=ListedColormap(REGIME_COLOURS), vmin=-0.5, vmax=3.5,
+                  shading="nearest", zorder=0)
+    YY, XX = np.meshgrid(Y, X, indexing="ij")
+    sub = rm.period != 1
+    ax.plot(XX[sub], YY[sub], "x", color="tab:blue", ms=2.5, zorder=1,
+            label="run-up not period 1")
+    for colour, name in zip(REGIME_COLOURS[1:3], ("single-sided (run-up)",
+                                                   "double-sided (run-up)")):
+        ax.fill([], [], color=colour, label=name)  # legend entry
 
 
 def _covered(point, value, curves):

@@ -114,3 +114,22 @@ def test_a_map_over_the_te_amplitude_at_50_nm(seed_map):
     assert tm.crossings(SEED.te[0], "fold") == pytest.approx(folds, abs=1e-4)
     with pytest.raises(ValueError, match="not the load"):
         _ = tm.load
+
+
+
+def test_the_map_draws_over_a_regime_map(seed_map):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    rm = hl.regime_map(SEED, np.linspace(0.5, 2.4, 20), [0.3, 1.2], periods=20, record=4,
+                       progress=False)
+    fig, ax = plt.subplots()
+    seed_map.plot(ax, x="rpm", regime_map=rm)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "single-sided (run-up)" in labels and "cusp" in labels
+    assert ax.get_ylabel() == "pinion torque [N m]" and ax.get_xlabel() == "pinion speed [rpm]"
+    plt.close(fig)
+    tm = hl.operating_map(SEED, parameter="te[0]", bounds=(0.05, 0.3), probes=2,
+                          subharmonics=False)
+    with pytest.raises(ValueError, match="needs a map over the load"):
+        tm.plot(regime_map=rm)
