@@ -128,8 +128,19 @@ def orbit_mesh_force(model, omega, state, period):
     return float(w.max()), float(w.min())
 
 
+class TableExport:
+    """``to_csv`` (one row per point) and ``to_json`` (the whole result) of a result with
+    ``rows(gear_pair)`` and ``_document(gear_pair)``."""
+
+    def to_csv(self, path, gear_pair=None) -> Path:
+        return write_rows_csv(path, self.rows(gear_pair))
+
+    def to_json(self, path, gear_pair=None) -> Path:
+        return write_json(path, self._document(gear_pair))
+
+
 @dataclass
-class Branch:
+class Branch(TableExport):
     """Points along a branch of period-``period`` orbits.
 
     Arrays (one entry per point): ``omega``, ``load``, ``state`` (n, 2) at phase 0,
@@ -265,30 +276,19 @@ class Branch:
         out = []
         force = self.mesh_force if gear_pair is not None else None
         for i in range(len(self)):
-            mu = self.multipliers[i]
-            d = dict(omega=float(self.omega[i]), load=float(self.load[i]),
-                     u0=float(self.state[i, 0]), du0=float(self.state[i, 1]),
-                     u_max=float(self.u_max[i]), u_min=float(self.u_min[i]),
-                     stable=bool(self.stable[i]), regime=regime_of(self.u_min[i], self.u_max[i]),
-                     mu1_re=mu[0].real, mu1_im=mu[0].imag, mu2_re=mu[1].real,
-                     mu2_im=mu[1].imag)
+            d = dict(omega=float(self.omega[i]), load=float(self.load[i])) | orbit_columns(
+                self, i)
             if gear_pair is not None:
                 d.update(_engineering(gear_pair, self.omega[i], self.u_max[i], self.u_min[i],
                                       None if force is None else force[i]))
             out.append(d)
         return out
 
-    def to_csv(self, path, gear_pair=None) -> Path:
-        return write_rows_csv(path, self.rows(gear_pair))
-
-    def to_json(self, path, gear_pair=None) -> Path:
-        path = Path(path)
-        doc = dict(period=self.period, parameter=self.parameter,
-                   model=_model_dict(self.model), points=self.rows(gear_pair),
-                   special_points=[p.as_dict(gear_pair, self.model)
-                                   for p in self.special_points])
-        path.write_text(json.dumps(doc, indent=1))
-        return path
+    def _document(self, gear_pair=None) -> dict:
+        return dict(period=self.period, parameter=self.parameter,
+                    model=_model_dict(self.model), points=self.rows(gear_pair),
+                    special_points=[p.as_dict(gear_pair, self.model)
+                                    for p in self.special_points])
 
     def plot(self, ax=None, quantity="u_max", x="omega", gear_pair=None, label=None,
              color=None, mark_special=True):
@@ -297,6 +297,23 @@ class Branch:
         unstable dashed, folds (o) and period doublings (s) marked."""
         return plot_branch(self, ax=ax, quantity=quantity, x=x, gear_pair=gear_pair,
                            label=label, color=color, mark_special=mark_special)
+
+
+def orbit_columns(result, i) -> dict:
+    """The table columns of orbit ``i`` of a result with ``state``, ``u_max``, ``u_min``,
+    ``stable`` and ``multipliers`` arrays (a Branch or a Curve)."""
+    mu = result.multipliers[i]
+    return dict(u0=float(result.state[i, 0]), du0=float(result.state[i, 1]),
+                u_max=float(result.u_max[i]), u_min=float(result.u_min[i]),
+                stable=bool(result.stable[i]),
+                regime=regime_of(result.u_min[i], result.u_max[i]),
+                mu1_re=mu[0].real, mu1_im=mu[0].imag, mu2_re=mu[1].real, mu2_im=mu[1].imag)
+
+
+def write_json(path, doc) -> Path:
+    path = Path(path)
+    path.write_text(json.dumps(doc, indent=1))
+    return path
 
 
 def write_rows_csv(path, rows) -> Path:

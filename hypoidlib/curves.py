@@ -24,18 +24,15 @@ any fold.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
 from . import validation as check
-from .branch import _model_dict, write_rows_csv
+from .branch import TableExport, _model_dict, orbit_columns
 from .continuation import ContinuationSettings, Evaluation, Status, pseudo_arclength
 from .engine import kernel_params, period_map, steps_for
-from .model import regime_of
 from .shooting import multipliers_of
 
 __all__ = ["Curve", "CurvePoint", "fold_curve", "period_doubling_curve", "grazing_curve",
@@ -90,7 +87,7 @@ def parameter_in_units(parameter, values, gear_pair=None):
 
 
 @dataclass
-class Curve:
+class Curve(TableExport):
     """Points of a curve of special points in (Ω, ``parameter``).
 
     ``kind``: "fold", "period-doubling" or "grazing" (``boundary`` says which extreme
@@ -143,14 +140,8 @@ class Curve:
         out = []
         _, eng = self.values_in(gear_pair)
         for i in range(len(self)):
-            mu = self.multipliers[i]
-            d = {"omega": float(self.omega[i]), self.parameter: float(self.values[i]),
-                 "u0": float(self.state[i, 0]), "du0": float(self.state[i, 1]),
-                 "u_max": float(self.u_max[i]), "u_min": float(self.u_min[i]),
-                 "stable": bool(self.stable[i]),
-                 "regime": regime_of(self.u_min[i], self.u_max[i]),
-                 "mu1_re": mu[0].real, "mu1_im": mu[0].imag, "mu2_re": mu[1].real,
-                 "mu2_im": mu[1].imag}
+            d = {"omega": float(self.omega[i]), self.parameter: float(self.values[i])} | \
+                orbit_columns(self, i)
             if gear_pair is not None:
                 d["pinion_rpm"] = float(gear_pair.pinion_rpm(self.omega[i]))
                 d["mesh_hz"] = float(gear_pair.mesh_hz(self.omega[i]))
@@ -161,17 +152,11 @@ class Curve:
             out.append(d)
         return out
 
-    def to_csv(self, path, gear_pair=None) -> Path:
-        return write_rows_csv(path, self.rows(gear_pair))
-
-    def to_json(self, path, gear_pair=None) -> Path:
-        path = Path(path)
-        doc = dict(kind=self.kind, boundary=self.boundary, period=self.period,
-                   parameter=self.parameter, model=_model_dict(self.model),
-                   end_reason=self.end_reason, points=self.rows(gear_pair),
-                   special_points=[p._asdict() for p in self.special_points])
-        path.write_text(json.dumps(doc, indent=1))
-        return path
+    def _document(self, gear_pair=None) -> dict:
+        return dict(kind=self.kind, boundary=self.boundary, period=self.period,
+                    parameter=self.parameter, model=_model_dict(self.model),
+                    end_reason=self.end_reason, points=self.rows(gear_pair),
+                    special_points=[p._asdict() for p in self.special_points])
 
     def plot(self, ax=None, x="omega", gear_pair=None, **kw):
         """The curve in (Ω or rpm/Hz, parameter or its engineering unit); cusps ◆."""

@@ -148,9 +148,9 @@ class ToleranceStudy:
         qs = self.quantiles()
         lines = [f"tolerance study: {len(self)} samples (seed {self.seed}), "
                  f"{len(self.failed)} failed; varied: {', '.join(self.values)}",
-                 f"  peak p-p DTE [µm]      5/50/95 %: " + " / ".join(
+                 "  peak p-p DTE [µm]      5/50/95 %: " + " / ".join(
                      f"{v:.3g}" for v in qs["peak_dte_um"]),
-                 f"  peak mesh force [N]    5/50/95 %: " + " / ".join(
+                 "  peak mesh force [N]    5/50/95 %: " + " / ".join(
                      f"{v:.4g}" for v in qs["peak_force_n"])]
         for ev in ("jump", "contact_loss", "back_flank"):
             p = self.probability(ev)

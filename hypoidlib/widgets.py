@@ -222,8 +222,6 @@ class Explorer:
 
     def redraw(self):
         """Every branch of the diagram (top) and the envelope of the stable attractors."""
-        from matplotlib.figure import Figure
-
         from .plotting import _quantity, axis_values, plot_sweep
         fig, (ax, ax_env) = self._response_fig, self._response_axes
         ax.cla()
