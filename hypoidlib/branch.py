@@ -329,4 +329,5 @@ def write_rows_csv(path, rows) -> Path:
 def _model_dict(m):
     return dict(zeta=m.zeta, load=m.load, stiffness=list(m.stiffness), te=list(m.te),
                 stiffness_phase=list(m.stiffness_phase), te_phase=list(m.te_phase),
-                coast_ratio=m.coast_ratio, external_force=list(m.external_force))
+                coast_ratio=m.coast_ratio, external_force=list(m.external_force),
+                external_force_phase=list(m.external_force_phase))

@@ -335,6 +335,7 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, settings=None, direction=1.0
     tests = tests or {}
     psi_prev = {k: float((f[0] if isinstance(f, tuple) else f)(pts[0]))
                 for k, f in tests.items()}
+    test_pairs = [(k, *(f if isinstance(f, tuple) else (f, f))) for k, f in tests.items()]
     special = []
     h = cfg.ds
     tol, max_iter = cfg.tol, cfg.max_iter
@@ -375,8 +376,7 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, settings=None, direction=1.0
         if out:  # land exactly on the bound: solve G(x, bound) = 0 on the secant
             q = _land(problem, p, q, hi if q.lam > hi else lo, tol, max_iter) or q
         # special points between p and q
-        for name, test in tests.items():
-            detect, locate = test if isinstance(test, tuple) else (test, test)
+        for name, detect, locate in test_pairs:
             psi_q = float(detect(q))
             psi_p = psi_prev[name]
             # a sign change with both values clear of zero (plain floats: np.sign on

@@ -24,16 +24,19 @@ any fold.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 
 from . import validation as check
+from .model import GearPair
 from .branch import TableExport, _model_dict, orbit_columns
-from .continuation import ContinuationSettings, Evaluation, Status, pseudo_arclength
+from .continuation import (ContinuationError, ContinuationSettings, Evaluation, Status,
+                           pseudo_arclength)
 from .engine import kernel_params, period_map, steps_for
-from .shooting import multipliers_of
+from .shooting import MAX_PERIOD, multipliers_of
 
 __all__ = ["Curve", "CurvePoint", "fold_curve", "period_doubling_curve", "grazing_curve",
            "CURVE_PARAMETERS", "GRAZING_BOUNDARIES", "parameter_in_units"]
@@ -75,6 +78,8 @@ def parameter_in_units(parameter, values, gear_pair=None):
     """(axis label, values) of a curve parameter, in engineering units with a gear pair:
     the load as pinion torque [N m], a TE amplitude in µm."""
     values = np.asarray(values, dtype=float)
+    if gear_pair is not None and not isinstance(gear_pair, GearPair):
+        raise ValueError(f"gear_pair must be a GearPair, got {type(gear_pair).__name__}")
     if gear_pair is None:
         names = {"load": "mean load F [-]", "zeta": "damping ratio ζ [-]",
                  "coast_ratio": "coast stiffness ratio κ_c [-]"}
@@ -161,6 +166,7 @@ class Curve(TableExport):
     def plot(self, ax=None, x="omega", gear_pair=None, **kw):
         """The curve in (Ω or rpm/Hz, parameter or its engineering unit); cusps ◆."""
         from .plotting import _XLABEL, _ax, axis_values
+        _check_plot(x, gear_pair)
         ax = _ax(ax)
         ylabel, Y = self.values_in(gear_pair)
         X = axis_values(self.omega, x, gear_pair)
@@ -182,6 +188,19 @@ class Curve(TableExport):
                 f"{len(self.cusps())} cusps, end_reason={self.end_reason!r})")
 
 
+def _check_plot(x, gear_pair, shade=True, legend=True):
+    """The x axis of a map or curve plot: Ω, or with a GearPair rpm or mesh Hz."""
+    if x not in ("omega", "rpm", "hz"):
+        raise ValueError(f"x must be 'omega', 'rpm' or 'hz' (the second parameter is the "
+                         f"y axis), got {x!r}")
+    if gear_pair is not None and not isinstance(gear_pair, GearPair):
+        raise ValueError(f"gear_pair must be a GearPair, got {type(gear_pair).__name__}")
+    if x != "omega" and gear_pair is None:
+        raise ValueError(f"x = {x!r} needs a gear_pair for the unit conversion")
+    check.flag("shade", shade)
+    check.flag("legend", legend)
+
+
 def _parameter(model, parameter):
     """(current value, model_at) of a scalar ``parameter`` of ``model``: model_at(p) is
     the model with the parameter set to p."""
@@ -194,7 +213,7 @@ def _parameter(model, parameter):
     for name in ("te", "stiffness"):
         if parameter.startswith(name + "[") and parameter.endswith("]"):
             index = parameter[len(name) + 1:-1]
-            if not index.isdigit():
+            if not (index.isascii() and index.isdigit()) or index != str(int(index)):
                 break
             r = check.count(f"{name} harmonic index", int(index), 0,
                             len(getattr(model, name)) - 1)
@@ -208,9 +227,40 @@ def _parameter(model, parameter):
                      f"harmonic index), got {parameter!r}")
 
 
+def parameter_domain(model, parameter):
+    """(low, high) of the values ``parameter`` may take in ``model`` (open at an end where
+    the model refuses the end value itself): load ≥ 0, 0 ≤ ζ < 1, κ_c > 0, any TE
+    amplitude, |α_r| < 1 − Σ of the other |α|."""
+    if parameter == "load":
+        return 0.0, math.inf
+    if parameter == "zeta":
+        return 0.0, 1.0
+    if parameter == "coast_ratio":
+        return 0.0, math.inf
+    if parameter.startswith("stiffness["):
+        r = int(parameter[len("stiffness["):-1])
+        rest = 1.0 - sum(abs(a) for i, a in enumerate(model.stiffness) if i != r)
+        return -rest, rest
+    return -math.inf, math.inf
+
+
+def _same_model(a, b, parameter):
+    """The name of the first field in which models a and b differ beyond round-off (the
+    parameter itself excepted), or None."""
+    for f in ("zeta", "load", "coast_ratio", "stiffness", "te", "stiffness_phase", "te_phase",
+              "external_force", "external_force_phase"):
+        if f == parameter or parameter.startswith(f + "["):
+            continue
+        x, y = np.atleast_1d(getattr(a, f)), np.atleast_1d(getattr(b, f))
+        if x.shape != y.shape or not np.allclose(x, y, rtol=1e-12, atol=1e-15):
+            return f
+    return None
+
+
 def _evaluator(model, parameter, model_at, period, steps_per_period):
-    """pm(s, Ω, p): the period map with the parameter at p.  The load enters only the
-    kernel record, so no model is built for it."""
+    """pm(s, Ω, p): the period map with the parameter at p (None where the model refuses
+    p: a continuation step past the edge of the parameter's domain).  The load enters only
+    the kernel record, so no model is built for it."""
     if parameter == "load":
         def pm(s, om, p):
             return period_map(model, kernel_params(model, om, load=p), s, period,
@@ -218,7 +268,10 @@ def _evaluator(model, parameter, model_at, period, steps_per_period):
         return pm
 
     def pm(s, om, p):
-        m = model_at(p)
+        try:
+            m = model_at(p)
+        except ValueError:  # outside the parameter's domain (e.g. ζ < 0)
+            return None
         return period_map(m, kernel_params(m, om), s, period,
                           steps_for(m, om, steps_per_period))
     return pm
@@ -228,11 +281,17 @@ def _curve_problem(pm, g):
     """problem(x = (s0, s1, Ω), p) -> Evaluation of [φ − s; g]."""
     I2 = np.eye(2)
 
+    nan = Evaluation(np.full(3, np.nan), np.eye(3), np.zeros(3), None)
+
     def problem(x, p):
         s, om = x[:2], float(x[2])
+        if not om > 0:
+            return nan
         base = pm(s, om, p)
         h = FD_STEP * max(1.0, abs(p))
         plus, minus = pm(s, om, p + h), pm(s, om, p - h)
+        if base is None or plus is None or minus is None:
+            return nan  # the corrector fails here and the step is shortened
         grad = np.empty(3)  # ∂g/∂(s0, s1, Ω)
         for j in range(3):
             d = FD_STEP * max(1.0, abs(x[j]))
@@ -263,15 +322,26 @@ def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, setti
     if getattr(point, "kind", None) != kind:
         raise ValueError(f"point must be a {kind} point (a SpecialPoint of kind {kind!r}), "
                          f"got {getattr(point, 'kind', type(point).__name__)!r}")
+    period = check.count("point.period", getattr(point, "period", None), 1, MAX_PERIOD,
+                         what="excitation periods")
+    state = check.state("point.state", getattr(point, "state", None))
     lo, hi = check.interval("bounds", bounds)
     w_lo, w_hi = check.omega_interval(omega)
+    for w in (w_lo, w_hi):
+        check.steps(steps_per_period, w, model.harmonics)
     p0, model_at = _parameter(model, parameter)
+    d_lo, d_hi = parameter_domain(model, parameter)
+    if not (d_lo <= lo and hi < d_hi):
+        raise ValueError(f"bounds = {bounds!r} must lie in the domain of {parameter}: "
+                         f"[{d_lo:g}, {d_hi:g})")
     own = getattr(point, "model", None)
     if own is not None:  # the point's own value (a point of a load branch carries its load)
         p0 = _parameter(own, parameter)[0]
-        if model_at(p0) != own:
-            raise ValueError(f"the point belongs to another model than model (other than in "
-                             f"{parameter}): {own!r}")
+        differs = _same_model(model, own, parameter)
+        if differs:
+            raise ValueError(f"the point belongs to another model: its {differs} is "
+                             f"{getattr(own, differs)!r}, model's is "
+                             f"{getattr(model, differs)!r}")
     elif parameter == "load":
         p0 = point.load
     if not lo <= p0 <= hi:
@@ -281,21 +351,38 @@ def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, setti
     boundary = _grazing_boundary(point) if kind == "grazing" else ""
     g = _TEST_FUNCTIONS[f"grazing:{boundary}" if boundary else kind]
     cfg = ContinuationSettings.resolve(settings, **(CURVE_STEPS | options))
-    problem = _curve_problem(_evaluator(model, parameter, model_at, point.period,
+    problem = _curve_problem(_evaluator(model, parameter, model_at, period,
                                         steps_per_period), g)
-    x0 = np.append(point.state, point.omega)
+    x0 = np.append(state, point.omega)
+    last = {}
 
     def stop(q):
+        last["z"] = np.append(q.x, q.lam)
         if not w_lo <= q.x[2] <= w_hi:
             return f"Ω left omega = ({w_lo:g}, {w_hi:g}) at {parameter} = {q.lam:.8g}"
         if q.step < CORNER_STEP:  # creeping: at a grazing corner the steps shrink to nil
             return _corner_message(q, parameter, boundary)
         return None
 
+    def reject(q):
+        # a corrected point much farther than the step from the last one has jumped to
+        # another curve (Newton across a grazing corner): refuse it, the step shrinks
+        prev = last.get("z", x0_z)
+        return float(np.linalg.norm(np.append(q.x, q.lam) - prev)) > MAX_JUMP * q.step
+
     tests = {"cusp": lambda q: float(q.tangent[-1])} if kind == "fold" else None
-    runs = [pseudo_arclength(problem, x0, p0, (lo, hi), cfg, direction=d, tests=tests,
-                             stop=stop, partial=True) for d in (-1.0, 1.0)]
-    pts = runs[0].points[::-1] + runs[1].points[1:]
+    x0_z = np.append(x0, p0)
+    runs = []
+    for d in (-1.0, 1.0):
+        last.clear()
+        try:
+            runs.append(pseudo_arclength(problem, x0, p0, (lo, hi), cfg, direction=d,
+                                         tests=tests, stop=stop, reject=reject,
+                                         partial=True))
+        except ContinuationError as e:
+            raise ValueError(f"the point is not a {kind} orbit of model at Ω = "
+                             f"{point.omega:g}, {parameter} = {p0:g}: {e}") from None
+    pts = _inside(runs[0].points[::-1] + runs[1].points[1:], w_lo, w_hi)
     special = [CurvePoint("cusp", float(sp.point.x[2]), float(sp.point.lam),
                           "two folds meet: hysteresis on one side only")
                for r in runs for sp in r.special]
@@ -303,10 +390,11 @@ def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, setti
     for r, end in zip(runs, (pts[0], pts[-1])):
         corner = None if r.status is Status.BOUND else _corner_message(end, parameter,
                                                                         boundary)
-        ends.append(("corner", corner) if corner else ("end", r.message))
+        ends.append(("corner", corner) if corner else
+                    ("end", r.message.replace("λ", parameter)))
     for (kind_end, msg), end in zip(ends, (pts[0], pts[-1])):
         special.append(CurvePoint(kind_end, float(end.x[2]), float(end.lam), msg))
-    return Curve(model=model, kind=kind, parameter=parameter, period=point.period,
+    return Curve(model=model, kind=kind, parameter=parameter, period=period,
                  omega=np.array([p.x[2] for p in pts]), values=np.array([p.lam for p in pts]),
                  state=np.array([p.x[:2] for p in pts]),
                  u_max=np.array([p.data.u_max for p in pts]),
@@ -316,6 +404,21 @@ def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, setti
                  end_reason=f"started towards lower {parameter}: {ends[0][1]}; started "
                             f"towards higher {parameter}: {ends[1][1]}",
                  status=runs[1].status if runs[1].ok else runs[0].status)
+
+
+MAX_JUMP = 1.5  # a corrected point farther than this × the step from the last is refused
+
+
+def _inside(pts, w_lo, w_hi):
+    """The points without repeats (a start on a bound) and without an end point that left
+    the ``omega`` window (the stop test sees it only after the step)."""
+    out = [p for i, p in enumerate(pts) if i == 0 or np.any(p.x != pts[i - 1].x)
+           or p.lam != pts[i - 1].lam]
+    while len(out) > 1 and not w_lo <= out[-1].x[2] <= w_hi:
+        out.pop()
+    while len(out) > 1 and not w_lo <= out[0].x[2] <= w_hi:
+        out.pop(0)
+    return out
 
 
 CORNER_GAP = 1e-4  # an end this close to a flank boundary is a grazing corner

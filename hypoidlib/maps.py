@@ -24,8 +24,10 @@ from . import validation as check
 from .cluster import check_client, run_chunks
 from .continuation import Status
 from .curves import (_grazing_boundary, _parameter, fold_curve, grazing_curve,
-                     parameter_in_units, period_doubling_curve)
+                     _check_plot, parameter_domain, parameter_in_units,
+                     period_doubling_curve)
 from .model import GearPair, Model
+from .sweep import RegimeMap
 from .response import frequency_response
 
 __all__ = ["OperatingMap", "operating_map", "MAP_BOUNDARIES"]
@@ -33,6 +35,7 @@ __all__ = ["OperatingMap", "operating_map", "MAP_BOUNDARIES"]
 # the boundaries an operating map continues: (curve kind, grazing boundary)
 MAP_BOUNDARIES = (("fold", ""), ("period-doubling", ""), ("grazing", "u_min=1"),
                   ("grazing", "u_min=-1"))
+MAP_LOAD_MAX = 1e3  # largest nondimensional mean load of a map (F = load / (k_mean b))
 MAP_MAX_AMPLITUDE = 10.0  # (u_max − u_min)/2 beyond which a probe branch is not followed
 COVER_TOL = 5e-3  # a special point within this |ΔΩ| of a traced curve of its kind lies on it
 _TRACE = {"fold": fold_curve, "period-doubling": period_doubling_curve,
@@ -102,7 +105,18 @@ class OperatingMap:
     def of(self, kind, boundary="", period=1):
         """The curves of one kind ("fold", "period-doubling", "grazing" with boundary
         "u_min=1" or "u_min=-1") of period-``period`` orbits."""
+        if (kind, boundary) not in MAP_BOUNDARIES:
+            raise ValueError("kind and boundary must be one of " + ", ".join(
+                f"({k!r}, {b!r})" for k, b in MAP_BOUNDARIES) + f", got ({kind!r}, "
+                f"{boundary!r})")
         return [c for c in self.curves if _key(c) == (kind, boundary) and c.period == period]
+
+    def _value(self, value):
+        """``value`` of the map's parameter, checked to be finite and inside its bounds."""
+        hint = (" (the nondimensional load F: for a torque T use "
+                "gear_pair.load_from_torque(T))" if self.parameter == "load" else "")
+        return check.real(f"value of {self.parameter}{hint}", value, self.bounds[0],
+                          self.bounds[1])
 
     def cusps(self):
         """(Ω, F) of every cusp of the fold curves."""
@@ -112,6 +126,7 @@ class OperatingMap:
     def crossings(self, value, kind, boundary="", period=1, stable_only=False):
         """Ω at which the boundaries of one kind cross ``value`` of the parameter (the
         mean load F by default), sorted; ``stable_only``: where the orbit there is stable."""
+        value = self._value(value)
         return sorted(w for c in self.of(kind, boundary, period)
                       for w in curve_crossings(c, value, stable_only))
 
@@ -131,6 +146,11 @@ class OperatingMap:
                  f"{self.parameter} in [{self.bounds[0]:.6g}, {self.bounds[1]:.6g}]; "
                  f"{len(self.curves)} curves from "
                  f"{len(self.probes)} probe responses"]
+        if self.gear_pair is not None:
+            label, v = parameter_in_units(self.parameter, self.bounds, self.gear_pair)
+            lines.append(f"  {label.split(' [')[0]} {v[0]:.4g}–{v[1]:.4g} "
+                         f"[{label.split('[')[-1]}, Ω = 1 is "
+                         f"{float(self.gear_pair.pinion_rpm(1.0)):.0f} rpm")
         for c in self.curves:
             lines.append(f"  {c.label:<28} {len(c):>4} points, Ω {c.omega.min():.5f}–"
                          f"{c.omega.max():.5f}, {self.parameter} {c.values.min():.5f}–{c.values.max():.5f}"
@@ -146,6 +166,10 @@ class OperatingMap:
         underneath (the run-up's regime: no impact, single- or double-sided)."""
         from .plotting import _ax, axis_values
         gp = gear_pair if gear_pair is not None else self.gear_pair
+        _check_plot(x, gp, shade, legend)
+        if regime_map is not None and not isinstance(regime_map, RegimeMap):
+            raise ValueError(f"regime_map must be a RegimeMap (hl.regime_map), got "
+                             f"{type(regime_map).__name__}")
         ax = _ax(ax)
         if regime_map is not None:  # the brute-force run-up regimes as the background
             _draw_regimes(ax, regime_map, self.parameter, x, gp)
@@ -263,7 +287,11 @@ def operating_map(model_or_gear_pair, omega=(0.3, 2.5), load=None, torque=None,
     of each probe on its workers (identical result)."""
     gp = model_or_gear_pair if isinstance(model_or_gear_pair, GearPair) else None
     model = gp.model() if gp is not None else model_or_gear_pair
-    check.model(model)
+    try:
+        check.model(model, "model_or_gear_pair")
+    except TypeError:
+        raise TypeError(f"model_or_gear_pair must be a hypoidlib.Model or GearPair, got "
+                        f"{type(model_or_gear_pair).__name__}") from None
     w_lo, w_hi = check.omega_interval(omega)
     given = [n for n, v in (("load", load), ("torque", torque), ("parameter", parameter))
              if v is not None]
@@ -275,17 +303,24 @@ def operating_map(model_or_gear_pair, omega=(0.3, 2.5), load=None, torque=None,
         if gp is None:
             raise ValueError("torque= needs a GearPair (a Model has no torque scale); give "
                              "load= for a Model")
-        t_lo, t_hi = check.interval("torque", torque, 0.0)
+        t_lo, t_hi = check.interval("torque", torque, 0.0,
+                                    float(gp.torque_from_load(MAP_LOAD_MAX)))
         lo, hi = (float(v) for v in gp.load_from_torque([t_lo, t_hi]))
         parameter = "load"
     elif load is not None:
-        lo, hi = check.interval("load", load, 0.0)
+        lo, hi = check.interval("load", load, 0.0, MAP_LOAD_MAX)
         parameter = "load"
     else:
         _parameter(model, parameter)  # a known parameter
         if bounds is None:
             raise ValueError(f"parameter={parameter!r} needs bounds=(low, high)")
-        lo, hi = check.interval("bounds", bounds, 0.0)
+        lo, hi = check.interval("bounds", bounds)
+        d_lo, d_hi = parameter_domain(model, parameter)
+        if not (d_lo <= lo and hi < d_hi):
+            raise ValueError(f"bounds = {bounds!r} must lie in the domain of {parameter}: "
+                             f"[{d_lo:g}, {d_hi:g})")
+    if bounds is not None and parameter == "load":
+        raise ValueError("bounds go with parameter=; the load range is load= (or torque=)")
     if parameter == "load" and lo <= 0.0:
         raise ValueError("the load range must be above zero (at zero load the orbits "
                          f"float: see rattle_response), got lower bound {lo!r}")

@@ -197,6 +197,12 @@ class RegimeMap:
 
     NAMES = REGIMES
 
+    def __repr__(self):
+        counts = {n: int((self.code == i).sum()) for i, n in enumerate(self.NAMES)}
+        return (f"RegimeMap({len(self.load)} loads × {len(self.omega)} frequencies, Ω in "
+                f"[{self.omega.min():.6g}, {self.omega.max():.6g}], F in "
+                f"[{self.load.min():.6g}, {self.load.max():.6g}], cells {counts})")
+
 
 def regime_map(model, omega, load, periods=150, record=10, progress=True,
                steps_per_period=None, client=None):

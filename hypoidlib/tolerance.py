@@ -46,6 +46,10 @@ def _draw(name, spec, n, rng):
     """``n`` draws of ``spec``: ("normal", mean, sd), ("uniform", low, high),
     ("lognormal", median, sigma) or an object with ``rvs(size, random_state)``."""
     if hasattr(spec, "rvs"):
+        if not hasattr(spec, "dist"):  # scipy.stats.norm itself, not norm(loc, scale)
+            raise ValueError(f"vary[{name!r}]: a scipy.stats distribution must be frozen "
+                             f"with its parameters in SI units, e.g. scipy.stats.norm(1e-6, "
+                             f"1.5e-7), got {spec!r}")
         return np.asarray(spec.rvs(size=n, random_state=rng), dtype=float)
     try:
         kind, a, b = spec
@@ -90,8 +94,10 @@ class ToleranceStudy:
     """Results of ``tolerance_study``; arrays have one row per sample.
 
     ``values`` {parameter: (n,) drawn values}; ``peak_dte_um``, ``peak_force_n`` (n,);
-    ``jump``, ``contact_loss``, ``back_flank`` (n, len(rpm)) booleans; ``failed``: sample
-    indices whose response could not be computed (NaN rows, the reason in ``notes``)."""
+    ``jump``, ``contact_loss``, ``back_flank`` (n, len(rpm)) booleans, ``covered`` where
+    the sample's response is known (not in a gap cut by the amplitude bound); a peak is
+    +inf where the response exceeded ``max_amplitude``; ``failed``: sample indices whose
+    response could not be computed (NaN rows); the reasons in ``notes``."""
 
     gear_pair: GearPair
     omega: np.ndarray
@@ -102,6 +108,7 @@ class ToleranceStudy:
     jump: np.ndarray
     contact_loss: np.ndarray
     back_flank: np.ndarray
+    covered: np.ndarray
     seed: int
     failed: list = field(default_factory=list)
     notes: list = field(default_factory=list)
@@ -116,28 +123,44 @@ class ToleranceStudy:
 
     def probability(self, event):
         """Per rpm, the share of the computed samples with ``event`` ("jump",
-        "contact_loss" or "back_flank")."""
+        "contact_loss" or "back_flank"); NaN when no sample was computed."""
         if event not in ("jump", "contact_loss", "back_flank"):
             raise ValueError(f"event must be 'jump', 'contact_loss' or 'back_flank', got "
                              f"{event!r}")
-        return getattr(self, event)[self._ok()].mean(axis=0)
+        known = self.covered & self._ok()[:, None]
+        n = known.sum(axis=0)
+        hits = (getattr(self, event) & known).sum(axis=0)
+        return np.where(n > 0, hits / np.maximum(n, 1), np.nan)
 
     def quantiles(self, q=(0.05, 0.5, 0.95)):
-        """{"peak_dte_um": …, "peak_force_n": …} at the quantiles ``q``."""
+        """{"peak_dte_um": …, "peak_force_n": …} at the quantiles ``q`` (each in [0, 1]);
+        inf where unbounded peaks reach the quantile; NaN when no sample was computed."""
+        q = np.atleast_1d(np.asarray(q, dtype=float))
+        if q.ndim != 1 or not np.all((q >= 0) & (q <= 1)):
+            raise ValueError(f"q must be quantiles in [0, 1], got {q!r}")
         ok = self._ok()
-        return {k: np.quantile(getattr(self, k)[ok], q) for k in ("peak_dte_um",
-                                                                  "peak_force_n")}
+        out = {}
+        for k in ("peak_dte_um", "peak_force_n"):
+            v = getattr(self, k)[ok]
+            if not v.size:
+                out[k] = np.full(len(q), np.nan)
+            else:  # with unbounded (+inf) peaks: the empirical quantile, no interpolation
+                out[k] = np.quantile(v, q, method="linear" if np.all(np.isfinite(v))
+                                     else "inverted_cdf")
+        return out
 
     def rows(self):
         out = []
         for i in range(len(self)):
             d = {k: float(v[i]) for k, v in self.values.items()}
+            failed = i in self.failed
             d.update(peak_dte_um=float(self.peak_dte_um[i]),
                      peak_force_n=float(self.peak_force_n[i]),
-                     jump_anywhere=bool(self.jump[i].any()),
-                     contact_loss_anywhere=bool(self.contact_loss[i].any()),
-                     back_flank_anywhere=bool(self.back_flank[i].any()),
-                     failed=i in self.failed)
+                     jump_anywhere=None if failed else bool(self.jump[i].any()),
+                     contact_loss_anywhere=None if failed else bool(
+                         self.contact_loss[i].any()),
+                     back_flank_anywhere=None if failed else bool(self.back_flank[i].any()),
+                     failed=failed)
             out.append(d)
         return out
 
@@ -146,24 +169,31 @@ class ToleranceStudy:
 
     def summary(self) -> str:
         qs = self.quantiles()
+        unbounded = int(np.isinf(self.peak_dte_um).sum())
         lines = [f"tolerance study: {len(self)} samples (seed {self.seed}), "
-                 f"{len(self.failed)} failed; varied: {', '.join(self.values)}",
+                 f"{len(self.failed)} failed, {unbounded} beyond max_amplitude; varied: "
+                 f"{', '.join(self.values)}",
                  "  peak p-p DTE [µm]      5/50/95 %: " + " / ".join(
                      f"{v:.3g}" for v in qs["peak_dte_um"]),
                  "  peak mesh force [N]    5/50/95 %: " + " / ".join(
                      f"{v:.4g}" for v in qs["peak_force_n"])]
         for ev in ("jump", "contact_loss", "back_flank"):
             p = self.probability(ev)
-            i = int(np.argmax(p))
-            lines.append(f"  P({ev.replace('_', ' ')}) max {p[i]:.3f} at {self.rpm[i]:.0f} rpm")
-        return "\n".join(lines + [f"  note: {n}" for n in self.notes])
+            if np.all(np.isnan(p)):
+                lines.append(f"  P({ev.replace('_', ' ')}): no sample computed")
+                continue
+            i = int(np.nanargmax(p))
+            lines.append(f"  P({ev.replace('_', ' ')}) = 0 at every speed" if p[i] == 0 else
+                         f"  P({ev.replace('_', ' ')}) max {p[i]:.3f} at {self.rpm[i]:.0f} rpm")
+        more = [f"  … and {len(self.notes) - 5} more notes"] if len(self.notes) > 5 else []
+        return "\n".join(lines + [f"  note: {n}" for n in self.notes[:5]] + more)
 
     def plot(self, axes=None):
         """Histograms of the peak DTE and mesh force; the probabilities against rpm."""
         import matplotlib.pyplot as plt
         if axes is None:
             _, axes = plt.subplots(1, 3, figsize=(13, 3.6))
-        ok = self._ok()
+        ok = self._ok() & np.isfinite(self.peak_dte_um)
         axes[0].hist(self.peak_dte_um[ok], bins=30, color="0.6")
         axes[0].set_xlabel("peak p-p DTE [µm]")
         axes[0].set_ylabel("samples")
@@ -184,13 +214,19 @@ class ToleranceStudy:
 
 
 def _events(branches, omega):
-    """Per Ω of the grid: (jump, contact loss, back flank) from the stable parts of the
-    branches (linear interpolation between neighbouring stable points)."""
+    """Per Ω of the grid: (jump, contact loss, back flank, covered) from the stable parts
+    of the branches (linear interpolation between neighbouring stable points); ``covered``
+    is False in a gap between the segments of a branch cut by the amplitude bound (there
+    the response is not known)."""
     count = np.zeros(len(omega), int)
     umin_low = np.full(len(omega), np.inf)
+    covered = np.zeros(len(omega), bool)
     for b in branches:
         st = b.stable
         seg = b.segment if b.segment is not None else np.zeros(len(b), int)
+        for k in np.unique(seg):
+            w = b.omega[seg == k]
+            covered |= (omega >= w.min()) & (omega <= w.max())
         for i in range(len(b) - 1):
             if not (st[i] and st[i + 1]) or seg[i] != seg[i + 1]:
                 continue
@@ -203,11 +239,17 @@ def _events(branches, omega):
             count[sel] += 1
             umin_low[sel] = np.minimum(umin_low[sel], b.u_min[i] + t * (b.u_min[i + 1]
                                                                         - b.u_min[i]))
-    return count >= 2, umin_low < 1.0, umin_low < -1.0
+    return count >= 2, umin_low < 1.0, umin_low < -1.0, covered
+
+
+class _NotComputed(Exception):
+    """A sample whose response cannot be reported (the reason is the message)."""
 
 
 def _run_samples(index, gp, names, table, omega, omega_grid, diagram, max_amplitude):
-    """The results of samples ``index`` (one chunk; a Dask task with a client)."""
+    """The results of samples ``index`` (one chunk; a Dask task with a client): (peak
+    DTE, peak force, events, note) each; a peak is +inf where a branch exceeded
+    ``max_amplitude`` (the response is larger than the bound: unbounded as computed)."""
     from .diagram import response_diagram
     out = []
     for i in index:
@@ -220,6 +262,9 @@ def _run_samples(index, gp, names, table, omega, omega_grid, diagram, max_amplit
                                             max_amplitude=max_amplitude).branches
             else:
                 branches = [frequency_response(m, omega=omega, max_amplitude=max_amplitude)]
+            if not any(b.stable.any() for b in branches):
+                raise _NotComputed("no stable orbit on the computed branches (e.g. ζ = 0 "
+                                   "in a parametric instability): nothing to report")
             dte, force = 0.0, 0.0
             for b in branches:
                 st = b.stable
@@ -229,9 +274,19 @@ def _run_samples(index, gp, names, table, omega, omega_grid, diagram, max_amplit
                     force = max(force, max(orbit_mesh_force(b.model_at(k), b.omega[k],
                                                             b.state[k], b.period)[0]
                                            for k in np.flatnonzero(st)))
-            events = _events(branches, omega_grid)
-            out.append((float(pair.dte_um(dte)), float(pair.force_scale * force), events,
-                        None))
+            note = None
+            capped = [b for b in branches if "amplitude bound" in b.end_reason]
+            if capped:
+                dte = force = math.inf
+                note = (f"sample {i}: the period-{capped[0].period} response exceeds "
+                        f"max_amplitude = {max_amplitude:g} (half peak-to-peak in units of b) "
+                        f"near Ω = {capped[0].omega[-1]:.4g}: peaks counted as unbounded; "
+                        "speeds between the cut segments are left out of the probabilities")
+            out.append((float(pair.dte_um(dte)) if math.isfinite(dte) else math.inf,
+                        float(pair.force_scale * force) if math.isfinite(force) else math.inf,
+                        _events(branches, omega_grid), note))
+        except _NotComputed as exc:
+            out.append((math.nan, math.nan, None, f"sample {i}: {exc}"))
         except (ValueError, ArithmeticError, RuntimeError) as exc:
             out.append((math.nan, math.nan, None, f"sample {i}: {type(exc).__name__}: {exc}"))
     return out
@@ -279,16 +334,17 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
                        diagram, max_amplitude, client=client, progress=progress,
                        desc="tolerance study")
     results = [r for part in parts for r in part]
-    failed = [i for i, r in enumerate(results) if r[3] is not None]
+    failed = [i for i, r in enumerate(results) if r[2] is None]
     none = np.zeros(len(grid), bool)
-    ev = [r[2] if r[2] is not None else (none, none, none) for r in results]
+    ev = [r[2] if r[2] is not None else (none, none, none, none) for r in results]
     return ToleranceStudy(gear_pair=gear_pair, omega=grid, rpm=gear_pair.pinion_rpm(grid),
                           values={n: table[:, j] for j, n in enumerate(names)},
                           peak_dte_um=np.array([r[0] for r in results]),
                           peak_force_n=np.array([r[1] for r in results]),
                           jump=np.array([e[0] for e in ev]),
                           contact_loss=np.array([e[1] for e in ev]),
-                          back_flank=np.array([e[2] for e in ev]), seed=seed,
+                          back_flank=np.array([e[2] for e in ev]),
+                          covered=np.array([e[3] for e in ev]), seed=seed,
                           failed=failed, notes=[r[3] for r in results if r[3]])
 
 

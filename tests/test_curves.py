@@ -154,3 +154,52 @@ def test_curves_refuse_bad_input(light_seed):
         hl.period_doubling_curve(SEED, pd, parameter="te[4]")
     with pytest.raises(ValueError, match="outside omega"):
         hl.period_doubling_curve(SEED, pd, omega=(2.2, 2.4))
+
+
+def test_a_curve_does_not_jump_to_another_curve_across_a_grazing_corner():
+    # the in-contact period-doubling line at Ω = 1.883144 meets contact loss at F ≈ 0.107;
+    # Newton from there once converged on the impacting tongue (Ω ≈ 1.77): refused now
+    m = hl.Model(zeta=Z, load=0.3, stiffness=[0.3], te=[0.1])
+    pd = min(hl.frequency_response(m).period_doublings(), key=lambda p: p.omega)
+    c = hl.period_doubling_curve(m, pd, bounds=(0.05, 0.3))
+    assert np.max(np.abs(c.omega - 1.883144)) < 1e-6
+    steps = np.hypot(np.diff(c.omega), np.diff(c.values))
+    assert steps.max() < 0.06 and steps.min() > 0  # within ds_max, no repeated point
+    assert c.special_points[0].kind == "corner"
+
+
+def test_other_parameters_stay_in_their_domain():
+    m = hl.Model(zeta=Z, load=0.1, stiffness=[0.3], te=[0.1])
+    fold = hl.frequency_response(m).folds()[0]
+    c = hl.fold_curve(m, fold, parameter="zeta", bounds=(0.001, 0.5))
+    assert c.values.min() >= 0.001 and len(c) > 10
+    # no back-flank contact on this fold: κ_c does not matter (docs/validation.md §6.9)
+    k = hl.fold_curve(m, fold, parameter="coast_ratio", bounds=(0.01, 3.0))
+    assert np.ptp(k.omega) < 1e-12 and k.values.max() == pytest.approx(3.0)
+    with pytest.raises(ValueError, match=r"domain of zeta: \[0, 1\)"):
+        hl.fold_curve(m, fold, parameter="zeta", bounds=(0.0, 1.0))
+    with pytest.raises(ValueError, match="domain of stiffness"):
+        hl.fold_curve(m, fold, parameter="stiffness[0]", bounds=(0.0, 1.0))
+    with pytest.raises(ValueError, match="domain of load"):
+        hl.fold_curve(m, fold, bounds=(-1.0, 1.0))
+    c = hl.fold_curve(m, fold, bounds=(0.0, 0.3))
+    assert c.omega.min() >= 0.3  # the omega window holds every point
+
+
+def test_curve_inputs_are_checked(light_seed):
+    import dataclasses
+    pd = light_seed.period_doublings()[0]
+    with pytest.raises(ValueError, match="steps_per_period"):
+        hl.period_doubling_curve(SEED, pd, steps_per_period=0)
+    with pytest.raises(ValueError, match="point.period"):
+        hl.period_doubling_curve(SEED, dataclasses.replace(pd, period=0))
+    with pytest.raises(ValueError, match="point.state"):
+        hl.period_doubling_curve(SEED, dataclasses.replace(pd, state=np.array([np.nan, 0])))
+    other = SEED.replace(zeta=0.06)
+    with pytest.raises(ValueError, match="another model: its zeta"):
+        hl.period_doubling_curve(other, pd)
+    # the same model up to round-off is accepted (te 0.1 from 1e-6 m / 1e-5 m)
+    same = hl.Model(zeta=0.05, load=SEED.load, stiffness=[0.3], te=[0.1])
+    assert len(hl.period_doubling_curve(same, pd, bounds=(0.04, 0.1))) > 5
+    with pytest.raises(ValueError, match="parameter must be one of"):
+        hl.period_doubling_curve(SEED, pd, parameter="te[00]")

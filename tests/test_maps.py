@@ -133,3 +133,27 @@ def test_the_map_draws_over_a_regime_map(seed_map):
                           subharmonics=False)
     with pytest.raises(ValueError, match="needs a map over the load"):
         tm.plot(regime_map=rm)
+
+
+def test_map_queries_and_plots_check_their_arguments(seed_map):
+    with pytest.raises(ValueError, match="kind and boundary must be one of"):
+        seed_map.of("folds")
+    with pytest.raises(ValueError, match="load_from_torque"):
+        seed_map.jump_intervals(50.0)  # a torque where the nondimensional load is expected
+    with pytest.raises(ValueError, match="value of load"):
+        seed_map.crossings(float("nan"), "fold")
+    with pytest.raises(ValueError, match="x must be 'omega', 'rpm' or 'hz'"):
+        seed_map.plot(x="load")
+    with pytest.raises(ValueError, match="regime_map must be a RegimeMap"):
+        seed_map.plot(regime_map="x")
+    with pytest.raises(ValueError, match="shade"):
+        seed_map.plot(shade="no")
+    with pytest.raises(ValueError, match="gear_pair must be a GearPair"):
+        seed_map.curves[0].rows(gear_pair="x")
+    with pytest.raises(ValueError, match="bounds go with parameter"):
+        hl.operating_map(SEED, load=(0.1, 1.0), bounds=(0, 1))
+    with pytest.raises(ValueError, match="load"):
+        hl.operating_map(SEED, load=(0.1, 1e6))
+    with pytest.raises(TypeError, match="Model or GearPair"):
+        hl.operating_map("seed", load=(0.1, 1.0))
+    assert "pinion torque 5–200 [N m]" in seed_map.summary()

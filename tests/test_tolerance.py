@@ -72,3 +72,39 @@ def test_tolerance_study_refuses_bad_input():
         hl.tolerance_study(GP, vary={"backlash": ("normal", 0.0, 1e-6)}, samples=20)
     with pytest.raises(ValueError, match="samples"):
         hl.tolerance_study(GP, vary=VARY, samples=0)
+
+
+def test_with_the_response_diagram_the_peaks_can_only_grow():
+    # the envelope over every attractor of the diagram (period 1 and the period-2 branches)
+    # contains the period-1 branch: its peaks are at least those of the period-1 study
+    kw = dict(samples=2, vary=VARY, seed=7, progress=False, speeds=120)
+    p1 = hl.tolerance_study(GP, **kw)
+    full = hl.tolerance_study(GP, diagram=True, **kw)
+    assert not full.failed
+    assert np.all(full.peak_dte_um >= p1.peak_dte_um * (1 - 1e-12))
+    assert np.all(full.peak_force_n >= p1.peak_force_n * (1 - 1e-12))
+
+
+def test_responses_beyond_the_amplitude_bound_are_flagged_not_capped():
+    # TE of 25–35 µm on 20 µm of backlash: the resonance exceeds max_amplitude; its peak is
+    # unbounded (+inf), not the bound, and the speeds it skipped are not counted
+    st = hl.tolerance_study(GP, samples=3, vary={"te": ("uniform", 2.5e-5, 3.5e-5)},
+                            speeds=23, progress=False)
+    assert np.all(np.isinf(st.peak_dte_um)) and len(st.notes) == 3
+    assert all("exceeds max_amplitude" in n for n in st.notes)
+    assert not st.covered.all() and np.isnan(st.probability("contact_loss")).any()
+    assert "3 beyond max_amplitude" in st.summary()
+    assert np.all(np.isinf(st.quantiles()["peak_dte_um"]))
+
+
+def test_samples_without_an_answer_are_failed_with_the_reason():
+    st = hl.tolerance_study(GP, samples=2, vary={"damping_ratio": ("normal", 0.0, 0.0)},
+                            speeds=10, progress=False)
+    assert st.failed == [0, 1] and "no stable orbit" in st.notes[0]
+    assert np.all(np.isnan(st.probability("jump"))) and "no sample computed" in st.summary()
+    assert st.rows()[0]["jump_anywhere"] is None
+    import scipy.stats
+    with pytest.raises(ValueError, match="must be frozen"):
+        hl.tolerance_study(GP, vary={"te": scipy.stats.norm})
+    with pytest.raises(ValueError, match=r"q must be quantiles in \[0, 1\]"):
+        st.quantiles(q=2)
