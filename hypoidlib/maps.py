@@ -91,6 +91,7 @@ class OperatingMap:
     curves: list
     probes: list
     subharmonic_branches: list = field(default_factory=list)
+    regimes: list = field(default_factory=list)  # (value, separated Ω intervals, back flank)
     gear_pair: GearPair | None = None
     parameter: str = "load"
     notes: list = field(default_factory=list)
@@ -141,6 +142,27 @@ class OperatingMap:
         w = self.crossings(value, "period-doubling")
         return [(w[i], w[i + 1]) for i in range(0, len(w) - 1, 2)]
 
+    def _draw_impact_regions(self, ax, x, gp):
+        """Strips, one per computed row of ``regimes``, of the Ω intervals in which a stable
+        period-1 orbit loses contact (light green) or strikes the back flank (light red)."""
+        from matplotlib.collections import PolyCollection
+        from .plotting import axis_values
+        v = np.array([r[0] for r in self.regimes])
+        geometric = v.min() > 0
+        mids = np.sqrt(v[1:] * v[:-1]) if geometric else 0.5 * (v[1:] + v[:-1])
+        edges = np.concatenate(([self.bounds[0]], mids, [self.bounds[1]]))
+        for k, colour, label in ((1, REGIME_COLOURS[1], "teeth separate (a stable orbit)"),
+                                 (2, REGIME_COLOURS[2], "back-flank impacts (a stable orbit)")):
+            strips = []
+            for row, y0, y1 in zip(self.regimes, edges[:-1], edges[1:]):
+                ya, yb = parameter_in_units(self.parameter, [y0, y1], gp)[1]
+                for a, b in row[k]:
+                    xa, xb = axis_values(np.array([a, b]), x, gp)
+                    strips.append([(xa, ya), (xb, ya), (xb, yb), (xa, yb)])
+            if strips:
+                ax.add_collection(PolyCollection(strips, facecolors=colour,
+                                                 edgecolors="none", label=label, zorder=0))
+
     def summary(self) -> str:
         lines = [f"operating map: Ω in [{self.omega[0]:g}, {self.omega[1]:g}], "
                  f"{self.parameter} in [{self.bounds[0]:.6g}, {self.bounds[1]:.6g}]; "
@@ -173,6 +195,8 @@ class OperatingMap:
         ax = _ax(ax)
         if regime_map is not None:  # the brute-force run-up regimes as the background
             _draw_regimes(ax, regime_map, self.parameter, x, gp)
+        elif shade and self.regimes:
+            self._draw_impact_regions(ax, x, gp)
         if shade:  # one polygon collection per region: strips of the intervals over a grid
             from matplotlib.collections import PolyCollection
             values = np.linspace(self.bounds[0], self.bounds[1], 241)
@@ -251,6 +275,59 @@ def _on_period_doubling(point, doublings):
     return any(abs(point.omega - d.omega) < COVER_TOL for d in doublings)
 
 
+def _below(w, u, level):
+    """Ω intervals of a monotonic run of points (w, u) where u < level (linear
+    interpolation of the crossings)."""
+    out, start = [], None
+    for i in range(len(w)):
+        inside = u[i] < level
+        if i == 0:
+            start = w[0] if inside else None
+            continue
+        if inside != (u[i - 1] < level):
+            t = (level - u[i - 1]) / (u[i] - u[i - 1])
+            cross = w[i - 1] + t * (w[i] - w[i - 1])
+            if inside:
+                start = cross
+            else:
+                out.append(tuple(sorted((start, cross))))
+                start = None
+    if start is not None:
+        out.append(tuple(sorted((start, w[-1]))))
+    return out
+
+
+def _merged(intervals):
+    out = []
+    for a, b in sorted(intervals):
+        if out and a <= out[-1][1]:
+            out[-1] = (out[-1][0], max(b, out[-1][1]))
+        else:
+            out.append((a, b))
+    return out
+
+
+def _impact_row(value, model, parameter, omega, settings, max_amplitude):
+    """(value, Ω intervals where a stable period-1 orbit loses contact, where one strikes
+    the back flank) from the period-1 response at ``value`` of the parameter."""
+    br = frequency_response(_parameter(model, parameter)[1](value), omega=omega,
+                            settings=settings, max_amplitude=max_amplitude)
+    seg = br.segment if br.segment is not None else np.zeros(len(br), int)
+    st = br.stable
+    separated, back = [], []
+    i = 0
+    while i < len(br):  # runs of consecutive stable points of one segment (monotonic in Ω)
+        j = i
+        while j + 1 < len(br) and st[i] and st[j + 1] and seg[j + 1] == seg[i]:
+            j += 1
+        if st[i] and j > i:
+            w, u = br.omega[i:j + 1], br.u_min[i:j + 1]
+            separated += _below(w, u, 1.0)
+            back += _below(w, u, -1.0)
+        i = j + 1
+    return float(value), _merged(separated), _merged(back)
+
+
 def _probe(value, model, parameter, omega, settings, subharmonics, max_amplitude):
     """One probe: the period-1 frequency response at ``value`` of the parameter and, with
     ``subharmonics``, the period-2 branches born at its period doublings."""
@@ -268,7 +345,7 @@ def _trace(point, model, parameter, omega, bounds, settings):
 
 
 def operating_map(model_or_gear_pair, omega=(0.3, 2.5), load=None, torque=None,
-                  parameter=None, bounds=None, probes=5, subharmonics=True,
+                  parameter=None, bounds=None, probes=5, subharmonics=True, regions=24,
                   max_amplitude=MAP_MAX_AMPLITUDE, client=None, progress=False,
                   settings=None) -> OperatingMap:
     """The operating map over ``omega`` = (Ω_lo, Ω_hi) and the mean load: ``load`` = (F_lo,
@@ -281,6 +358,8 @@ def operating_map(model_or_gear_pair, omega=(0.3, 2.5), load=None, torque=None,
     continued over the range; with ``subharmonics`` also the fold curves of the period-2
     branches born at the period doublings (where a subcritical period-2 orbit ends: it
     coexists with the period-1 orbit between that curve and the period-doubling curve).
+    With ``regions`` > 0 the impact regimes of the stable period-1 orbits are computed
+    along that many loads (period-1 responses; the fill between the traced boundaries).
     Branches end where the response amplitude passes ``max_amplitude`` (in units of the
     half backlash b: beyond it the teeth would have to survive impacts of many
     backlashes).  ``client``: a ``dask.distributed.Client`` runs the probes and the curves
@@ -325,6 +404,7 @@ def operating_map(model_or_gear_pair, omega=(0.3, 2.5), load=None, torque=None,
         raise ValueError("the load range must be above zero (at zero load the orbits "
                          f"float: see rattle_response), got lower bound {lo!r}")
     probes = check.count("probes", probes, 1, 50)
+    regions = check.count("regions", regions, 0, 1000)
     check.flag("progress", progress)
     check.flag("subharmonics", subharmonics)
     max_amplitude = check.real("max_amplitude", max_amplitude, 0.0, None, lo_open=True)
@@ -356,7 +436,15 @@ def operating_map(model_or_gear_pair, omega=(0.3, 2.5), load=None, torque=None,
                     curves.append(c)
         if br.status in (Status.STALLED, Status.FAILED):
             notes.append(f"probe at {parameter} = {value:.6g}: {br.end_reason}")
+    rows = []
+    if regions:
+        grid = (np.geomspace(lo, hi, regions) if lo > 0 and regions > 1
+                else np.linspace(lo, hi, regions))
+        rows = run_chunks(_impact_row, grid, model, parameter, (w_lo, w_hi), settings,
+                          max_amplitude, client=client, progress=progress,
+                          desc="impact regions")
     return OperatingMap(model=model, omega=(w_lo, w_hi), bounds=(lo, hi), curves=curves,
+                        regimes=rows,
                         probes=[br for br, _ in probed],
                         subharmonic_branches=[b2 for _, subs in probed for b2 in subs],
                         gear_pair=gp, parameter=parameter, notes=notes)

@@ -157,3 +157,23 @@ def test_map_queries_and_plots_check_their_arguments(seed_map):
     with pytest.raises(TypeError, match="Model or GearPair"):
         hl.operating_map("seed", load=(0.1, 1.0))
     assert "pinion torque 5–200 [N m]" in seed_map.summary()
+
+
+def test_the_impact_fill_ends_on_the_traced_boundaries(seed_map):
+    # the fill rows come from period-1 responses; each end of an interval in which a stable
+    # orbit loses contact (or strikes the back flank) lies on a traced grazing or fold curve
+    # or on the end of an amplitude-bounded segment (linear interpolation between points)
+    ends = 0
+    for F, separated, back in seed_map.regimes:
+        if not (seed_map.bounds[0] < F < seed_map.bounds[1]):
+            continue
+        marks = np.array(sum((seed_map.crossings(F, k, b) for k, b in hl.maps.MAP_BOUNDARIES),
+                             []))
+        br = hl.frequency_response(SEED.replace(load=F), max_amplitude=10.0)
+        seg_ends = [br.omega[br.segment == s][i] for s in np.unique(br.segment) for i in (0, -1)]
+        marks = np.concatenate([marks, seg_ends])
+        for a, b in separated + back:
+            for w in (a, b):
+                assert np.min(np.abs(marks - w)) < 2e-3, (F, w)
+                ends += 1
+    assert ends > 40
