@@ -31,6 +31,8 @@ def check_client(client):
     if not isinstance(client, Client):
         raise ValueError("client must be a dask.distributed.Client (or None: run in this "
                          f"process), got {type(client).__name__}")
+    if getattr(client, "status", "running") in ("closing", "closed"):
+        raise ValueError("client is closed: connect a new dask.distributed.Client")
     return client
 
 

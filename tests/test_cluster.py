@@ -111,3 +111,13 @@ def test_a_worker_lost_mid_run_is_retried_not_dropped():
     finally:
         c.close()
         cluster.close()
+
+
+def test_a_closed_client_is_refused():
+    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                       dashboard_address=":0", silence_logs=50)
+    c = distributed.Client(cluster)
+    c.close()
+    cluster.close()
+    with pytest.raises(ValueError, match="client is closed"):
+        hl.regime_map(M, [0.5, 1.0], [0.1], periods=10, record=2, client=c)
