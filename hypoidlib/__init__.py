@@ -3,13 +3,15 @@
 Single-DOF torsional mesh model with time-varying mesh stiffness, static transmission
 error and backlash (notebook 01); event-located integration (02); periodic orbits by
 shooting with Floquet stability (03); pseudo-arclength continuation with folds and
-period doubling (04).
+period doubling (04); two-parameter curves of folds, period doublings and grazing, operating
+maps over speed and torque, tolerance studies, optionally on a Dask cluster (10).
 
     import hypoidlib as hl
     m  = hl.Model(zeta=0.05, load=0.1, stiffness=[0.3], te=[0.1])
     br = hl.frequency_response(m, omega=(0.3, 2.5))
     orb = hl.periodic_orbit(m, omega=0.75, period=1)
     sw = hl.sweep(m, omega=grid, direction="up")
+    om = hl.operating_map(hl.presets.seed_hypoid(), torque=(5, 200))
 """
 from . import _runtime  # noqa: F401  (first: numba cache per source version, threading)
 from . import plotting, presets, widgets
@@ -48,9 +50,10 @@ __all__ = [
     "ContinuationResult", "ContinuationPoint", "Evaluation", "Status", "DEFAULT_SETTINGS",
     "FINE_SETTINGS",
     "frequency_response", "load_response", "period_doubling_branch", "shooting_problem",
-    "continue_orbit", "rattle_response", "response_diagram", "fold_curve", "period_doubling_curve", "grazing_curve", "Curve",
-    "CurvePoint", "parameter_in_units", "operating_map", "OperatingMap", "tolerance_study", "ToleranceStudy",
-    "Diagram", "Envelope", "NonPeriodic",
+    "continue_orbit", "rattle_response", "response_diagram", "Diagram", "Envelope",
+    "NonPeriodic",
+    "fold_curve", "period_doubling_curve", "grazing_curve", "Curve", "CurvePoint",
+    "parameter_in_units", "operating_map", "OperatingMap", "tolerance_study", "ToleranceStudy",
     "Branch", "SpecialPoint", "mesh_force_of_orbit",
     "sweep", "Sweep", "SweepPair", "detect_period", "time_response", "TimeResponse",
     "bifurcation_diagram", "regime_map", "RegimeMap",
