@@ -36,6 +36,7 @@ from .branch import TableExport, _model_dict, orbit_columns
 from .continuation import (ContinuationError, ContinuationSettings, Evaluation, Status,
                            pseudo_arclength)
 from .engine import kernel_params, period_map, steps_for
+from .response import _det_shift
 from .shooting import MAX_PERIOD, multipliers_of
 
 __all__ = ["Curve", "CurvePoint", "fold_curve", "period_doubling_curve", "grazing_curve",
@@ -46,21 +47,18 @@ FD_STEP = 1e-6  # relative step of the central differences
 CURVE_STEPS = {"ds": 0.01, "ds_max": 0.05}  # the curves' default step lengths
 
 
-def _det_shift(M, shift):
-    return float((M[0, 0] + shift) * (M[1, 1] + shift) - M[0, 1] * M[1, 0])
-
-
-# test functions g(period-map evaluation) of each kind of curve
+# test functions g(period-map evaluation) of each kind of curve; the grazing boundaries are
+# those of the one-parameter responses (response.GRAZING_NOTES says what each means)
 GRAZING_BOUNDARIES = {
-    "u_min=1": (lambda e: e.u_min - 1.0, "contact loss (tooth separation starts)"),
-    "u_min=-1": (lambda e: e.u_min + 1.0, "back-flank (coast-side) contact starts"),
-    "u_max=1": (lambda e: e.u_max - 1.0, "the orbit no longer reaches the drive flank"),
-    "u_max=-1": (lambda e: e.u_max + 1.0, "the orbit stays on the back flank"),
+    "u_min=1": lambda e: e.u_min - 1.0,
+    "u_min=-1": lambda e: e.u_min + 1.0,
+    "u_max=1": lambda e: e.u_max - 1.0,
+    "u_max=-1": lambda e: e.u_max + 1.0,
 }
 _TEST_FUNCTIONS = {
     "fold": lambda e: _det_shift(e.monodromy, -1.0),
     "period-doubling": lambda e: _det_shift(e.monodromy, 1.0),
-} | {f"grazing:{k}": v[0] for k, v in GRAZING_BOUNDARIES.items()}
+} | {f"grazing:{k}": f for k, f in GRAZING_BOUNDARIES.items()}
 
 
 class CurvePoint(NamedTuple):
@@ -313,7 +311,7 @@ def _curve_problem(pm, g):
 def _grazing_boundary(point):
     """Which extreme of a grazing point lies on which flank: the boundary whose test
     function is smallest there."""
-    return min(GRAZING_BOUNDARIES, key=lambda k: abs(GRAZING_BOUNDARIES[k][0](point)))
+    return min(GRAZING_BOUNDARIES, key=lambda k: abs(GRAZING_BOUNDARIES[k](point)))
 
 
 def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, settings,
@@ -354,7 +352,8 @@ def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, setti
     problem = _curve_problem(_evaluator(model, parameter, model_at, period,
                                         steps_per_period), g)
     x0 = np.append(state, point.omega)
-    last = {}
+    x0_z = np.append(x0, p0)
+    last = {}  # the last accepted point of the run being traced (z = (s, Ω, p))
 
     def stop(q):
         last["z"] = np.append(q.x, q.lam)
@@ -371,7 +370,6 @@ def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, setti
         return float(np.linalg.norm(np.append(q.x, q.lam) - prev)) > MAX_JUMP * q.step
 
     tests = {"cusp": lambda q: float(q.tangent[-1])} if kind == "fold" else None
-    x0_z = np.append(x0, p0)
     runs = []
     for d in (-1.0, 1.0):
         last.clear()
@@ -429,7 +427,7 @@ def _corner_message(q, parameter, own_boundary=""):
     """At a grazing corner — an extreme of the orbit on a flank boundary (other than the
     curve's own), where the period map is not differentiable — the message that says so;
     else None."""
-    gaps = {b: abs(f(q.data)) for b, (f, _) in GRAZING_BOUNDARIES.items()
+    gaps = {b: abs(f(q.data)) for b, f in GRAZING_BOUNDARIES.items()
             if b != own_boundary}
     b = min(gaps, key=gaps.get)
     if gaps[b] > CORNER_GAP:

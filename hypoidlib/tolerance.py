@@ -323,11 +323,13 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
     names = list(vary)
     table = np.column_stack([_draw(n, vary[n], samples, rng) for n in names])
     for j, n in enumerate(names):  # every draw must make a valid pair: say which does not
-        bad = [i for i in range(samples) if not _valid(gear_pair, n, table[i, j])]
-        if bad:
-            raise ValueError(f"vary[{n!r}] drew {table[bad[0], j]!r} (sample {bad[0]}, "
-                             f"{len(bad)} of {samples}): {_valid(gear_pair, n, table[bad[0], j], True)}"
-                             "; choose a distribution inside the allowed range")
+        why = [(i, r) for i in range(samples)
+               if (r := _invalid(gear_pair, n, table[i, j])) is not None]
+        if why:
+            i, reason = why[0]
+            raise ValueError(f"vary[{n!r}] drew {table[i, j]!r} (sample {i}, {len(why)} of "
+                             f"{samples}): {reason}; choose a distribution inside the "
+                             "allowed range")
     grid = np.linspace(w_lo, w_hi, speeds)
     chunks = np.array_split(np.arange(samples), max(1, math.ceil(samples / SAMPLES_PER_TASK)))
     parts = run_chunks(_run_samples, chunks, gear_pair, names, table, (w_lo, w_hi), grid,
@@ -348,10 +350,10 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
                           failed=failed, notes=[r[3] for r in results if r[3]])
 
 
-def _valid(gp, name, value, reason=False):
-    """Whether the GearPair with this one value is valid (or, with ``reason``, why not)."""
+def _invalid(gp, name, value):
+    """Why the GearPair with this one value is invalid, or None when it is valid."""
     try:
         _sample_pair(gp, {name: value})
     except ValueError as exc:
-        return str(exc) if reason else False
-    return "" if reason else True
+        return str(exc)
+    return None

@@ -53,7 +53,8 @@ def test_each_sample_is_its_own_frequency_response(study):
     for ev in ("jump", "contact_loss", "back_flank"):
         p = study.probability(ev)
         assert p.shape == study.rpm.shape and np.all((p >= 0) & (p <= 1))
-    # at 20–80 N·m the resonance loses contact in every sample
+    # at 20–80 N·m, above the no-separation window 10.2–18.7 N·m of the seed pair's map
+    # (notebook 10), the resonance loses contact in every sample
     assert study.probability("contact_loss").max() == 1.0
 
 
