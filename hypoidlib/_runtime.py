@@ -5,7 +5,8 @@ Cache.
 numba's on-disk cache checks only the source file of each cached function, not the
 functions it calls in other modules: after an edit of ``engine.py`` the cached sweep or
 Lyapunov kernels would silently keep running the old engine.  Keying the cache directory
-by a hash of every module of the package makes any change recompile everything once.
+by a hash of the modules a kernel can reach (the numba modules and what they import)
+makes any change there recompile everything once.
 Imported by ``hypoidlib/__init__.py`` before any kernel is defined.
 
 Processes and threads.  The GNU OpenMP layer that numba picks by default cannot survive a
@@ -28,10 +29,48 @@ import numba
 PACKAGE = Path(__file__).resolve().parent
 
 
+def _kernel_modules() -> list:
+    """The modules whose code or globals a compiled kernel can reach: every module that
+    imports numba, and (transitively) the package modules they import.  numba freezes
+    globals at compile time, so these are all a cached kernel depends on; an edit
+    elsewhere (a driver, a plot) keeps the cache."""
+    import ast
+    sources = {p.stem: p for p in PACKAGE.glob("*.py")}
+
+    def imports(path):
+        out = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.level == 1:
+                if node.module:
+                    out.add(node.module.split(".")[0])
+                else:
+                    out.update(a.name for a in node.names)
+            elif isinstance(node, (ast.Import, ast.ImportFrom)):
+                names = [a.name for a in node.names] if isinstance(node, ast.Import) \
+                    else [node.module or ""]
+                if any(n.split(".")[0] == "numba" for n in names):
+                    out.add("<numba>")
+        return out
+
+    deps = {name: imports(path) for name, path in sources.items()}
+    todo = [n for n, d in deps.items() if "<numba>" in d and n not in ("__init__",
+                                                                       "_runtime")]
+    keep = set()
+    while todo:
+        n = todo.pop()
+        if n in keep or n not in sources:
+            continue
+        keep.add(n)
+        todo.extend(deps[n] - keep)
+    return sorted(keep)
+
+
 def sources_hash() -> str:
-    """SHA-256 (16 hex digits) over the package's Python sources, in name order."""
+    """SHA-256 (16 hex digits) over the sources of the kernel modules (``_kernel_modules``),
+    in name order."""
     h = hashlib.sha256()
-    for path in sorted(PACKAGE.glob("*.py")):
+    for name in _kernel_modules():
+        path = PACKAGE / f"{name}.py"
         h.update(path.name.encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:16]
