@@ -38,6 +38,7 @@ from .diagram import Diagram, Envelope, NonPeriodic, response_diagram
 from .curves import (Curve, CurvePoint, fold_curve, grazing_curve, parameter_in_units,
                      period_doubling_curve)
 from .maps import OperatingMap, operating_map
+from .unbounded import LimitGrowth, UnboundedBand, limit_growth, unbounded_band
 from .tolerance import ToleranceStudy, tolerance_study
 from .widgets import Explorer, explore
 
@@ -53,7 +54,8 @@ __all__ = [
     "continue_orbit", "rattle_response", "response_diagram", "Diagram", "Envelope",
     "NonPeriodic",
     "fold_curve", "period_doubling_curve", "grazing_curve", "Curve", "CurvePoint",
-    "parameter_in_units", "operating_map", "OperatingMap", "tolerance_study", "ToleranceStudy",
+    "parameter_in_units", "unbounded_band", "UnboundedBand", "limit_growth", "LimitGrowth",
+    "operating_map", "OperatingMap", "tolerance_study", "ToleranceStudy",
     "Branch", "SpecialPoint", "mesh_force_of_orbit",
     "sweep", "Sweep", "SweepPair", "detect_period", "time_response", "TimeResponse",
     "bifurcation_diagram", "regime_map", "RegimeMap",
