@@ -7,6 +7,7 @@ import csv
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -16,7 +17,17 @@ from .model import regime_of
 from .plotting import plot_branch
 from .shooting import NEUTRAL
 
-__all__ = ["Branch", "SpecialPoint", "orbit_mesh_force"]
+__all__ = ["Branch", "SpecialPoint", "Divergence", "orbit_mesh_force"]
+
+
+class Divergence(NamedTuple):
+    """An end of a branch that grows without bound: cut at ``omega_cut`` where the half
+    peak-to-peak was ``amplitude_cut``, on its way to the asymptote ``omega_star`` (an edge
+    of the unbounded band: Ω → Ω* as (u_max − u_min)/2 → ∞)."""
+
+    omega_star: float
+    omega_cut: float
+    amplitude_cut: float
 
 
 @dataclass
@@ -163,6 +174,8 @@ class Branch(TableExport):
     end_reason: str = ""  # why the continuation ended (bound, merge, stall, max_points)
     status: Status | None = None  # the same as a Status (BOUND, STOPPED, STALLED, …)
     origin: str = ""  # how the branch was found ("period-1", "period doubling of …", …)
+    divergences: tuple = ()  # a Divergence per end that grows without bound (status UNBOUNDED)
+    ends: tuple = ()  # the Status that ended each traced end (one per direction or segment)
 
     def __post_init__(self):
         if self.segment is None:
@@ -188,6 +201,22 @@ class Branch(TableExport):
 
     def __len__(self):
         return len(self.omega)
+
+    @property
+    def unbounded(self) -> bool:
+        """An end of the branch grows without bound (towards ``asymptotes``: edges of the
+        unbounded band, where the engaged mesh is parametrically unstable)."""
+        return bool(self.divergences)
+
+    @property
+    def asymptotes(self) -> tuple:
+        """Ω* of each end that grows without bound (an edge of ``hl.unbounded_band``)."""
+        return tuple(d.omega_star for d in self.divergences)
+
+    def divergence_point(self, d) -> int:
+        """Index of the branch point where the diverging end ``d`` was cut."""
+        half = 0.5 * (self.u_max - self.u_min)
+        return int(np.flatnonzero((self.omega == d.omega_cut) & (half == d.amplitude_cut))[0])
 
     def mesh_force_extremes(self) -> np.ndarray:
         """(n, 2) max and min over each orbit of the dynamic mesh force

@@ -88,6 +88,8 @@ class Status(enum.Enum):
     BOUND = "bound"            # λ reached a bound of the range (last point exactly on it)
     MAX_POINTS = "max_points"  # the point budget was used up
     STOPPED = "stopped"        # the caller's stop test ended it (e.g. a closed loop)
+    UNBOUNDED = "unbounded"    # the caller's divergence test: the solution grows without bound
+    AMPLITUDE_BOUND = "amplitude bound"  # the caller's bound on the solution's size was passed
     STALLED = "stalled"        # the corrector failed for steps down to ds_min
     FAILED = "failed"          # natural continuation: Newton failed at a parameter value
     COMPLETED = "completed"    # natural continuation: every parameter value solved
@@ -181,6 +183,7 @@ class ContinuationResult:
     special: list
     status: Status
     message: str
+    ends: tuple = ()  # the Status of each end when several traces were joined
 
     @property
     def ok(self) -> bool:
@@ -306,7 +309,8 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, settings=None, direction=1.0
     ``maxima``: {name: v(point) -> float}: an interior local maximum of ``v`` along the
     branch (v rises then falls over three consecutive points) is located by bounded Brent
     minimisation of −v over the arclength between the outer two (to ``locate_tol``).
-    ``stop(point) -> str | None``: ends the branch with that message (e.g. a closed loop).
+    ``stop(point) -> str | None``: ends the branch with that message (e.g. a closed loop),
+    status STOPPED; or ``(Status, message)`` with the status to report (e.g. UNBOUNDED).
     ``reject(point) -> bool``: a corrected point to refuse (the step is halved and retried,
     as after a failed correction), e.g. one that jumped onto another branch.
     ``partial=True``: a stalled corrector ends the branch (status STALLED) instead of
@@ -398,6 +402,8 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, settings=None, direction=1.0
             return result(Status.BOUND, f"reached the bound λ = {q.lam:.10g}")
         reason = stop(q) if stop is not None else None
         if reason:
+            if isinstance(reason, tuple):
+                return result(*reason)
             return result(Status.STOPPED, reason)
         # step control from Newton effort and the turn of the tangent
         if its >= HARD_CORRECTION:

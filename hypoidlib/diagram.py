@@ -31,6 +31,7 @@ from .branch import _model_dict, engineering_columns, write_rows_csv
 from .continuation import ContinuationError
 from . import validation as check
 from .engine import default_start, flow, flow_many, steps_for
+from .intervals import merged, runs
 from .lyapunov import lyapunov_spectrum
 from .model import GearPair, Model
 from .response import (continue_orbit, frequency_response,
@@ -39,12 +40,23 @@ from .model import regime_of
 from .shooting import ShootingError, periodic_orbit
 from .sweep import detect_period, sweep
 from .timeresponse import time_response
+from .unbounded import UNBOUNDED_LABEL, escape_threshold, runs_escape, unbounded_band
 
 __all__ = ["Diagram", "Envelope", "NonPeriodic", "response_diagram"]
 
-ESCAPE = 1e3        # |u| beyond this after the transient: the trajectory escapes
 SETTLED_RTOL = 1e-6  # stroboscopic samples repeat to this: a settled periodic attractor
 MATCH_RTOL = 1e-4    # two orbits are the same when their phase-0 states agree to this
+
+
+@dataclass
+class Escape:
+    """A run at ``omega`` (from ``source``) that grows without bound: it ``exceeded``
+    ``escape_threshold`` within the record, or ``grew`` past it when continued (a motion
+    inside the unbounded band, never an attractor)."""
+
+    omega: float
+    source: str
+    how: str
 
 
 @dataclass
@@ -76,10 +88,17 @@ class NonPeriodic:
 
 @dataclass
 class Envelope:
-    """Per Ω the largest response over the stable attractors found: peak-to-peak DTE
-    ``dte_pp`` = max(u_max − u_min) [-], ``u_max``, largest dynamic mesh force
-    ``force_max`` [k_mean b], and which attractor gave it (``source``).  With a gear pair:
-    ``rpm``, ``dte_pp_um`` [µm], ``force_max_n`` [N]."""
+    """Per Ω the largest response over the bounded stable attractors found: peak-to-peak
+    DTE ``dte_pp`` = max(u_max − u_min) [-], ``u_max``, largest dynamic mesh force
+    ``force_max`` [k_mean b], and which attractor gave it (``source``; NaN and "" where
+    none is known).  With a gear pair: ``rpm``, ``dte_pp_um`` [µm], ``force_max_n`` [N].
+
+    Where the response is unbounded (``unbounded``) no envelope value bounds it:
+    ``escape`` marks Ω inside the unbounded band (a run started large enough grows
+    without bound: ``hl.unbounded_band``), ``diverging`` the stretch between the cut of a
+    stable branch that grows without bound and its asymptote Ω* (its orbits exceed any
+    amplitude there); ``asymptotes`` lists those Ω*.  The values kept there are those of
+    the bounded attractors that coexist."""
 
     omega: np.ndarray
     dte_pp: np.ndarray
@@ -89,6 +108,48 @@ class Envelope:
     rpm: np.ndarray | None = None
     dte_pp_um: np.ndarray | None = None
     force_max_n: np.ndarray | None = None
+    escape: np.ndarray | None = None
+    diverging: np.ndarray | None = None
+    asymptotes: tuple = ()
+    band: object = None
+    gear_pair: object = None
+
+    @property
+    def unbounded(self) -> np.ndarray:
+        """Per Ω: the response can grow without bound (``escape`` or ``diverging``)."""
+        return self.escape | self.diverging
+
+    def unbounded_intervals(self) -> list:
+        """(lo, hi) Ω intervals where ``unbounded`` holds (ends on the band's edges, the
+        asymptotes and the cuts of diverging branches, all points of the grid)."""
+        return runs(self.omega, self.unbounded)
+
+    def rows(self, gear_pair=None):
+        """One dict per Ω: the envelope values with the ``unbounded``, ``escape`` and
+        ``diverging`` flags (and rpm, µm, N with a gear pair or when computed with one)."""
+        out = []
+        for i, w in enumerate(self.omega):
+            r = dict(omega=float(w), dte_pp=float(self.dte_pp[i]), u_max=float(self.u_max[i]),
+                     force_max=float(self.force_max[i]), source=self.source[i],
+                     unbounded=bool(self.unbounded[i]), escape=bool(self.escape[i]),
+                     diverging=bool(self.diverging[i]))
+            if self.rpm is not None:
+                r.update(pinion_rpm=float(self.rpm[i]), dte_pp_um=float(self.dte_pp_um[i]),
+                         force_max_n=float(self.force_max_n[i]))
+            out.append(r)
+        return out
+
+    def to_csv(self, path) -> Path:
+        return write_rows_csv(path, self.rows())
+
+    def to_json(self, path) -> Path:
+        path = Path(path)
+        doc = dict(unbounded_intervals=[list(iv) for iv in self.unbounded_intervals()],
+                   asymptotes=list(self.asymptotes),
+                   band=[list(iv) for iv in (self.band.intervals if self.band else ())],
+                   label=UNBOUNDED_LABEL, points=self.rows())
+        path.write_text(json.dumps(doc, indent=1))
+        return path
 
     def plot(self, ax=None, quantity="dte_pp", x="omega", label="envelope (stable)", **kw):
         """Draw ``quantity`` ("dte_pp", "dte_pp_um", "force_max", "force_max_n") against
@@ -104,7 +165,10 @@ class Envelope:
         kw.setdefault("color", "k")
         kw.setdefault("lw", 2.2)
         kw.setdefault("alpha", 0.35)
+        # no line into a stretch where a stable branch grows without bound
+        Y = np.where(self.diverging, np.nan, Y)
         ax.plot(X, Y, label=label, **kw)
+        _hatch_unbounded(ax, self.unbounded_intervals(), self.asymptotes, x, self.gear_pair)
         ax.set_xlabel({"omega": "frequency ratio Ω = ω_mesh/ω_n [-]",
                        "rpm": "pinion speed [rpm]"}[x])
         ax.set_ylabel({"dte_pp": "peak-to-peak DTE (u_max − u_min) [-]",
@@ -112,7 +176,6 @@ class Envelope:
                        "force_max": "max dynamic mesh force / (k_mean b) [-]",
                        "force_max_n": "max dynamic mesh force [N]"}.get(quantity, quantity))
         return ax
-
 
 @dataclass
 class Diagram:
@@ -131,6 +194,7 @@ class Diagram:
     sweeps: tuple = ()
     tested_omega: np.ndarray = field(default_factory=lambda: np.empty(0))
     notes: list = field(default_factory=list)
+    escapes: list = field(default_factory=list)
 
     @property
     def special_points(self) -> list:
@@ -161,6 +225,28 @@ class Diagram:
                 f"{per}, {len(self.nonperiodic)} non-periodic attractors, chaotic "
                 f"{[(round(a, 4), round(b, 4)) for a, b in self.chaotic]})")
 
+    # -- unbounded response --------------------------------------------------------------
+    @property
+    def band(self):
+        """The unbounded band over the diagram's Ω range (``hl.unbounded_band``)."""
+        return unbounded_band(self.model, self.omega_range)
+
+    def unbounded_intervals(self) -> list:
+        """Ω intervals where the response is unbounded, merged: the band (a run can escape)
+        and, for each stable branch end that grows without bound, the stretch from its cut
+        to its asymptote Ω*."""
+        ivs = list(self.band.intervals)
+        for b in self.branches:
+            for dv in b.divergences:
+                if b.stable[b.divergence_point(dv)]:
+                    ivs.append(tuple(sorted((dv.omega_cut, dv.omega_star))))
+        return merged(ivs)
+
+    @property
+    def asymptotes(self) -> list:
+        """Ω* of every branch end that grows without bound, sorted."""
+        return sorted({dv.omega_star for b in self.branches for dv in b.divergences})
+
     # -- envelope ------------------------------------------------------------------------
     def mesh_force_extremes(self) -> list:
         """Compute (once) and keep the mesh-force extremes of every branch point and
@@ -169,8 +255,10 @@ class Diagram:
 
     def envelope(self, gear_pair=None, n=801) -> Envelope:
         """Largest peak-to-peak DTE and dynamic mesh force over the stable attractors at
-        each Ω of a grid of ``n`` points plus the located peaks, the tested frequencies and
-        every stable branch point (so that the ends of attractors, at folds, are sharp).
+        each Ω of a grid of ``n`` points plus the located peaks, the tested frequencies,
+        every stable branch point (so that the ends of attractors, at folds, are sharp),
+        the edges of the unbounded band and the asymptotes of diverging branches, with the
+        flags ``escape``/``diverging`` where the response is unbounded (see ``Envelope``).
         Computes the branches' mesh-force extremes (``mesh_force_extremes``) if not done.
 
         Stable branch parts are interpolated linearly between branch points; a
@@ -182,8 +270,11 @@ class Diagram:
         stable_pts = [b.omega[b.stable] for b in self.branches]
         stable_pts.append([p.omega for p in self.special_points
                            if p.kind in ("fold", "period-doubling")])
+        band = unbounded_band(self.model, (lo, hi))
+        asymptotes = [dv.omega_star for b in self.branches for dv in b.divergences]
         grid = np.unique(np.concatenate([np.linspace(lo, hi, int(n)), peaks,
-                                         self.tested_omega, *stable_pts]))
+                                         self.tested_omega, *stable_pts, band.edges,
+                                         asymptotes]))
         grid = grid[(grid >= lo) & (grid <= hi)]
         best = np.full(len(grid), -np.inf)
         umax = np.full(len(grid), np.nan)
@@ -243,10 +334,21 @@ class Diagram:
                 offer(mask, (p.u_max - p.u_min) + t * ((q.u_max - q.u_min) - (p.u_max - p.u_min)),
                       p.u_max + t * (q.u_max - p.u_max), p.force_max + t * (q.force_max - p.force_max),
                       f"non-periodic ({p.verdict})")
-        found = np.isfinite(best)
+        escape = band.contains(grid) | np.isin(grid, band.edges)
+        diverging = np.zeros(len(grid), dtype=bool)
+        for b in self.branches:
+            for dv in b.divergences:
+                if b.stable[b.divergence_point(dv)]:
+                    a, c = sorted((dv.omega_cut, dv.omega_star))
+                    diverging |= (grid >= a) & (grid <= c)
+        found = np.isfinite(best) | escape | diverging
+        best = np.where(np.isfinite(best), best, np.nan)
         env = Envelope(omega=grid[found], dte_pp=best[found], u_max=umax[found],
-                       force_max=fmax[found], source=[s for s, f in zip(src, found) if f])
+                       force_max=fmax[found], source=[s for s, f in zip(src, found) if f],
+                       escape=escape[found], diverging=diverging[found],
+                       asymptotes=tuple(sorted(set(asymptotes))), band=band)
         if gear_pair is not None:
+            env.gear_pair = gear_pair
             env.rpm = gear_pair.pinion_rpm(env.omega)
             env.dte_pp_um = gear_pair.dte_um(env.dte_pp)
             env.force_max_n = gear_pair.force_scale * env.force_max
@@ -348,6 +450,25 @@ class Diagram:
                 "yet settled)"
             lines.append(f"  {rng}: {verdict}, λ₁ from {l1.min():+.4f} to {l1.max():+.4f} "
                          f"(error ≤ {err:.1e}), {len(pts)} samples")
+        lines += ["", f"unbounded response ({UNBOUNDED_LABEL})"]
+        ivs = self.unbounded_intervals()
+        if not ivs:
+            lines.append("(none in this range)")
+        for lo, hi in ivs:
+            rng = f"  Ω {lo:.6f}–{hi:.6f}"
+            if gear_pair is not None:
+                r0, r1 = gear_pair.pinion_rpm(np.array([lo, hi]))
+                rng += f" ({r0:.0f}–{r1:.0f} rpm)"
+            inside = [iv for iv in self.band.intervals if lo <= iv[0] and iv[1] <= hi]
+            why = []
+            if inside:
+                why.append("a run started large enough grows without bound in Ω " + ", ".join(
+                    f"{a:.6f}–{b:.6f}" for a, b in inside))
+            stars = [w for w in self.asymptotes if lo <= w <= hi]
+            if stars:
+                why.append("stable orbits grow without bound towards Ω* = " + ", ".join(
+                    f"{w:.6f}" for w in stars))
+            lines.append(rng + ": " + "; ".join(why))
         if self.notes:
             lines += ["", "notes:"] + [f"  {n}" for n in self.notes]
         return "\n".join(lines)
@@ -377,7 +498,10 @@ class Diagram:
         doc = dict(omega_range=list(self.omega_range), max_period=self.max_period,
                    model=_model_dict(self.model),
                    branches=[dict(branch=i, period=b.period, origin=b.origin,
-                                  end_reason=b.end_reason) for i, b in enumerate(self.branches)],
+                                  end_reason=b.end_reason,
+                                  status=b.status.value if b.status else None,
+                                  asymptotes=list(b.asymptotes))
+                             for i, b in enumerate(self.branches)],
                    points=self.rows(gear_pair),
                    special_points=[p.as_dict(gear_pair, self.model)
                                    for p in self.special_points],
@@ -385,7 +509,14 @@ class Diagram:
                                      lambda1=p.lyapunov[0], lambda2=p.lyapunov[1],
                                      error=p.error, verdict=p.verdict, source=p.source)
                                 for p in self.nonperiodic],
-                   chaotic=[list(c) for c in self.chaotic], notes=list(self.notes))
+                   chaotic=[list(c) for c in self.chaotic],
+                   unbounded=dict(label=UNBOUNDED_LABEL,
+                                  band=[list(iv) for iv in self.band.intervals],
+                                  intervals=[list(iv) for iv in self.unbounded_intervals()],
+                                  asymptotes=self.asymptotes,
+                                  escapes=[dict(omega=e.omega, source=e.source, how=e.how)
+                                           for e in self.escapes]),
+                   notes=list(self.notes))
         path.write_text(json.dumps(doc, indent=1))
         return path
 
@@ -417,6 +548,7 @@ class Diagram:
                 ax.plot(X[ch], val[ch], "x", color="crimson", ms=5, label="chaotic")
             if (~ch).any():
                 ax.plot(X[~ch], val[~ch], "+", color="0.3", ms=5, label="non-periodic, λ₁ ≤ 0")
+        _hatch_unbounded(ax, self.unbounded_intervals(), self.asymptotes, x, gear_pair)
         if legend:
             handles, _ = ax.get_legend_handles_labels()
             kinds = [k for k in ("fold", "period-doubling", "grazing", "peak")
@@ -444,19 +576,25 @@ def _attractor_name(label):
     return "chaotic" if isinstance(label, str) else f"branch {label[0]}, stable part {label[1]}"
 
 
+def _hatch_unbounded(ax, intervals, asymptotes, x="omega", gear_pair=None):
+    """Hatch the Ω ``intervals`` where the response is unbounded (labelled once) and draw
+    the ``asymptotes`` Ω* of diverging branches (dotted verticals)."""
+    from .plotting import axis_values
+    for k, (lo, hi) in enumerate(intervals):
+        a, b = axis_values(np.array([lo, hi]), x, gear_pair)
+        ax.axvspan(a, b, facecolor="none", edgecolor="firebrick", hatch="///", lw=0,
+                   alpha=0.6, label=UNBOUNDED_LABEL if k == 0 else None, zorder=0)
+    for k, w in enumerate(asymptotes):
+        ax.axvline(float(axis_values(np.array([w]), x, gear_pair)[0]), color="firebrick",
+                   ls=":", lw=1.2, label="asymptote Ω* of a diverging branch" if k == 0
+                   else None)
+    return ax
+
+
 def _intervals(tested, omegas):
     """Maximal runs of consecutive tested frequencies that are in ``omegas``."""
     tested = np.unique(np.asarray(tested, dtype=float))
-    hit = np.isin(tested, np.asarray(omegas, dtype=float))
-    out, start = [], None
-    for i, h in enumerate(hit):
-        if h and start is None:
-            start = i
-        if start is not None and (not h or i == len(hit) - 1):
-            end = i if h else i - 1
-            out.append((float(tested[start]), float(tested[end])))
-            start = None
-    return out
+    return runs(tested, np.isin(tested, np.asarray(omegas, dtype=float)))
 
 
 def _stroboscopic(orbit):
@@ -537,8 +675,17 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
     bar("sweeps up and down")
     d.sweeps = sweep(model, grid, "both", periods=periods, record=record)
     cands = []
+    limit = escape_threshold(model)
     for sw in d.sweeps:
         for i, w in enumerate(sw.omega):
+            if not np.max(np.abs(sw.poincare[i])) < limit:
+                # the run escaped: the sweep's later samples start from that unbounded motion
+                d.escapes.append(Escape(float(w), f"sweep {sw.direction}", "exceeded"))
+                if i + 1 < len(sw.omega):
+                    d.notes.append(f"the sweep {sw.direction} escaped at Ω = {w:.5f} (|u| > "
+                                   f"{limit:.4g}); its later samples start from that "
+                                   f"unbounded motion and are not used")
+                break
             cands.append((float(w), sw.poincare[i], float(sw.u_max[i]), float(sw.u_min[i]),
                           f"sweep {sw.direction}"))
     probe_grid = np.linspace(lo, hi, probe_frequencies) if probe_frequencies else np.empty(0)
@@ -549,30 +696,35 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
     periodic, other = [], []
     for c in cands:
         w, samples, umax, umin, src = c
-        if not (np.all(np.isfinite(samples)) and np.max(np.abs(samples)) < ESCAPE):
-            d.notes.append(f"Ω = {w:.5f} ({src}): the trajectory escapes (|u| > {ESCAPE:g}):"
-                           " unbounded motion")
+        if not (np.all(np.isfinite(samples)) and np.max(np.abs(samples)) < limit):
+            d.escapes.append(Escape(w, src, "exceeded"))
             continue
         p = detect_period(samples, SETTLED_RTOL, max_period=max(max_period, record // 2))
         if 1 <= p <= max_period:
             periodic.append((w, p, samples, src))
         else:
             other.append(c)
+    other = _separate_escapes(d, model, other)
     bar(f"checking {len(periodic)} periodic attractors")
     _adopt_periodic(d, model, periodic, add, max_amplitude)
     bar(f"Lyapunov exponents of {len(other)} non-periodic attractors")
-    d.nonperiodic = _classify(model, other, lyapunov_periods, record)
+    d.nonperiodic = _classify(model, other, lyapunov_periods, record, d.escapes)
     _note_amplitude_bounds(d)
+    if d.escapes:
+        w = np.array([e.omega for e in d.escapes])
+        d.notes.append(f"{len(d.escapes)} runs grow without bound (Ω {w.min():.5f}–"
+                       f"{w.max():.5f}): classified unbounded (d.escapes), not attractors")
     bar(None)
     return d
 
 
 def _note_amplitude_bounds(d):
     for k, b in enumerate(d.branches):
-        if b.end_reason and "amplitude bound" in b.end_reason:
-            d.notes.append(f"branch {k} (period {b.period}) was cut at the amplitude bound "
-                           f"(it grows without bound): its stable part, and the envelope, are "
-                           f"truncated there")
+        for dv in b.divergences:
+            d.notes.append(f"branch {k} (period {b.period}) grows without bound towards "
+                           f"Ω* = {dv.omega_star:.6f} (an edge of the unbounded band); it is "
+                           f"drawn up to (u_max − u_min)/2 = {dv.amplitude_cut:.3g} at "
+                           f"Ω = {dv.omega_cut:.6f}")
 
 
 def _progress(progress):
@@ -673,6 +825,12 @@ def _adopt_periodic(d, model, periodic, add, max_amplitude):
             seen.append((w, p, strobe))
         if _on_branch(d, model, w, p, strobe):
             continue
+        if 0.5 * (orb.u_max - orb.u_min) > max_amplitude:
+            if not _on_diverging_stretch(d, w, p):
+                d.notes.append(f"Ω = {w:.5f} ({src}): a period-{p} attractor with "
+                               f"(u_max − u_min)/2 = {0.5 * (orb.u_max - orb.u_min):.4g} > "
+                               f"max_amplitude = {max_amplitude:g}: not continued")
+            continue
         try:
             br = continue_orbit(orb, omega=d.omega_range, max_amplitude=max_amplitude,
                                 origin=f"attractor found at Ω = {w:.6f} ({src})")
@@ -680,6 +838,18 @@ def _adopt_periodic(d, model, periodic, add, max_amplitude):
             d.notes.append(f"Ω = {w:.5f} ({src}): period-{p} attractor not continued: {e}")
             continue
         add(br)
+
+
+def _on_diverging_stretch(d, w, p):
+    """Ω = ``w`` lies between the cut and the asymptote of a stable diverging end of a
+    period-``p`` branch: an attractor there beyond the amplitude bound is that branch's
+    continuation towards Ω*."""
+    for b in d.branches:
+        for dv in b.divergences:
+            if b.period == p and b.stable[b.divergence_point(dv)] and \
+                    min(dv.omega_cut, dv.omega_star) <= w <= max(dv.omega_cut, dv.omega_star):
+                return True
+    return False
 
 
 def _on_branch(d, model, w, p, points):
@@ -705,8 +875,20 @@ def _on_branch(d, model, w, p, points):
     return False
 
 
-def _classify(model, other, n_periods, record):
-    """Lyapunov exponents and a verdict for each non-periodic attractor."""
+def _separate_escapes(d, model, other):
+    """The non-periodic candidates without the runs that grow without bound
+    (``runs_escape``: continued inside the unbounded band until they pass the escape
+    threshold), which become ``Escape`` s."""
+    if not other:
+        return other
+    grows = runs_escape(model, [c[0] for c in other], [c[1][-1] for c in other])
+    d.escapes += [Escape(c[0], c[4], "grew") for c, g in zip(other, grows) if g]
+    return [c for c, g in zip(other, grows) if not g]
+
+
+def _classify(model, other, n_periods, record, escaped):
+    """Lyapunov exponents and a verdict for each non-periodic attractor; a run that grows
+    without bound during the exponents' run is appended to ``escaped`` instead."""
     if not other:
         return []
     om = np.array([c[0] for c in other])
@@ -715,6 +897,9 @@ def _classify(model, other, n_periods, record):
     half = lyapunov_spectrum(model, om, states, transient=0, periods=n_periods // 2)
     out = []
     for (w, samples, umax, umin, src), l12, lh in zip(other, full, half):
+        if not (np.all(np.isfinite(l12)) and np.all(np.isfinite(lh))):
+            escaped.append(Escape(w, src, "grew"))  # during the Lyapunov run: no exponents
+            continue
         err = abs(l12[0] - lh[0])
         verdict = "chaotic" if (l12[0] > 0 and l12[0] > 2 * err) else "not chaotic"
         tr = time_response(model, w, state=samples[-1], transient=0, periods=record,

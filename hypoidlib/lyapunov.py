@@ -72,13 +72,15 @@ def _lyap_core(s0, transient, periods, N, H, P):
 
 @numba.njit(cache=True, parallel=True)
 def _lyap_many(omegas, s0s, transient, periods, Ns, H, P0):
+    """(λ₁, λ₂, max(|u|, |u'|) of the end state) per frequency."""
     n = omegas.shape[0]
-    out = np.empty((n, 2))
+    out = np.empty((n, 3))
     for i in prange(n):
         l1, l2, run, end = _lyap_core(s0s[i], transient, periods, Ns[i], H,
                                       at_omega(P0, omegas[i]))
         out[i, 0] = l1
         out[i, 1] = l2
+        out[i, 2] = max(abs(end[0]), abs(end[1]))
     return out
 
 
@@ -86,11 +88,17 @@ def lyapunov_exponents(model, omega, state=None, transient=200, periods=500,
                        steps_per_period=None) -> LyapunovExponents:
     """Lyapunov exponents (λ₁, λ₂) per unit τ at frequency ratio ``omega`` after
     ``transient`` periods, averaged over ``periods`` periods, with the running estimate of
-    λ₁ (``LyapunovExponents``)."""
+    λ₁ (``LyapunovExponents``).  A run that grows without bound (beyond
+    ``escape_threshold``: inside the unbounded band) has no exponents: ValueError."""
     omega, transient, periods, N, s0 = run_setup(model, omega, state, transient, periods,
                                                  steps_per_period)
     l1, l2, run, end = _lyap_core(s0, transient, periods, N, model.harmonic_table(),
                                   kernel_params(model, omega))
+    if not np.max(np.abs(end)) <= _escape(model):
+        raise ValueError(f"the run at Ω = {omega:.8g} grows without bound (|state| = "
+                         f"{np.max(np.abs(end)):.3g} after {transient + periods} periods, "
+                         f"beyond {_escape(model):.3g}): it is no attractor and has no "
+                         f"Lyapunov exponents (see hl.unbounded_band)")
     check.finite_result("a Lyapunov exponent", np.array([l1, l2]), [omega])
     return LyapunovExponents(float(l1), float(l2), run, end)
 
@@ -98,9 +106,10 @@ def lyapunov_exponents(model, omega, state=None, transient=200, periods=500,
 def lyapunov_spectrum(model, omega, states=None, transient=200, periods=500,
                       steps_per_period=None, client=None):
     """(n, 2) Lyapunov exponents over a frequency grid, in parallel (numba prange); each
-    frequency starts from ``states[i]`` (default the static equilibrium).  ``client``: a
-    ``dask.distributed.Client`` runs blocks of frequencies on its workers (identical
-    results)."""
+    frequency starts from ``states[i]`` (default the static equilibrium).  A run that grows
+    without bound (beyond ``escape_threshold``) gets NaN: it has no exponents.
+    ``client``: a ``dask.distributed.Client`` runs blocks of frequencies on its workers
+    (identical results)."""
     check.model(model)
     om = check.grid("omega", omega, check.OMEGA_MIN, check.OMEGA_MAX)
     transient = check.count("transient", transient, 0, check.MAX_PERIODS, what="periods")
@@ -118,8 +127,14 @@ def lyapunov_spectrum(model, omega, states=None, transient=200, periods=500,
                                 min(len(om), 2 * max(1, len(client.scheduler_info()["workers"]))))
     out = np.concatenate(run_chunks(_spectrum_block, blocks, model, om, states, transient,
                                     periods, Ns, client=client))
-    check.finite_result("a Lyapunov exponent", out, om)
-    return out
+    bounded = out[:, 2] <= _escape(model)
+    check.finite_result("a Lyapunov exponent", out[bounded, :2], om[bounded])
+    return np.where(bounded[:, None], out[:, :2], np.nan)
+
+
+def _escape(model):
+    from .unbounded import escape_threshold  # builds on the engine only
+    return escape_threshold(model)
 
 
 def _spectrum_block(index, model, om, states, transient, periods, Ns):

@@ -22,6 +22,7 @@ import numpy as np
 
 from . import validation as check
 from .cluster import check_client, run_chunks
+from .intervals import merged
 from .continuation import Status
 from .curves import (_grazing_boundary, _parameter, fold_curve, grazing_curve,
                      _check_plot, parameter_domain, parameter_in_units,
@@ -95,6 +96,7 @@ class OperatingMap:
     gear_pair: GearPair | None = None
     parameter: str = "load"
     notes: list = field(default_factory=list)
+    unbounded: list = field(default_factory=list)  # (value, band intervals, bare intervals)
 
     @property
     def load(self):
@@ -163,6 +165,39 @@ class OperatingMap:
                 ax.add_collection(PolyCollection(strips, facecolors=colour,
                                                  edgecolors="none", label=label, zorder=0))
 
+    def unbounded_at(self, value):
+        """(band, bare) at the probe value nearest ``value``: the Ω intervals of the
+        unbounded band (a run started large enough grows without bound) and those in it
+        where the probe response has no stable bounded orbit of period 1 or 2 (the runs
+        there grow without bound: no bounded attractor was found)."""
+        value = self._value(value)
+        if not self.unbounded:
+            return [], []
+        k = int(np.argmin([abs(v - value) for v, _, _ in self.unbounded]))
+        return list(self.unbounded[k][1]), list(self.unbounded[k][2])
+
+    def _draw_unbounded(self, ax, x, gp):
+        """Hatch the band (strips between the probe values) and cross-hatch where no
+        bounded attractor was found."""
+        from matplotlib.collections import PolyCollection
+        from .plotting import axis_values
+        from .unbounded import UNBOUNDED_LABEL
+        v = np.array([r[0] for r in self.unbounded])
+        mids = np.sqrt(v[1:] * v[:-1]) if v.min() > 0 else 0.5 * (v[1:] + v[:-1])
+        edges = np.concatenate(([self.bounds[0]], mids, [self.bounds[1]]))
+        for k, hatch, label in ((1, "///", UNBOUNDED_LABEL),
+                                (2, "xx", "no bounded attractor (runs grow without bound)")):
+            strips = []
+            for row, y0, y1 in zip(self.unbounded, edges[:-1], edges[1:]):
+                ya, yb = parameter_in_units(self.parameter, [y0, y1], gp)[1]
+                for a, b in row[k]:
+                    xa, xb = axis_values(np.array([a, b]), x, gp)
+                    strips.append([(xa, ya), (xb, ya), (xb, yb), (xa, yb)])
+            if strips:
+                ax.add_collection(PolyCollection(strips, facecolors="none",
+                                                 edgecolors="firebrick", hatch=hatch, lw=0,
+                                                 label=label, zorder=3))
+
     def summary(self) -> str:
         lines = [f"operating map: Ω in [{self.omega[0]:g}, {self.omega[1]:g}], "
                  f"{self.parameter} in [{self.bounds[0]:.6g}, {self.bounds[1]:.6g}]; "
@@ -178,6 +213,18 @@ class OperatingMap:
                          f"{c.omega.max():.5f}, {self.parameter} {c.values.min():.5f}–{c.values.max():.5f}"
                          + (f", cusp at Ω = {c.cusps()[0].omega:.6f}, {self.parameter} = "
                             f"{c.cusps()[0].value:.6f}" if c.cusps() else ""))
+        for value, band, bare in self.unbounded:
+            if not band:
+                continue
+            val = (f"{parameter_in_units(self.parameter, [value], self.gear_pair)[1][0]:.4g} "
+                   f"{parameter_in_units(self.parameter, [value], self.gear_pair)[0].split('[')[-1].rstrip(']')}"
+                   if self.gear_pair is not None else f"{value:.6g}")
+            row = f"  unbounded band at {self.parameter} = {val}: " + ", ".join(
+                _omega_rpm(a, b, self.gear_pair) for a, b in band)
+            row += ("; no bounded attractor (period ≤ 2) in " + ", ".join(
+                _omega_rpm(a, b, self.gear_pair) for a, b in bare)) if bare else \
+                "; a stable bounded orbit exists throughout"
+            lines.append(row)
         return "\n".join(lines + [f"  note: {n}" for n in self.notes])
 
     def plot(self, ax=None, x="omega", gear_pair=None, shade=True, legend=True,
@@ -197,6 +244,8 @@ class OperatingMap:
             _draw_regimes(ax, regime_map, self.parameter, x, gp)
         elif shade and self.regimes:
             self._draw_impact_regions(ax, x, gp)
+        if shade and self.unbounded:
+            self._draw_unbounded(ax, x, gp)
         if shade:  # one polygon collection per region: strips of the intervals over a grid
             from matplotlib.collections import PolyCollection
             values = np.linspace(self.bounds[0], self.bounds[1], 241)
@@ -239,7 +288,17 @@ class OperatingMap:
                 f"{self.bounds[1]:.6g}))")
 
 
-REGIME_COLOURS = ("#ffffff", "#e0f2d8", "#f6d3cf", "#e6e6e6")  # no/single/double/floating
+REGIME_COLOURS = ("#ffffff", "#e0f2d8", "#f6d3cf", "#e6e6e6", "#8c2d2d")
+# no impact / single-sided / double-sided / floating / unbounded (RegimeMap codes 0–4)
+
+
+def _omega_rpm(a, b, gp):
+    """"Ω a–b" with the pinion rpm when a gear pair is known."""
+    out = f"Ω {a:.6f}–{b:.6f}"
+    if gp is not None:
+        r0, r1 = gp.pinion_rpm(np.array([a, b]))
+        out += f" ({r0:.0f}–{r1:.0f} rpm)"
+    return out
 
 
 def _draw_regimes(ax, rm, parameter, x, gp):
@@ -251,15 +310,18 @@ def _draw_regimes(ax, rm, parameter, x, gp):
         raise ValueError("regime_map= needs a map over the load (a RegimeMap is over F)")
     X = axis_values(rm.omega, x, gp)
     Y = parameter_in_units("load", rm.load, gp)[1]
-    ax.pcolormesh(X, Y, rm.code, cmap=ListedColormap(REGIME_COLOURS), vmin=-0.5, vmax=3.5,
+    ax.pcolormesh(X, Y, rm.code, cmap=ListedColormap(REGIME_COLOURS), vmin=-0.5, vmax=4.5,
                   shading="nearest", zorder=0)
     YY, XX = np.meshgrid(Y, X, indexing="ij")
-    sub = rm.period != 1
+    sub = (rm.period != 1) & (rm.code != 4)
     ax.plot(XX[sub], YY[sub], "x", color="tab:blue", ms=2.5, zorder=1,
             label="run-up not period 1")
-    for colour, name in zip(REGIME_COLOURS[1:3], ("single-sided (run-up)",
-                                                   "double-sided (run-up)")):
+    names = ("single-sided (run-up)", "double-sided (run-up)")
+    for colour, name in zip(REGIME_COLOURS[1:3], names):
         ax.fill([], [], color=colour, label=name)  # legend entry
+    if (rm.code == 4).any():
+        ax.fill([], [], color=REGIME_COLOURS[4], label="unbounded (run-up grows without "
+                                                       "bound)")
 
 
 def _covered(point, value, curves):
@@ -297,16 +359,6 @@ def _below(w, u, level):
     return out
 
 
-def _merged(intervals):
-    out = []
-    for a, b in sorted(intervals):
-        if out and a <= out[-1][1]:
-            out[-1] = (out[-1][0], max(b, out[-1][1]))
-        else:
-            out.append((a, b))
-    return out
-
-
 def _impact_row(value, model, parameter, omega, settings, max_amplitude):
     """(value, Ω intervals where a stable period-1 orbit loses contact, where one strikes
     the back flank) from the period-1 response at ``value`` of the parameter."""
@@ -325,7 +377,7 @@ def _impact_row(value, model, parameter, omega, settings, max_amplitude):
             separated += _below(w, u, 1.0)
             back += _below(w, u, -1.0)
         i = j + 1
-    return float(value), _merged(separated), _merged(back)
+    return float(value), merged(separated), merged(back)
 
 
 def _probe(value, model, parameter, omega, settings, subharmonics, max_amplitude):
@@ -336,6 +388,40 @@ def _probe(value, model, parameter, omega, settings, subharmonics, max_amplitude
     subs = ([p.switch(omega=omega, max_amplitude=max_amplitude)
              for p in br.period_doublings()] if subharmonics else [])
     return br, subs
+
+
+def _unbounded_row(model, parameter, value, omega, br, subs):
+    """(band, bare) at ``value``: the unbounded band's Ω intervals and the parts of them
+    where none of the probe's branches (period 1, and the period-2 branches born at its
+    period doublings) has a stable point: intervals between consecutive stable points of a
+    branch count as covered, a branch's diverging end does not (it is unbounded)."""
+    from .unbounded import unbounded_band  # builds on the engine only
+    band = list(unbounded_band(_parameter(model, parameter)[1](value), omega).intervals)
+    covered = []
+    for b in [br, *subs]:
+        st = b.stable
+        for i in np.flatnonzero(st[:-1] & st[1:] & (b.segment[:-1] == b.segment[1:])):
+            covered.append(tuple(sorted((float(b.omega[i]), float(b.omega[i + 1])))))
+        first = int(np.argmax(st)) if st.any() else 0
+        if b is not br and first > 0 and not any(
+                p.kind in ("fold", "period-doubling") and 0 < p.index <= first
+                for p in b.special_points):
+            # born at its period doubling with a multiplier near +1: neutral, not unstable,
+            # up to its first stable point
+            covered.append(tuple(sorted((float(b.omega[0]), float(b.omega[first])))))
+        for p in b.special_points:  # a stable stretch up to its located boundary
+            if p.kind in ("fold", "period-doubling") and 0 < p.index < len(b):
+                j = p.index - 1 if st[p.index - 1] else p.index
+                if st[j]:
+                    covered.append(tuple(sorted((float(b.omega[j]), p.omega))))
+    bare = []
+    for a, c in band:
+        pieces = [(a, c)]
+        for x0, x1 in merged(covered):
+            pieces = [q for lo_, hi_ in pieces
+                      for q in ((lo_, min(hi_, x0)), (max(lo_, x1), hi_)) if q[1] > q[0]]
+        bare += pieces
+    return band, bare
 
 
 def _trace(point, model, parameter, omega, bounds, settings):
@@ -443,8 +529,10 @@ def operating_map(model_or_gear_pair, omega=(0.3, 2.5), load=None, torque=None,
         rows = run_chunks(_impact_row, grid, model, parameter, (w_lo, w_hi), settings,
                           max_amplitude, client=client, progress=progress,
                           desc="impact regions")
+    unbounded = [(value, *_unbounded_row(model, parameter, value, (w_lo, w_hi), br, subs))
+                  for value, (br, subs) in zip(values, probed)]
     return OperatingMap(model=model, omega=(w_lo, w_hi), bounds=(lo, hi), curves=curves,
-                        regimes=rows,
+                        regimes=rows, unbounded=unbounded,
                         probes=[br for br, _ in probed],
                         subharmonic_branches=[b2 for _, subs in probed for b2 in subs],
                         gear_pair=gp, parameter=parameter, notes=notes)

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .branch import Branch, SpecialPoint
+from .branch import Branch, Divergence, SpecialPoint
 from .continuation import (FINE_SETTINGS, ContinuationError, ContinuationPoint,
                            ContinuationResult, ContinuationSettings, Evaluation, LocatedPoint,
                            Status, _correct, pseudo_arclength, tangent)
@@ -139,7 +139,7 @@ def _to_branch(model, period, parameter, omega_fixed, res, origin=""):
                   special_points=sps,
                   newton_iterations=np.array([p.newton_iterations for p in pts]),
                   steps=np.array([p.step for p in pts]), end_reason=res.message,
-                  status=res.status, origin=origin)
+                  status=res.status, origin=origin, ends=res.ends or (res.status,))
 
 
 def _distinct(points):
@@ -185,7 +185,7 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
         return rattle_response(model, (lo, hi), steps_per_period=steps_per_period,
                                settings=cfg)
     problem = shooting_problem(model, period, "omega", steps_per_period=steps_per_period)
-    too_large = _amplitude_stop(max_amplitude)
+    too_large = _amplitude_stop(max_amplitude, model)
 
     def trace(end, guess):
         orb = periodic_orbit(model, end, period=period, guess=guess, tol=cfg.tol,
@@ -200,12 +200,13 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
         origin = f"period-{period}" if period == 1 else f"period-{period} from Ω = {first:.6g}"
         br = _to_branch(model, period, "omega", None, res, origin)
         back = abs(res.points[-1].lam - first) < 1e-12 * max(1.0, first) and len(res.points) > 1
-        if back or res.status is Status.STOPPED:
+        if back or res.status in (Status.AMPLITUDE_BOUND, Status.UNBOUNDED):
             # the branch folded back and left through the starting end (the orbit settled on
             # there was not on the branch that reaches the other end), or it grew past the
-            # amplitude bound: trace the branch through the other end too
+            # amplitude bound, or diverges: trace the branch through the other end too
             br = _join(br, _to_branch(model, period, "omega", None, trace(other, None),
                                       origin))
+        br.divergences = tuple(too_large.divergences)
     except (ShootingError, ContinuationError) as e:
         if model.load == 0.0:
             raise type(e)(f"{e}.  {ZERO_LOAD}") from e
@@ -296,7 +297,8 @@ def _join(a: Branch, b: Branch) -> Branch:
                   steps=cat([a.steps, b.steps]),
                   segment=cat([a.segment, b.segment + a.segment.max() + 1]),
                   end_reason=f"{a.end_reason}; second segment: {b.end_reason}",
-                  status=b.status, origin=a.origin)
+                  status=b.status, origin=a.origin, divergences=a.divergences + b.divergences,
+                  ends=a.ends + b.ends)
 
 
 def load_response(model, omega, load=(0.05, 3.0), period=1, start="high", guess=None,
@@ -389,7 +391,7 @@ def switch_at_period_doubling(point: SpecialPoint, omega=(0.3, 2.5), steps_per_p
             f"steps {cfg.ds:g} down to {cfg.ds / 1024:g})", point.omega)
     # continue in the direction of increasing distance from the period-n orbit
     t = tangent(ev.jacobian, ev.parameter_derivative, previous=t0)
-    too_large = _amplitude_stop(max_amplitude)
+    too_large = _amplitude_stop(max_amplitude, model)
     crossed = _branch_point_watch()
 
     def merged(q):
@@ -419,7 +421,9 @@ def switch_at_period_doubling(point: SpecialPoint, omega=(0.3, 2.5), steps_per_p
     res.special = [LocatedPoint(k, sp, i + 1) for k, sp, i in res.special]
     if origin is None:
         origin = f"period doubling of the period-{n} branch at Ω = {point.omega:.6f}"
-    return _to_branch(model, n2, "omega", None, res, origin)
+    br = _to_branch(model, n2, "omega", None, res, origin)
+    br.divergences = tuple(too_large.divergences)
+    return br
 
 
 FALL_TOL = 1e-7  # ‖φ(nT; s) − s‖ below this (relative): a period-n orbit, not period 2n
@@ -442,20 +446,62 @@ def _branch_point_watch():
     return check
 
 
-def _amplitude_stop(max_amplitude):
-    """stop(point) ending a branch whose half peak-to-peak exceeds ``max_amplitude``."""
-    if max_amplitude is None:
-        return lambda q: None
-    max_amplitude = check.real("max_amplitude", max_amplitude, 0.0, None, lo_open=True,
-                               what="half peak-to-peak bound")
+DIVERGENCE_CHECK = 20.0  # (u_max − u_min)/2 from which a growing branch is tested for divergence
+ASYMPTOTE_RTOL = 0.15    # extrapolated Ω(1/A → 0) within this fraction of the edge distance
+
+
+def _amplitude_stop(max_amplitude, model=None):
+    """stop(point) for a branch whose half peak-to-peak A = (u_max − u_min)/2 grows large.
+
+    From A > ``max_amplitude`` (default ``DIVERGENCE_CHECK`` when None) a branch of
+    ``model`` in Ω is tested for divergence: near an edge Ω* of the unbounded band the
+    large orbits follow Ω ≈ Ω* + c/A (the limit system has a neutral direction there), so
+    the straight line through the points with A > threshold/2 in (1/A, Ω) must meet
+    1/A = 0 within ``ASYMPTOTE_RTOL`` of the distance to Ω*.  Then the branch ends with
+    status UNBOUNDED and a ``Divergence`` is kept in ``stop.divergences``; otherwise it ends at
+    ``max_amplitude`` ("amplitude bound") or, without one, goes on."""
+    bound = None if max_amplitude is None else check.real(
+        "max_amplitude", max_amplitude, 0.0, None, lo_open=True, what="half peak-to-peak bound")
+    threshold = DIVERGENCE_CHECK if bound is None else bound
+    seen = []
 
     def too_large(q):
         half = 0.5 * (q.data.u_max - q.data.u_min)
-        if half > max_amplitude:
-            return (f"amplitude bound: (u_max − u_min)/2 = {half:.4g} > max_amplitude = "
-                    f"{max_amplitude:g} at Ω = {q.lam:.8g} (the branch grows without bound)")
-        return None
+        if half <= 0.5 * threshold:
+            seen.clear()
+            return None
+        seen.append((q.lam, half))
+        if half <= threshold:
+            return None
+        star = _asymptote(model, seen) if model is not None else None
+        if star is not None:
+            too_large.divergences.append(Divergence(star, float(q.lam), float(half)))
+            return Status.UNBOUNDED, (
+                f"unbounded: (u_max − u_min)/2 = {half:.4g} at Ω = {q.lam:.8g} and growing "
+                f"towards the edge Ω* = {star:.8g} of the unbounded band (parametric "
+                f"instability of the engaged mesh)")
+        if bound is None:
+            return None
+        return Status.AMPLITUDE_BOUND, (
+            f"amplitude bound: (u_max − u_min)/2 = {half:.4g} > max_amplitude = {bound:g} "
+            f"at Ω = {q.lam:.8g}")
+    too_large.divergences = []
     return too_large
+
+
+def _asymptote(model, seen):
+    """The band edge Ω* that the points ``seen`` = [(Ω, A), …] approach as A → ∞, or None."""
+    if len(seen) < 3:
+        return None
+    from .unbounded import unbounded_band  # the band builds on the engine only
+    band = unbounded_band(model)
+    w, A = np.array(seen).T
+    if band.edges.size == 0 or np.ptp(1.0 / A) == 0.0:
+        return None
+    slope, at_infinity = np.polyfit(1.0 / A, w, 1)
+    star = band.nearest_edge(float(at_infinity))
+    gap = abs(w[-1] - star)
+    return star if abs(at_infinity - star) <= ASYMPTOTE_RTOL * gap + 1e-9 else None
 
 
 def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, settings=None,
@@ -479,7 +525,7 @@ def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, set
     cfg = ContinuationSettings.resolve(settings or FINE_SETTINGS, **options)
     model, n = orbit.model, orbit.period
     problem = shooting_problem(model, n, "omega", phase=orbit.phase)
-    too_large = _amplitude_stop(max_amplitude)
+    too_large = _amplitude_stop(max_amplitude, model)
     z_start = np.append(orbit.state0, orbit.omega)
     closed_loop = []
 
@@ -517,7 +563,9 @@ def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, set
         # the last step went just past the start (its test functions were checked); end the
         # loop exactly on the start point, so that no stretch of it is listed twice
         fwd.points[-1] = fwd.points[0]
-        return _to_branch(model, n, "omega", None, fwd, origin)
+        br = _to_branch(model, n, "omega", None, fwd, origin)
+        br.divergences = tuple(too_large.divergences)
+        return br
     bwd = trace(-1.0)
     nb = len(bwd.points)
     both = ContinuationResult(
@@ -525,5 +573,8 @@ def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, set
         [LocatedPoint(k, p, nb - i) for k, p, i in bwd.special]
         + [LocatedPoint(k, p, i + nb - 1) for k, p, i in fwd.special],
         fwd.status if not fwd.ok else bwd.status,
-        f"decreasing Ω: {bwd.message}; increasing Ω: {fwd.message}")
-    return _to_branch(model, n, "omega", None, both, origin)
+        f"decreasing Ω: {bwd.message}; increasing Ω: {fwd.message}",
+        (bwd.status, fwd.status))
+    br = _to_branch(model, n, "omega", None, both, origin)
+    br.divergences = tuple(too_large.divergences)
+    return br

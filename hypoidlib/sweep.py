@@ -62,8 +62,10 @@ class Sweep:
 
 
 @numba.njit(cache=True)
-def _sweep_core(omegas, s0, periods, record, Ns, H, P):
-    """One swept integration: each frequency starts from the end state of the previous."""
+def _sweep_core(omegas, s0, periods, record, Ns, H, P, restart):
+    """One swept integration: each frequency starts from the end state of the previous,
+    or from ``s0`` again after a run that ended beyond |u| or |u'| > ``restart`` (a run
+    that escaped; ``inf``: never)."""
     n = omegas.shape[0]
     ext = np.empty((n, 2))
     poinc = np.empty((n, record + 1, 2))
@@ -77,22 +79,26 @@ def _sweep_core(omegas, s0, periods, record, Ns, H, P):
         poinc[i] = pc[periods - record:]
         ends[i, 0] = y[0]
         ends[i, 1] = y[1]
-        s[0] = y[0]
-        s[1] = y[1]
+        if abs(y[0]) > restart or abs(y[1]) > restart:
+            s[0] = s0[0]
+            s[1] = s0[1]
+        else:
+            s[0] = y[0]
+            s[1] = y[1]
     return ext, poinc, ends
 
 
 @numba.njit(cache=True, parallel=True)
-def _sweep_many(omega_sets, s0s, periods, record, N_sets, H, P, loads):
+def _sweep_many(omega_sets, s0s, periods, record, N_sets, H, P, loads, restart):
     """Several independent sweeps (up and down, or one per load ``loads[j]``) in
-    parallel."""
+    parallel; ``restart[j]`` as in ``_sweep_core``."""
     m, n = omega_sets.shape
     ext = np.empty((m, n, 2))
     poinc = np.empty((m, n, record + 1, 2))
     ends = np.empty((m, n, 2))
     for j in prange(m):
         e, p, s = _sweep_core(omega_sets[j], s0s[j], periods, record, N_sets[j], H,
-                              at_load(P, loads[j]))
+                              at_load(P, loads[j]), restart[j])
         ext[j] = e
         poinc[j] = p
         ends[j] = s
@@ -145,16 +151,18 @@ def sweep(model, omega, direction="up", periods=200, record=20, state=None,
                    for row in om], dtype=np.int64)
     H, P = model.harmonic_table(), kernel_params(model)
     loads = np.full(len(sets), model.load)
+    never = np.full(len(sets), np.inf)
     starts = np.array([s0] * len(sets))
     if not progress:
-        ext, poinc, ends = parallel(_sweep_many, om, starts, periods, record, Ns, H, P, loads)
+        ext, poinc, ends = parallel(_sweep_many, om, starts, periods, record, Ns, H, P, loads,
+                                    never)
     else:
         from tqdm.auto import tqdm
         parts = []
         for idx in tqdm(np.array_split(np.arange(om.shape[1]), min(20, om.shape[1])),
                         desc=f"sweep {direction}", leave=False):
-            part = parallel(_sweep_many, np.ascontiguousarray(om[:, idx]), starts, periods, record,
-                               np.ascontiguousarray(Ns[:, idx]), H, P, loads)
+            part = parallel(_sweep_many, np.ascontiguousarray(om[:, idx]), starts, periods,
+                            record, np.ascontiguousarray(Ns[:, idx]), H, P, loads, never)
             starts = part[2][:, -1].copy()
             parts.append(part)
         ext, poinc, ends = (np.concatenate([p[k] for p in parts], axis=1) for k in range(3))
@@ -185,8 +193,10 @@ def bifurcation_diagram(model, omega, direction="up", periods=300, record=40, pr
 class RegimeMap:
     """Impact regime and detected period over an (Ω, load) grid from up-sweeps.
 
-    ``code``: 0 no impact, 1 single-sided, 2 double-sided, 3 floating (only at load 0);
-    ``period`` as in ``Sweep``."""
+    ``code``: 0 no impact, 1 single-sided, 2 double-sided, 3 floating (only at load 0),
+    4 unbounded (the run grows without bound: it passed the escape threshold, or, not
+    periodic inside the unbounded band, it passes it when continued; the next frequency of
+    a run-up that passed it starts again from the static equilibrium); ``period`` as in ``Sweep`` (0 for an unbounded run)."""
 
     omega: np.ndarray
     load: np.ndarray
@@ -195,7 +205,7 @@ class RegimeMap:
     u_max: np.ndarray
     u_min: np.ndarray
 
-    NAMES = REGIMES
+    NAMES = REGIMES + ("unbounded",)
 
     def __repr__(self):
         counts = {n: int((self.code == i).sum()) for i, n in enumerate(self.NAMES)}
@@ -231,14 +241,28 @@ def regime_map(model, omega, load, periods=150, record=10, progress=True,
 
 def _regime_rows(loads, model, om, Ns, periods, record):
     """(code, period, u_max, u_min), one row per load of ``loads``: up-sweeps over ``om``
-    run in parallel (one chunk of ``regime_map``; a Dask task with a client)."""
+    run in parallel (one chunk of ``regime_map``; a Dask task with a client).  A run that
+    ends beyond ``escape_threshold``, or that is not periodic inside the unbounded band and
+    escapes when continued (``runs_escape``), is coded unbounded."""
+    from .unbounded import escape_threshold, runs_escape  # builds on the engine only
     s0 = np.array([default_start(model.replace(load=F)) for F in loads])
     n = len(loads)
-    ext, poinc, _ = parallel(_sweep_many, np.array([om] * n), s0, int(periods), int(record),
-                             np.array([Ns] * n), model.harmonic_table(), kernel_params(model),
-                             np.ascontiguousarray(loads))
+    limits = np.array([escape_threshold(model.replace(load=F)) for F in loads])
+    ext, poinc, ends = parallel(_sweep_many, np.array([om] * n), s0, int(periods),
+                                int(record), np.array([Ns] * n), model.harmonic_table(),
+                                kernel_params(model), np.ascontiguousarray(loads), limits)
     umax, umin = ext[:, :, 0], ext[:, :, 1]
     code = np.array([[REGIMES.index(regime_of(a, b)) for a, b in zip(lo, hi)]
                      for lo, hi in zip(umin, umax)], dtype=int)
     per = np.array([[detect_period(pc) for pc in row] for row in poinc], dtype=int)
+    escaped = np.abs(poinc).max(axis=(2, 3)) > limits[:, None]
+    for j, F in enumerate(loads):
+        unsettled = np.flatnonzero((per[j] == 0) & ~escaped[j])
+        escaped[j, unsettled] = runs_escape(model.replace(load=F), om[unsettled],
+                                            ends[j, unsettled])
+    code[escaped] = UNBOUNDED
+    per[escaped] = 0
     return code, per, umax, umin
+
+
+UNBOUNDED = 4  # RegimeMap code of a run that grows without bound

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import validation as check
+from .continuation import Status
 from .branch import orbit_mesh_force, write_rows_csv
 from .cluster import check_client, run_chunks
 from .model import GearPair
@@ -275,7 +276,8 @@ def _run_samples(index, gp, names, table, omega, omega_grid, diagram, max_amplit
                                                             b.state[k], b.period)[0]
                                            for k in np.flatnonzero(st)))
             note = None
-            capped = [b for b in branches if "amplitude bound" in b.end_reason]
+            capped = [b for b in branches if {Status.AMPLITUDE_BOUND, Status.UNBOUNDED} &
+                      set(b.ends)]
             if capped:
                 dte = force = math.inf
                 note = (f"sample {i}: the period-{capped[0].period} response exceeds "

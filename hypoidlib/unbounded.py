@@ -34,7 +34,7 @@ from .engine import _period_maps, kernel_params, period_map, steps_for
 from .model import GearPair, Model
 
 __all__ = ["UnboundedBand", "LimitGrowth", "unbounded_band", "limit_growth",
-           "limit_model", "UNBOUNDED_LABEL"]
+           "limit_model", "escape_threshold", "runs_escape", "UNBOUNDED_LABEL"]
 
 UNBOUNDED_LABEL = "unbounded: parametric instability of the engaged mesh"
 SCALE = 1e12        # |state| at which the dead zone of half-width 1 is negligible (1e-12)
@@ -42,6 +42,15 @@ DIRECTIONS = 48     # directions sampled to find the locked ones (κ_c ≠ 1)
 TONGUES = 8         # tongues searched per stiffness harmonic: Ω ≈ 2ω_b/(j r), j ≤ 8
 WINDOW_POINTS = 121  # growth factors sampled per tongue window
 EDGE_XTOL = 1e-12   # brentq tolerance on an edge Ω
+ESCAPE = 1e3        # a run beyond ESCAPE·(1 + F) (|u| or |u'|) has escaped: it grows without bound
+
+
+def escape_threshold(model) -> float:
+    """|u| (or |u'|) beyond which a run of ``model`` is taken to grow without bound:
+    ``ESCAPE`` static deflections 1 + F (inside the unbounded band such a run keeps
+    growing at the band's rate; outside it no bounded attractor is that large unless the
+    excitation is)."""
+    return ESCAPE * (1.0 + model.load)
 
 
 def limit_model(model) -> Model:
@@ -53,6 +62,46 @@ def limit_model(model) -> Model:
     check.model(model)
     return Model(zeta=model.zeta, load=0.0, stiffness=model.stiffness,
                  stiffness_phase=model.stiffness_phase, coast_ratio=model.coast_ratio)
+
+
+ESCAPE_PERIODS = 5000  # most periods a run inside the band is continued to see it escape
+ESCAPE_CHUNK = 200     # periods per batch of that continuation
+
+
+def runs_escape(model, omegas, states):
+    """Which runs of ``model`` from ``states`` (n, 2) at phase 0 at Ω = ``omegas`` grow
+    without bound: outside the unbounded band none; inside it each run is continued (in
+    parallel batches of ``ESCAPE_CHUNK`` periods) for the periods it needs to grow from
+    its size to 10 ``escape_threshold`` at the band's rate ρ (at most ``ESCAPE_PERIODS``)
+    and escapes when it passes the threshold."""
+    from .engine import flow_many
+    om = np.asarray(omegas, dtype=float)
+    states = np.asarray(states, dtype=float).reshape(len(om), 2)
+    out = np.zeros(len(om), dtype=bool)
+    if len(om) == 0:
+        return out
+    band = unbounded_band(model)
+    inside = band.contains(om)
+    limit = escape_threshold(model)
+    out |= inside & (np.abs(states).max(axis=1) > limit)
+    todo = np.flatnonzero(inside & ~out)
+    if todo.size == 0:
+        return out
+    rho = np.array([band.growth(w) for w in om[todo]])
+    size = np.maximum(1.0 + model.load, np.abs(states[todo]).max(axis=1))
+    n = int(min(ESCAPE_PERIODS, np.max(np.ceil(np.log(10 * limit / size) /
+                                               np.log(np.maximum(rho, 1.0 + 1e-6))))))
+    s = states.copy()
+    done = 0
+    while done < n and todo.size:
+        k = min(ESCAPE_CHUNK, n - done)
+        ends, _, poinc = flow_many(model, om[todo], s[todo], periods=k)
+        big = np.abs(poinc).max(axis=(1, 2)) > limit
+        out[todo[big]] = True
+        s[todo] = ends
+        todo = todo[~big]
+        done += k
+    return out
 
 
 @dataclass(frozen=True)
@@ -328,7 +377,16 @@ def unbounded_band(model, omega=(check.OMEGA_MIN, check.OMEGA_MAX)) -> Unbounded
     (parametric instability of the engaged mesh; see the module docstring).  The tongues
     are searched around Ω = 2ω_b/(j r), ω_b = 2√κ_c/(1 + √κ_c), j ≤ 8, for each stiffness
     harmonic r; edges are located by root finding on ln ρ.  Computed once per limit model
-    and range."""
+    over the whole Ω domain and clipped to ``omega`` (so the edges do not depend on the
+    range asked for)."""
     lm = limit_model(model)
     lo, hi = check.omega_interval(omega)
-    return _band(lm, float(lo), float(hi))
+    full = _band(lm, check.OMEGA_MIN, check.OMEGA_MAX)
+    keep = [k for k, (a, b) in enumerate(full.intervals) if b > lo and a < hi]
+    return UnboundedBand(model=lm,
+                         intervals=tuple((max(full.intervals[k][0], lo),
+                                          min(full.intervals[k][1], hi)) for k in keep),
+                         peak_growth=tuple(full.peak_growth[k] for k in keep),
+                         peak_omega=tuple(full.peak_omega[k] for k in keep),
+                         locked=tuple(full.locked[k] for k in keep),
+                         omega_range=(float(lo), float(hi)))

@@ -25,7 +25,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from .continuation import ContinuationError
+from .continuation import ContinuationError, Status
 from .diagram import response_diagram
 from .model import GearPair, Model
 from .shooting import ShootingError, periodic_orbit
@@ -561,7 +561,7 @@ def _early_ends(diagram):
     diagram's notes (failed branch switching); empty when there are none."""
     lines = [f"branch {i} (period {b.period}) ended before the Ω bound: {b.end_reason}"
              for i, b in enumerate(diagram.branches)
-             if not b.end_reason.startswith("reached the bound")] + list(diagram.notes)
+             if any(e is not Status.BOUND for e in b.ends)] + list(diagram.notes)
     return "<br>".join(f"<small>{html.escape(s)}</small>" for s in lines)
 
 

@@ -130,3 +130,117 @@ def test_band_of_a_gear_pair_in_rpm():
     (r0, r1), = band.in_rpm(gp)
     assert r0 == pytest.approx(float(gp.pinion_rpm(band.intervals[0][0])), rel=1e-12)
     assert "rpm" in band.summary(gp) and r0 < r1
+
+
+# -- what the analyses say where the response is unbounded ------------------------------
+SEED = hl.presets.seed_model()        # ζ = 0.05, α = 0.3, ε = 0.1, F = 1.24 (50 N·m)
+EDGES = (1.883144, 2.106392)          # the band of the seed (above, 1e-6)
+
+
+@pytest.fixture(scope="module")
+def period_two_branches():
+    br = hl.frequency_response(SEED, omega=(0.3, 2.5))
+    return [p.switch(omega=(0.3, 2.5), max_amplitude=20.0) for p in br.period_doublings()]
+
+
+def test_the_period_two_branches_diverge_towards_the_band_edges(period_two_branches):
+    for b, edge in zip(period_two_branches, EDGES):
+        assert b.status is hl.Status.UNBOUNDED and b.unbounded
+        (star,) = b.asymptotes
+        assert abs(star - edge) < 1e-6
+        assert b.end_reason.startswith("unbounded") and "amplitude bound" not in b.end_reason
+        # approaching from below: the cut lies below Ω*
+        (dv,) = b.divergences
+        assert dv.omega_cut < star and dv.amplitude_cut > 20.0
+
+
+def test_large_orbits_follow_the_asymptotic_law_towards_the_edge():
+    # Ω* − Ω ≈ c/A for large orbits of an asymptotically homogeneous model: doubling the
+    # amplitude bound halves the distance to the edge (to O(1/A²): 10 % here), and the
+    # issue's point u_max ≈ 89 at Ω = 1.8698 lies on the branch (1 %)
+    br = hl.frequency_response(SEED, omega=(0.3, 2.5))
+    pd = br.period_doublings()[0]
+    gaps = []
+    for bound in (20.0, 40.0):
+        b = pd.switch(omega=(0.3, 2.5), max_amplitude=bound)
+        (dv,) = b.divergences
+        gaps.append((dv.omega_star - dv.omega_cut) * dv.amplitude_cut)
+    assert gaps[1] == pytest.approx(gaps[0], rel=0.1)
+    b = pd.switch(omega=(0.3, 2.5), max_amplitude=95.0, max_points=6000)
+    i = int(np.argmin(np.abs(b.omega - 1.8698) + 1e3 * (b.u_max < 50)))
+    assert abs(b.omega[i] - 1.8698) < 1e-3 and b.u_max[i] == pytest.approx(89, rel=0.01)
+
+
+def test_a_run_in_the_band_grows_at_the_limit_rate_and_has_no_lyapunov_exponents():
+    # F = 4 at Ω = 1.90: started at the static equilibrium, the run grows at the growth
+    # factor ρ of the homogeneous limit once it is large (the dead zone is O(1/A): 1e-3)
+    m = SEED.replace(load=4.0)
+    rho = hl.limit_growth(m, 1.90).factor
+    fl = hl.flow(m, 1.90, [100.0, 0.0], periods=400)
+    u = np.linalg.norm(fl.poincare, axis=1)
+    assert u[-1] > 1e2 * u[0]
+    measured = (u[-1] / u[-101]) ** (1 / 100)
+    assert measured == pytest.approx(rho, rel=1e-3)
+    with pytest.raises(ValueError, match="grows without bound"):
+        hl.lyapunov_exponents(m, 1.90, transient=100, periods=200)
+    ex = hl.lyapunov_spectrum(m, [1.5, 1.90], transient=100, periods=200)
+    assert np.all(np.isfinite(ex[0])) and np.all(np.isnan(ex[1]))
+
+
+@pytest.fixture(scope="module")
+def heavy_diagram():
+    return hl.response_diagram(SEED.replace(load=4.0), omega=(1.7, 2.3), progress=False)
+
+
+def test_runs_that_escape_are_unbounded_not_attractors(heavy_diagram):
+    d = heavy_diagram
+    band = d.band
+    assert d.escapes and not d.chaotic
+    for e in d.escapes:  # an escape of a probe or a continued run lies in the band
+        assert e.how == "exceeded" or band.contains(e.omega)
+    for p in d.nonperiodic:  # no "non-periodic attractor" is a run that escapes
+        assert not any(abs(p.omega - e.omega) < 1e-12 and p.source == e.source
+                       for e in d.escapes)
+    text = d.summary()
+    assert "unbounded response" in text and "1.883144–2.106392" in text
+
+
+def test_envelope_marks_the_unbounded_intervals_exactly(heavy_diagram, tmp_path):
+    d = heavy_diagram
+    env = d.envelope()
+    lo, hi = d.band.intervals[0]
+    assert np.array_equal(env.escape, (env.omega >= lo) & (env.omega <= hi))
+    cuts = [dv.omega_cut for b in d.branches for dv in b.divergences
+            if b.stable[b.divergence_point(dv)]]
+    ivs = env.unbounded_intervals()
+    assert ivs == d.unbounded_intervals()
+    # the lowest stable cut starts the unbounded stretch, the upper band edge ends it
+    assert ivs[0][0] == min(cuts) and ivs[-1][1] == hi
+    rows = env.rows()
+    assert sum(r["unbounded"] for r in rows) == int(env.unbounded.sum()) > 0
+    env.to_csv(tmp_path / "env.csv")
+    head = (tmp_path / "env.csv").read_text().splitlines()[0]
+    assert "unbounded" in head and "escape" in head and "diverging" in head
+    import json
+    d.to_json(tmp_path / "d.json")
+    doc = json.loads((tmp_path / "d.json").read_text())
+    assert doc["unbounded"]["band"] == [list(iv) for iv in d.band.intervals]
+    assert any(b["status"] == "unbounded" for b in doc["branches"])
+
+
+def test_regime_map_codes_runs_that_grow_without_bound():
+    # one frequency per map: each run starts at the static equilibrium, as the independent
+    # run does (300 periods with hl.flow, escape = beyond escape_threshold)
+    band = hl.unbounded_band(SEED)
+    coded = []
+    for w in (1.5, 1.90, 2.0, 2.4):
+        rm = hl.regime_map(SEED, [w, w + 1e-3], [4.0, 5.0], progress=False)
+        assert rm.NAMES[4] == "unbounded"
+        for j, F in enumerate((4.0, 5.0)):  # the first frequency of each run-up
+            m = SEED.replace(load=F)
+            fl = hl.flow(m, w, [1 + F, 0.0], periods=300)
+            escapes = np.max(np.abs(fl.poincare)) > hl.unbounded.escape_threshold(m)
+            assert (rm.code[j, 0] == 4) == escapes, (F, w)
+            assert not escapes or band.contains(w)
+            coded.append(escapes)
+    assert any(coded) and not all(coded)

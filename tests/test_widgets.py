@@ -63,7 +63,8 @@ def test_explore_rejects_other_objects():
 
 def test_seed_pair_explorer_draws_the_period_2_branches_and_reports_early_ends():
     ex = hl.explore(hl.presets.seed_hypoid())
-    assert "amplitude bound" in ex.message.value  # period-2 branches leave the amplitude bound
+    # the period-2 branches grow without bound towards the edges of the unbounded band
+    assert "unbounded" in ex.message.value and "Ω* = 1.883144" in ex.message.value
     ex.controls["torque"].value = 30.0
     want = hl.response_diagram(hl.presets.seed_hypoid(torque_pinion=30.0).model(),
                                omega=(0.3, 2.5), **hl.widgets.WIDGET_DIAGRAM)
@@ -162,7 +163,9 @@ def test_low_damping_covers_the_whole_range_and_says_where_the_response_is_unbou
     ex.controls["zeta"].value = 0.01  # near the bottom of the slider's range
     b = ex.diagram.branches[0]
     assert b.omega.min() == pytest.approx(0.3) and b.omega.max() == pytest.approx(2.5)
-    assert "amplitude bound" in ex.message.value and "Not updated" not in ex.message.value
+    assert "unbounded" in ex.message.value and "Not updated" not in ex.message.value
+    edges = hl.unbounded_band(ex.model).edges
+    assert b.unbounded and all(np.min(np.abs(edges - w)) == 0 for w in b.asymptotes)
     assert np.all(b.half_peak_to_peak <= 20.1)  # cut at response_diagram's max_amplitude
     ex.controls["torque"].value = 0.0  # no mean load: floats, or rattles; says which
     assert "no mean load" in ex.message.value
