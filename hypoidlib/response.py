@@ -12,9 +12,10 @@ import math
 import numpy as np
 
 from .branch import Branch, SpecialPoint
-from .continuation import (FINE_SETTINGS, ContinuationError, ContinuationPoint,
-                           ContinuationResult, ContinuationSettings, Evaluation, LocatedPoint,
-                           Status, _correct, pseudo_arclength, tangent)
+from .continuation import (FINE_SETTINGS, START_RESIDUAL_FACTOR, ContinuationError,
+                           ContinuationPoint, ContinuationResult, ContinuationSettings,
+                           Evaluation, LocatedPoint, Status, _correct, _joined, _point_at,
+                           pseudo_arclength, tangent)
 from .engine import (KernelParams, _shooting_correct, default_steps, kernel_params, period_map,
                      phase_table, steps_for, unpack_period_map)
 from . import validation as check
@@ -143,8 +144,9 @@ def _to_branch(model, period, parameter, omega_fixed, res, origin=""):
 
 
 def _distinct(points):
-    """Special points without repeats (a closed loop traced past its start, or a period-2n
-    branch that visits each orbit once per stroboscopic point, meets them twice)."""
+    """Special points without repeats (one located on both the first and the closing step
+    of a loop, or met twice by a period-2n branch that visits each orbit once per
+    stroboscopic point)."""
     out = []
     for p in points:
         if not any(q.kind == p.kind and abs(q.omega - p.omega) <= 1e-9 * max(1.0, p.omega)
@@ -458,6 +460,54 @@ def _amplitude_stop(max_amplitude):
     return too_large
 
 
+CLOSURE_FACTOR = 10.0  # closure: the point on the start's hyperplane within this ×
+#                         START_RESIDUAL_FACTOR × tol (relative) of the start state
+
+
+def _closure_watch(problem, z_start, cfg):
+    """check(q) -> (σ, message) when the step p → q (p: the previous point) passes through
+    the start z₀ = (s₀, Ω₀) again, else None.
+
+    Criterion: the branch has left the ball about z₀ whose radius is twice the longest
+    step taken so far, and a later step p → q brackets z₀ along p's tangent,
+    0 ≤ σ = t_p·(z₀ − z_p) ≤ t_p·(z_q − z_p), with z₀ within one chord ‖z_q − z_p‖ of the
+    chord; then the branch point between p and q on the hyperplane t_p·(z − z_p) = σ
+    (corrected from z_p + σ t_p) must equal z₀ in every component to
+    CLOSURE_FACTOR × START_RESIDUAL_FACTOR × tol × max(1, ‖z₀‖).  A neighbouring arm of the
+    branch, or another stroboscopic point of a period-n orbit (a different state), is not
+    the start."""
+    scale = max(1.0, float(np.linalg.norm(z_start)))
+    same = CLOSURE_FACTOR * START_RESIDUAL_FACTOR * cfg.tol * scale
+    seen = dict(prev=None, longest=0.0, left=False)
+
+    def check(q):
+        p = seen["prev"]
+        seen["prev"] = q
+        zq = _joined(q)
+        chord = float(np.linalg.norm(zq - _joined(p))) if p is not None else q.step
+        seen["longest"] = max(seen["longest"], chord)
+        if not seen["left"]:
+            seen["left"] = float(np.linalg.norm(zq - z_start)) > 2.0 * seen["longest"]
+            return None
+        zp = _joined(p)
+        sigma = float(p.tangent @ (z_start - zp))
+        if not 0.0 <= sigma <= float(p.tangent @ (zq - zp)):
+            return None
+        e = (zq - zp) / chord
+        w = z_start - zp
+        if float(np.linalg.norm(w - (w @ e) * e)) > chord:
+            return None
+        on = _point_at(problem, p, sigma, cfg.tol, cfg.max_iter)
+        if on is None:
+            return None
+        gap = float(np.linalg.norm(_joined(on) - z_start))
+        if gap > same:
+            return None
+        return sigma, (f"closed loop: back at its start Ω = {z_start[-1]:.8g} (state within "
+                       f"{gap:.1e})")
+    return check
+
+
 def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, settings=None,
                    **options) -> Branch:
     """Continue the branch through a periodic ``Orbit`` both ways in Ω, joined into one
@@ -465,9 +515,13 @@ def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, set
 
     Ends at the Ω bounds, where the amplitude exceeds ``max_amplitude``, after
     ``max_points`` per direction, where the branch closes on itself (an isolated branch:
-    a closed loop, traced once), or, for period > 1, at a branch point (where it meets the
-    branch of half its period at a period doubling).  A stalled corrector ends that
-    direction with its ``end_reason`` (the part traced is kept).
+    a closed loop, traced once and ended exactly on its start point), or, for period > 1,
+    at a branch point (where it meets the branch of half its period at a period doubling).
+    Closed means back at the start z₀ = (s₀, Ω₀) itself, all components, after leaving it
+    (``_closure_watch``: a step brackets z₀ and the branch point there equals z₀ to
+    ~1e-6); passing close to z₀ on another arm, or through another stroboscopic point of a
+    period-n orbit, is not closing.  A stalled corrector ends that direction with its
+    ``end_reason`` (the part traced is kept).
     ``settings``/``options``: default ``FINE_SETTINGS``.
     """
     if not isinstance(orbit, Orbit):
@@ -481,44 +535,53 @@ def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, set
     problem = shooting_problem(model, n, "omega", phase=orbit.phase)
     too_large = _amplitude_stop(max_amplitude)
     z_start = np.append(orbit.state0, orbit.omega)
-    closed_loop = []
+    closed_at = []  # σ of the start along the closing step of a closed loop
 
     def floats(q):
         return model.load == 0.0 and q.data.u_max < 1.0 and q.data.u_min > -1.0
 
     def trace(direction):
-        far, near = [False], [np.inf]
         crossed = _branch_point_watch() if n > 1 else (lambda q: False)
+        back = _closure_watch(problem, z_start, cfg)
 
-        def closed(q):
+        def stop(q):
             if crossed(q):
                 return (f"branch point near Ω = {q.lam:.8g} (a period doubling of "
                         f"period-{n // 2 if n % 2 == 0 else n} orbits)")
             if floats(q):
                 return (f"floating at Ω = {q.lam:.8g}: the orbit no longer touches a flank "
                         "(no mean load: from here the motions form a continuum)")
-            d = float(np.linalg.norm(np.append(q.x, q.lam) - z_start))
-            if d > 20 * cfg.ds:
-                far[0] = True
-            elif far[0] and d < 3 * cfg.ds_max:
-                if d > near[0]:  # one step past the start: the loop is closed, no gap
-                    closed_loop.append(direction)
-                    return f"closed loop: back past the start Ω = {orbit.omega:.8g}"
-                near[0] = d
+            closed = back(q)
+            if closed is not None:
+                closed_at.append(closed[0])
+                return closed[1]
             return too_large(q)
 
         return pseudo_arclength(problem, orbit.state0, orbit.omega, (lo, hi), cfg,
                                 direction=direction, tests=_TESTS, maxima=_MAXIMA,
-                                stop=closed, partial=True)
+                                stop=stop, partial=True)
+
+    origin = origin or f"period-{n} orbit at Ω = {orbit.omega:.6f}"
+
+    def loop(res):
+        """The last step p → q passed through the start at σ along p's tangent: end the
+        loop exactly on the start point (no stretch listed twice) and drop what was
+        located on that step beyond it (the first steps located it already)."""
+        sigma = closed_at[0]
+        last = len(res.points) - 1
+        p = res.points[last - 1]
+        zp = _joined(p)
+        res.special = [s for s in res.special if s.index != last
+                       or float(p.tangent @ (_joined(s.point) - zp)) <= sigma]
+        res.points[last] = res.points[0]
+        return _to_branch(model, n, "omega", None, res, origin)
 
     fwd = trace(1.0)
-    origin = origin or f"period-{n} orbit at Ω = {orbit.omega:.6f}"
-    if closed_loop:
-        # the last step went just past the start (its test functions were checked); end the
-        # loop exactly on the start point, so that no stretch of it is listed twice
-        fwd.points[-1] = fwd.points[0]
-        return _to_branch(model, n, "omega", None, fwd, origin)
+    if closed_at:
+        return loop(fwd)
     bwd = trace(-1.0)
+    if closed_at:  # (only if the way up did not close: a whole loop, traced downwards)
+        return loop(bwd)
     nb = len(bwd.points)
     both = ContinuationResult(
         bwd.points[::-1] + fwd.points[1:],

@@ -247,3 +247,111 @@ def test_every_driver_uses_the_one_set_of_defaults(fold_branch):
     cfg = hl.ContinuationSettings.resolve(None, ds_max=0.02)
     assert cfg.ds_max == 0.02 and cfg.replace(ds_max=hl.DEFAULT_SETTINGS.ds_max) == \
         hl.DEFAULT_SETTINGS
+
+
+# -- closed loops (isolated branches) ---------------------------------------------------------
+
+def fold_by_natural_sweep(m, orbit, d_omega, max_steps=400):
+    """(Ω, state) of the fold that ends the branch through ``orbit`` in the direction of
+    ``d_omega``, located without pseudo-arclength continuation: natural-parameter steps
+    ``d_omega`` of Newton shooting (hl.periodic_orbit) until Newton fails or lands on
+    another orbit (the fold was passed), then natural continuation in the phase-0 velocity
+    v₀ — regular through the fold — solving φ(nT; (u₀, v₀), Ω) = (u₀, v₀) for (u₀, Ω) with
+    SciPy fsolve (residual < 1e-11), v₀ moving on the way it moved, until det(M − I)
+    changes sign; the root is refined by brentq (xtol 1e-14)."""
+    from scipy.optimize import brentq, fsolve
+    n = orbit.period
+    pts = [(orbit.omega, orbit.state0)]
+    for _ in range(max_steps):
+        w = pts[-1][0] + d_omega
+        try:
+            s = hl.periodic_orbit(m, w, period=n, guess=pts[-1][1]).state0
+        except hl.ShootingError:
+            break
+        if len(pts) > 1 and np.linalg.norm(s - pts[-1][1]) > 10 * np.linalg.norm(
+                pts[-1][1] - pts[-2][1]) + 1e-3:
+            break  # Newton jumped to another orbit: past the fold
+        pts.append((w, s))
+    assert len(pts) >= 2, "no natural-parameter step succeeded"
+
+    def at(v, guess):
+        def g(x):
+            return hl.flow(m, x[1], [x[0], v], periods=n).state - [x[0], v]
+        x = fsolve(g, guess, xtol=1e-12)
+        assert np.linalg.norm(g(x)) < 1e-11
+        return x
+
+    def det(v, guess):
+        u, w = at(v, guess)
+        M = hl.flow(m, w, [u, v], periods=n, variational=True).monodromy
+        return float(np.linalg.det(M - np.eye(2))), np.array([u, w])
+
+    (w0, s0), (w1, s1) = pts[-2], pts[-1]
+    dv = s1[1] - s0[1]
+    v, (D, x) = s1[1], det(s1[1], np.array([s1[0], w1]))
+    for _ in range(max_steps):
+        D2, x2 = det(v + dv, x)
+        if np.sign(D2) != np.sign(D):
+            break
+        v, D, x = v + dv, D2, x2
+    else:
+        raise AssertionError("det(M − I) did not change sign")
+    root = brentq(lambda vv: det(vv, x)[0], v, v + dv, xtol=1e-14)
+    u, w = at(root, x)
+    return float(w), np.array([u, root])
+
+
+def assert_closed_once(b, start=None):
+    """A loop between two folds, traced once and closed: it ends exactly on its first
+    point (state and Ω; the orbit it was started from), its last step arrives from behind
+    the start (it does not overlap the first step), and every Ω strictly between its
+    extremes — the start's first step included — is crossed exactly twice, once per arm
+    (a stretch listed twice would cross it more often)."""
+    assert "closed loop" in b.end_reason, b.end_reason
+    assert np.array_equal(b.state[-1], b.state[0]) and b.omega[-1] == b.omega[0]
+    if start is not None:
+        assert np.array_equal(b.state[0], start.state0) and b.omega[0] == start.omega
+    assert len(b.folds()) == 2
+    z = np.column_stack([b.state, b.omega])
+    assert float((z[1] - z[0]) @ (z[-2] - z[0])) < 0
+    levels = np.r_[np.linspace(b.omega.min(), b.omega.max(), 41)[1:-1],
+                   0.5 * (b.omega[0] + b.omega[1]), 0.5 * (b.omega[-2] + b.omega[-1])]
+    for c in levels:
+        side = np.sign(b.omega - c)
+        assert np.count_nonzero(side[1:] != side[:-1]) == 2, f"Ω = {c} crossed more often"
+
+
+def kahraman_singh_period_two(m):
+    """The Kahraman–Singh pair's period-2 attractor at Ω = 1.4 (the one the response
+    diagram's probe finds there), refined by shooting."""
+    o = hl.periodic_orbit(m, 1.4, period=2, guess=[0.7, -0.09])
+    assert o.stable and np.linalg.norm(hl.flow(m, 1.4, o.state0).state - o.state0) > 0.1
+    return o
+
+
+def test_a_period_two_loop_closes_on_its_own_start_not_on_the_arm_beside_it():
+    # Kahraman–Singh pair: the unstable arm of the period-2 loop returns 0.03 from the
+    # stable start at Ω = 1.4 (once taken for the closing); the loop must run on to its
+    # fold, located independently (fold_by_natural_sweep), and close on the start itself
+    # (1e-8 in Ω) — started at 1.4, at 1.6 or at the orbit's other stroboscopic point
+    m = hl.presets.kahraman_singh_1991().model()
+    o = kahraman_singh_period_two(m)
+    w_f, s_f = fold_by_natural_sweep(m, o, -0.002)
+    at16 = o
+    for w in np.linspace(1.41, 1.6, 20):  # natural-parameter steps of 0.01 up to 1.6
+        at16 = hl.periodic_orbit(m, w, period=2, guess=at16.state0)
+    other = hl.periodic_orbit(m, 1.4, period=2, guess=hl.flow(m, 1.4, o.state0).state)
+    assert np.linalg.norm(other.state0 - o.state0) > 0.1  # a different phase-0 state
+    loops = []
+    for start in (o, at16, other):
+        b = hl.continue_orbit(start)
+        assert_closed_once(b, start)
+        lower = min(b.folds(), key=lambda p: p.omega)
+        assert abs(lower.omega - w_f) < 1e-8
+        assert b.omega.min() <= w_f + 1e-3 and b.omega.max() > 2.0
+        loops.append(b)
+    # the same orbits from either stroboscopic point: the one-period map takes the fold
+    # state of one loop to that of the other (1e-6)
+    fa, fb = (min(b.folds(), key=lambda p: p.omega) for b in (loops[0], loops[2]))
+    np.testing.assert_allclose(fa.state, s_f, atol=1e-6)
+    np.testing.assert_allclose(hl.flow(m, fb.omega, fb.state).state, fa.state, atol=1e-6)
