@@ -11,6 +11,8 @@ import pytest
 from scipy.optimize import brentq, fsolve
 
 import hypoidlib as hl
+from test_continuation import (assert_closed_once, fold_by_natural_sweep,
+                               kahraman_singh_period_two)
 from test_piecewise_oracle import PiecewiseLinear
 
 Z = 0.05
@@ -28,6 +30,14 @@ def constant_family():
 def seed_diagram():
     gp = hl.presets.seed_hypoid()
     return gp, hl.response_diagram(gp, (0.3, 2.5), max_period=4, progress=False)
+
+
+@pytest.fixture(scope="module")
+def kahraman_singh():
+    """What ``hypoid example --preset kahraman-singh`` computes: Ω = 0.3–2.5, periods ≤ 8,
+    with the attractor search."""
+    gp = hl.presets.kahraman_singh_1991()
+    return gp, hl.response_diagram(gp, (0.3, 2.5), max_period=8, progress=False)
 
 
 def test_period_doubled_branches_start_at_their_parents_period_doubling(constant_family):
@@ -120,6 +130,49 @@ def test_a_branch_found_only_by_the_search_is_confirmed_by_the_oracle(constant_f
                                hl.flow(m, w, s, periods=j).state, atol=1e-9)
     # genuinely period 3: not closed after one period
     assert np.linalg.norm(hl.flow(m, w, s, periods=1).state - s) > 1e-3
+
+
+def test_the_period_three_isola_is_traced_once_and_closed(constant_family):
+    # notebook 07: the period-3 loop found only by the search (at Ω = 1.70) is closed on its
+    # start, traced once, and runs through both folds of its stable arm, located from the
+    # start by fold_by_natural_sweep (steps of 0.005 down and up; 1e-8)
+    m, d = constant_family
+    loops = [b for b in d.branches if b.period == 3 and b.origin.startswith("attractor")]
+    assert len(loops) == 1
+    b = loops[0]
+    assert_closed_once(b)
+    start = hl.periodic_orbit(m, b.omega[0], period=3, guess=b.state[0])
+    np.testing.assert_allclose(start.state0, b.state[0], atol=1e-9)
+    lo, hi = sorted(p.omega for p in b.folds())
+    assert abs(lo - fold_by_natural_sweep(m, start, -0.005)[0]) < 1e-8
+    assert abs(hi - fold_by_natural_sweep(m, start, 0.005)[0]) < 1e-8
+
+
+def test_kahraman_singh_period_two_loop_reaches_its_fold_and_the_envelope_jumps_there(
+        kahraman_singh):
+    # the probe's period-2 attractor at Ω = 1.4 lies on a loop whose lower fold is located
+    # independently (fold_by_natural_sweep); the diagram has that fold (1e-8) on a closed
+    # loop, and the envelope (largest stable response) jumps there: at the fold it is the
+    # fold orbit's u_max − u_min (integrated, 1e-8), at its grid point below (at most one
+    # grid step (2.5 − 0.3)/800 away) the period-1 orbit's (shooting; 1e-3, the envelope
+    # interpolates between branch points), more than 0.5 lower
+    gp, d = kahraman_singh
+    m = d.model
+    w_f, s_f = fold_by_natural_sweep(m, kahraman_singh_period_two(m), -0.002)
+    f = min((p for p in d.special_points if p.kind == "fold" and p.period == 2),
+            key=lambda p: abs(p.omega - w_f))
+    assert abs(f.omega - w_f) < 1e-8
+    assert_closed_once(d.branches[f.branch])
+    fl = hl.flow(m, w_f, s_f, periods=2, record_from=0)
+    env = d.envelope(gp)
+    j = int(np.flatnonzero(env.omega >= w_f - 1e-8)[0])
+    assert abs(env.omega[j] - w_f) < 1e-8 and "period 2" in env.source[j]
+    assert env.dte_pp[j] == pytest.approx(fl.u_max - fl.u_min, abs=1e-8)
+    below = env.omega[j - 1]
+    assert 0 < w_f - below <= (2.5 - 0.3) / 800 + 1e-12 and "period 1" in env.source[j - 1]
+    p1 = hl.periodic_orbit(m, below)
+    assert env.dte_pp[j - 1] == pytest.approx(p1.u_max - p1.u_min, abs=1e-3)
+    assert env.dte_pp[j] - env.dte_pp[j - 1] > 0.5
 
 
 def test_chaotic_interval_and_lyapunov_sum(constant_family):
