@@ -253,38 +253,65 @@ class Diagram:
         return env
 
     # -- jumps ---------------------------------------------------------------------------
+    def attractors(self) -> list:
+        """The stable periodic attractors (``hypoidlib.attractors.Attractor``): an orbit up
+        to a shift by whole forcing periods, followed along the stable stretches of every
+        branch it lies on, with where and why it ends below and above (fold, period
+        doubling, loss of stability, escape, end of the branch or of the range).
+        Computed once (a few shootings where two stretches share an Ω), then kept."""
+        cached = self.__dict__.get("_attractors")
+        if cached is None:
+            from .attractors import stable_attractors
+            cached = self.__dict__["_attractors"] = stable_attractors(self)
+        return cached
+
     def attractor_of(self, omega, period, u_max, u_min):
-        """Which stable attractor a settled sample lies on: (branch, stable run) — a run is
-        a maximal stretch of consecutive stable points of a branch — or "non-periodic"
-        (period 0 or above ``max_period``), or None when no stable branch part matches
-        (u_max and u_min within 2 % of the branch, interpolated at ``omega``)."""
+        """Which stable attractor a settled sample lies on: an ``Attractor`` of
+        ``attractors()``, "non-periodic" (period 0 or above ``max_period``), or None when
+        no stable attractor of that period matches (u_max and u_min within 2 % of one of
+        its stretches, interpolated linearly in Ω, the closest wins)."""
         if not 1 <= period <= self.max_period:
             return "non-periodic"
         best, label = 0.02 * (1.0 + abs(u_max)), None
-        for k, b in enumerate(self.branches):
-            if b.period != period or len(b) < 2:
+        for att in self.attractors():
+            if att.period != period:
                 continue
-            st = b.stable
-            run = np.cumsum(np.r_[st[0], st[1:] & ~st[:-1]])
-            om = b.omega
-            for i in np.flatnonzero(st[:-1] & st[1:] & (b.segment[:-1] == b.segment[1:])
-                                    & ((om[:-1] - omega) * (om[1:] - omega) <= 0)):
-                t = 0.0 if om[i + 1] == om[i] else (omega - om[i]) / (om[i + 1] - om[i])
-                err = (abs(b.u_max[i] + t * (b.u_max[i + 1] - b.u_max[i]) - u_max)
-                       + abs(b.u_min[i] + t * (b.u_min[i + 1] - b.u_min[i]) - u_min))
-                if err < best:
-                    best, label = err, (k, int(run[i]))
+            for tr in att.tracks:
+                om, top, bot = tr.T
+                if len(om) == 1:
+                    hit = np.flatnonzero(om == omega)
+                    if hit.size:
+                        err = abs(top[0] - u_max) + abs(bot[0] - u_min)
+                        if err < best:
+                            best, label = err, att
+                    continue
+                for i in np.flatnonzero((om[:-1] - omega) * (om[1:] - omega) <= 0):
+                    t = 0.0 if om[i + 1] == om[i] else (omega - om[i]) / (om[i + 1] - om[i])
+                    err = (abs(top[i] + t * (top[i + 1] - top[i]) - u_max)
+                           + abs(bot[i] + t * (bot[i + 1] - bot[i]) - u_min))
+                    if err < best:
+                        best, label = err, att
         return label
 
     def jumps(self):
-        """Jumps seen by the sweeps: consecutive settled samples on different attractors.
+        """Jumps seen by the sweeps: consecutive settled samples on distinct attractors
+        (``attractors()``: an orbit and its shifts by whole forcing periods are one).
 
         Returns dicts with ``direction``, ``omega_from``, ``omega_to``, ``u_max_from``,
-        ``u_max_to`` and ``from``/``to`` ("branch k, stable part j", or "chaotic").
-        Unsettled samples (aperiodic outside the chaotic intervals) are skipped."""
+        ``u_max_to``, ``from``/``to`` (``Attractor.name``, or "chaotic"),
+        ``from_branches``/``to_branches`` (branch numbers; () for chaos), and why the
+        attractor left ends: ``reason`` ("fold", "period-doubling", "loss of stability",
+        "escape", "branch end", "chaos ends"; "left before its end" when it still exists
+        more than one sweep step beyond ``omega_to``: the sweep's transient crossed into
+        another basin), ``at`` (the Ω of that end), ``note``, ``why`` (one sentence) and
+        ``continuous`` (True at a supercritical period doubling or its reverse: the
+        attractor reached grows out of the one left, same orbit at the same Ω, so the
+        amplitude does not jump).  Unsettled samples (aperiodic outside the chaotic
+        intervals) are skipped."""
         out, chaotic = [], self.chaotic
         for sw in self.sweeps:
             prev = None
+            step = float(np.median(np.abs(np.diff(sw.omega)))) if len(sw.omega) > 1 else 0.0
             for i, w in enumerate(sw.omega):
                 lab = self.attractor_of(w, int(sw.period[i]), sw.u_max[i], sw.u_min[i])
                 if lab == "non-periodic" and not any(lo <= w <= hi for lo, hi in chaotic):
@@ -293,11 +320,15 @@ class Diagram:
                     continue
                 if prev is not None and lab != prev[1]:
                     j = prev[0]
+                    why = _why(prev[1], lab, sw.direction, float(sw.omega[j]), float(w),
+                               step, chaotic)
                     out.append(dict(direction=sw.direction, omega_from=float(sw.omega[j]),
                                     omega_to=float(w), u_max_from=float(sw.u_max[j]),
                                     u_max_to=float(sw.u_max[i]),
                                     **{"from": _attractor_name(prev[1]),
-                                       "to": _attractor_name(lab)}))
+                                       "to": _attractor_name(lab)},
+                                    from_branches=_branches_of(prev[1]),
+                                    to_branches=_branches_of(lab), **why))
                 prev = (i, lab)
         return out
 
@@ -441,7 +472,48 @@ def _offer_part(grid, offer, b, j, sp, force_j, k):
 
 
 def _attractor_name(label):
-    return "chaotic" if isinstance(label, str) else f"branch {label[0]}, stable part {label[1]}"
+    return "chaotic" if isinstance(label, str) else label.name
+
+
+def _branches_of(label):
+    return () if isinstance(label, str) else label.branches
+
+
+def _why(label, to, direction, w_from, w_to, step, chaotic):
+    """Why a sweep in ``direction`` left the attractor ``label`` (for ``to``) between
+    Ω = ``w_from`` and ``w_to``: dict of ``reason``, ``at``, ``note``, ``continuous`` and
+    ``why`` (the sentence "<reason> at Ω = <at> (<note>)")."""
+    cont = False
+    if isinstance(label, str):  # chaotic: the interval of tested frequencies it fills
+        lo, hi = next(((lo, hi) for lo, hi in chaotic if lo <= w_from <= hi), (w_from, w_from))
+        reason, at, note = "chaos ends", float(hi if direction == "up" else lo), \
+            "the last tested frequency with a chaotic attractor"
+    else:
+        end = label.end(direction)
+        reason, at, note = end.reason, end.omega, end.note
+        beyond = end.omega - w_to if direction == "up" else w_to - end.omega
+        if beyond > step * (1.0 + 1e-9):
+            reason, note = "left before its end", (
+                f"it ends by {end.describe()}; the sweep's transient crossed into another "
+                f"basin")
+        elif not isinstance(to, str):
+            cont = _continuous(end, to.end("down" if direction == "up" else "up"))
+            if cont:
+                note = "; ".join(filter(None, [note, "continuous: the attractor reached grows "
+                                               "out of this one there, no jump in amplitude"]))
+    why = f"{reason} at Ω = {at:.6f}" + (f" ({note})" if note else "")
+    return dict(reason=reason, at=at, note=note, continuous=cont, why=why)
+
+
+def _continuous(end, start):
+    """Whether the attractor ending at ``end`` turns into the one starting at ``start``
+    without a jump: both are the same orbit at the same Ω (a supercritical period doubling
+    or its reverse): Ω within 1e-9, u_max and u_min within 1e-6 (relative)."""
+    if end.reason != "period-doubling" or start.reason != "period-doubling":
+        return False
+    return (abs(end.omega - start.omega) <= 1e-9 * max(1.0, abs(end.omega))
+            and all(abs(a - b) <= 1e-6 * max(1.0, abs(a))
+                    for a, b in ((end.u_max, start.u_max), (end.u_min, start.u_min))))
 
 
 def _intervals(tested, omegas):
