@@ -66,8 +66,13 @@ def _jump_lines(d, gp):
         if gp is not None:
             r0, r1 = gp.pinion_rpm(np.array([j["omega_from"], j["omega_to"]]))
             where += f" ({r0:.0f} → {r1:.0f} rpm)"
+        why = f"{j['reason']} at Ω {j['at']:.5f}"
+        if gp is not None:
+            why += f" ({gp.pinion_rpm(j['at']):.0f} rpm)"
+        if j["note"]:
+            why += f": {j['note']}"
         lines.append(f"  sweep {j['direction']:<4} {where}: {j['from']} → {j['to']} "
-                     f"(max u {j['u_max_from']:.3f} → {j['u_max_to']:.3f})")
+                     f"(max u {j['u_max_from']:.3f} → {j['u_max_to']:.3f}); {why}")
     return lines or ["  (none)"]
 
 

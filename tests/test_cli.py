@@ -17,8 +17,11 @@ def test_example_writes_results_and_prints_both_unit_systems(tmp_path, capsys):
     assert len(folds) == 2 and all("pinion_rpm" in p and "mesh_force_max_n" in p for p in folds)
     assert {b["period"] for b in doc["branches"]} == {1, 2}
     # jumps are between distinct attractors, with rpm (no "jumps between Ω = none")
-    jumps = out.split("jumps seen by the sweeps")[1]
-    assert "rpm" in jumps and "→ branch 2" in jumps and "none" not in jumps
+    text = out.split("jumps seen by the sweeps")[1].split("\n\n")[0]
+    assert "rpm" in text and "→ branch 2" in text and "none" not in text
+    # each says why the attractor left ends (the seed's folds and period doublings)
+    jumps = [ln for ln in text.splitlines() if ln.strip().startswith("sweep")]
+    assert jumps and all("; fold at Ω" in ln or "; period-doubling at Ω" in ln for ln in jumps)
 
 
 def test_bad_parameters_give_a_clear_error(tmp_path, capsys):
