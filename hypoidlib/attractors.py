@@ -24,7 +24,6 @@ followed in Ω along the stable stretches of the branches it lies on:
 """
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -36,8 +35,6 @@ __all__ = ["Attractor", "AttractorEnd", "stable_attractors"]
 # a shot orbit farther than this (relative) from its guess interpolated on a branch is not
 # the branch's orbit: the comparison is not made (the parts stay apart)
 GUESS_RTOL = 1e-2
-# how a continuation that stopped on the amplitude bound says where (Ω of its last point)
-_ESCAPE = re.compile(r"(?:amplitude bound|unbounded): [^;]*? at Ω = ([-+0-9.eE]+)")
 
 
 @dataclass
@@ -222,9 +219,12 @@ def _end(d, k, i, step):
     pd = _parent_doubling(d, b, i, merged=True)
     if pd is not None:
         return pd, None
-    for m in _ESCAPE.finditer(b.end_reason):
-        if abs(float(m.group(1)) - w) <= 1e-7 * max(1.0, abs(w)):
-            return AttractorEnd("escape", w, "the orbit grows beyond the amplitude bound"), None
+    for dv in b.divergences:
+        if dv.omega_cut == w:
+            return AttractorEnd("escape", w, f"the orbit grows without bound towards "
+                                             f"Ω* = {dv.omega_star:.6f}"), None
+    if w in b.amplitude_cuts:
+        return AttractorEnd("escape", w, "the orbit grows beyond the amplitude bound"), None
     return AttractorEnd("branch end", w, b.end_reason), None
 
 

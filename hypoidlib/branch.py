@@ -176,6 +176,7 @@ class Branch(TableExport):
     origin: str = ""  # how the branch was found ("period-1", "period doubling of …", …)
     divergences: tuple = ()  # a Divergence per end that grows without bound (status UNBOUNDED)
     ends: tuple = ()  # the Status that ended each traced end (one per direction or segment)
+    amplitude_cuts: tuple = ()  # Ω of each end cut by max_amplitude (Status.AMPLITUDE_BOUND)
 
     def __post_init__(self):
         if self.segment is None:

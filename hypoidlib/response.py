@@ -208,7 +208,7 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
             # amplitude bound, or diverges: trace the branch through the other end too
             br = _join(br, _to_branch(model, period, "omega", None, trace(other, None),
                                       origin))
-        br.divergences = tuple(too_large.divergences)
+        br.divergences, br.amplitude_cuts = tuple(too_large.divergences), tuple(too_large.cuts)
     except (ShootingError, ContinuationError) as e:
         if model.load == 0.0:
             raise type(e)(f"{e}.  {ZERO_LOAD}") from e
@@ -300,6 +300,7 @@ def _join(a: Branch, b: Branch) -> Branch:
                   segment=cat([a.segment, b.segment + a.segment.max() + 1]),
                   end_reason=f"{a.end_reason}; second segment: {b.end_reason}",
                   status=b.status, origin=a.origin, divergences=a.divergences + b.divergences,
+                  amplitude_cuts=a.amplitude_cuts + b.amplitude_cuts,
                   ends=a.ends + b.ends)
 
 
@@ -424,7 +425,7 @@ def switch_at_period_doubling(point: SpecialPoint, omega=(0.3, 2.5), steps_per_p
     if origin is None:
         origin = f"period doubling of the period-{n} branch at Ω = {point.omega:.6f}"
     br = _to_branch(model, n2, "omega", None, res, origin)
-    br.divergences = tuple(too_large.divergences)
+    br.divergences, br.amplitude_cuts = tuple(too_large.divergences), tuple(too_large.cuts)
     return br
 
 
@@ -484,10 +485,11 @@ def _amplitude_stop(max_amplitude, model=None):
                 f"instability of the engaged mesh)")
         if bound is None:
             return None
+        too_large.cuts.append(float(q.lam))
         return Status.AMPLITUDE_BOUND, (
             f"amplitude bound: (u_max − u_min)/2 = {half:.4g} > max_amplitude = {bound:g} "
             f"at Ω = {q.lam:.8g}")
-    too_large.divergences = []
+    too_large.divergences, too_large.cuts = [], []
     return too_large
 
 
@@ -621,7 +623,7 @@ def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, set
                        or float(p.tangent @ (_joined(s.point) - zp)) <= sigma]
         res.points[last] = res.points[0]
         br = _to_branch(model, n, "omega", None, res, origin)
-        br.divergences = tuple(too_large.divergences)
+        br.divergences, br.amplitude_cuts = tuple(too_large.divergences), tuple(too_large.cuts)
         return br
 
     fwd = trace(1.0)
@@ -639,5 +641,5 @@ def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, set
         f"decreasing Ω: {bwd.message}; increasing Ω: {fwd.message}",
         (bwd.status, fwd.status))
     br = _to_branch(model, n, "omega", None, both, origin)
-    br.divergences = tuple(too_large.divergences)
+    br.divergences, br.amplitude_cuts = tuple(too_large.divergences), tuple(too_large.cuts)
     return br
