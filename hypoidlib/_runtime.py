@@ -31,15 +31,15 @@ PACKAGE = Path(__file__).resolve().parent
 
 def _kernel_modules() -> list:
     """The modules whose code or globals a compiled kernel can reach: every module that
-    imports numba, and (transitively) the package modules they import.  numba freezes
-    globals at compile time, so these are all a cached kernel depends on; an edit
-    elsewhere (a driver, a plot) keeps the cache."""
+    imports numba, and (transitively) the package modules they import at module level
+    (a kernel sees only module globals; numba freezes them at compile time).  These are
+    all a cached kernel depends on; an edit elsewhere (a driver, a plot) keeps the cache."""
     import ast
     sources = {p.stem: p for p in PACKAGE.glob("*.py")}
 
     def imports(path):
         out = set()
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        for node in ast.parse(path.read_text(encoding="utf-8")).body:
             if isinstance(node, ast.ImportFrom) and node.level == 1:
                 if node.module:
                     out.add(node.module.split(".")[0])

@@ -28,6 +28,7 @@ from .curves import (_grazing_boundary, _parameter, fold_curve, grazing_curve,
                      _check_plot, parameter_domain, parameter_in_units,
                      period_doubling_curve)
 from .model import GearPair, Model
+from .plotting import REGIME_COLOURS
 from .sweep import RegimeMap
 from .response import frequency_response
 
@@ -288,8 +289,6 @@ class OperatingMap:
                 f"{self.bounds[1]:.6g}))")
 
 
-REGIME_COLOURS = ("#ffffff", "#e0f2d8", "#f6d3cf", "#e6e6e6", "#8c2d2d")
-# no impact / single-sided / double-sided / floating / unbounded (RegimeMap codes 0–4)
 
 
 def _omega_rpm(a, b, gp):
@@ -303,26 +302,11 @@ def _omega_rpm(a, b, gp):
 
 def _draw_regimes(ax, rm, parameter, x, gp):
     """A RegimeMap as coloured cells (its regime codes) with × where the run-up is not
-    period 1."""
-    from matplotlib.colors import ListedColormap
-    from .plotting import axis_values
+    period 1 (``plotting.plot_regime_map``), in the map's units."""
+    from .plotting import plot_regime_map
     if parameter != "load":
         raise ValueError("regime_map= needs a map over the load (a RegimeMap is over F)")
-    X = axis_values(rm.omega, x, gp)
-    Y = parameter_in_units("load", rm.load, gp)[1]
-    ax.pcolormesh(X, Y, rm.code, cmap=ListedColormap(REGIME_COLOURS), vmin=-0.5, vmax=4.5,
-                  shading="nearest", zorder=0)
-    YY, XX = np.meshgrid(Y, X, indexing="ij")
-    sub = (rm.period != 1) & (rm.code != 4)
-    ax.plot(XX[sub], YY[sub], "x", color="tab:blue", ms=2.5, zorder=1,
-            label="run-up not period 1")
-    names = ("single-sided (run-up)", "double-sided (run-up)")
-    for colour, name in zip(REGIME_COLOURS[1:3], names):
-        ax.fill([], [], color=colour, label=name)  # legend entry
-    if (rm.code == 4).any():
-        ax.fill([], [], color=REGIME_COLOURS[4], label="unbounded (run-up grows without "
-                                                       "bound)")
-
+    plot_regime_map(rm, ax, x=x, gear_pair=gp, y=parameter_in_units("load", rm.load, gp)[1])
 
 def _covered(point, value, curves):
     """Whether a probe's special point (at ``value`` of the parameter) lies on a traced

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["plot_branch", "plot_sweep", "plot_multipliers", "plot_excitation",
-           "axis_values", "special_point_legend", "SPECIAL_MARKERS"]
+           "plot_regime_map", "axis_values", "special_point_legend", "SPECIAL_MARKERS",
+           "REGIME_COLOURS"]
 
 _XLABEL = {"omega": "frequency ratio Ω = ω_mesh/ω_n [-]", "load": "mean load F [-]",
            "rpm": "pinion speed [rpm]", "hz": "mesh frequency [Hz]"}
@@ -121,6 +122,37 @@ def plot_sweep(sw, ax=None, quantity="u_max", x="omega", gear_pair=None, label=N
     ax.plot(X, Y, marker, ms=3.5, ls="none", label=label or f"sweep {sw.direction}", **kw)
     ax.set_xlabel(_XLABEL.get(x, x))
     ax.set_ylabel(_YLABEL.get(quantity, quantity))
+    return ax
+
+
+REGIME_COLOURS = ("#ffffff", "#e0f2d8", "#f6d3cf", "#e6e6e6", "#8c2d2d")
+# RegimeMap codes 0–4: no impact, single-sided, double-sided, floating, unbounded
+
+
+def plot_regime_map(rm, ax=None, x="omega", gear_pair=None, y=None, not_period_1=True,
+                    legend=True, zorder=0):
+    """A ``RegimeMap`` as coloured cells (``REGIME_COLOURS`` by code) over Ω (or rpm with
+    a gear pair) and the load (or ``y``: the load in other units, e.g. N·m), with × where
+    the run-up is bounded but not period 1 and legend entries for the codes present."""
+    from matplotlib.colors import ListedColormap
+    ax = _ax(ax)
+    X = axis_values(rm.omega, x, gear_pair)
+    Y = rm.load if y is None else np.asarray(y)
+    ax.pcolormesh(X, Y, rm.code, cmap=ListedColormap(REGIME_COLOURS), vmin=-0.5, vmax=4.5,
+                  shading="nearest", zorder=zorder)
+    if not_period_1:
+        YY, XX = np.meshgrid(Y, X, indexing="ij")
+        sub = (rm.period != 1) & (rm.code != 4)
+        ax.plot(XX[sub], YY[sub], "x", color="tab:blue", ms=2.5, zorder=zorder + 1,
+                label="run-up bounded, not period 1")
+    if legend:
+        names = {0: "no impact", 1: "single-sided (teeth separate)",
+                 2: "double-sided (back-flank impacts)", 3: "floating",
+                 4: "unbounded (the run-up grows without bound)"}
+        for code in sorted(set(np.unique(rm.code)) - {0}):
+            ax.fill([], [], facecolor=REGIME_COLOURS[code], edgecolor="0.5",
+                    label=names[int(code)])
+    ax.set_xlabel(_XLABEL.get(x, x))
     return ax
 
 

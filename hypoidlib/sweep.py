@@ -207,6 +207,13 @@ class RegimeMap:
 
     NAMES = REGIMES + ("unbounded",)
 
+    def plot(self, ax=None, x="omega", gear_pair=None, **kw):
+        """Coloured cells by regime code (``plotting.plot_regime_map``)."""
+        from .plotting import plot_regime_map
+        ax = plot_regime_map(self, ax, x=x, gear_pair=gear_pair, **kw)
+        ax.set_ylabel("mean load F [-]")
+        return ax
+
     def __repr__(self):
         counts = {n: int((self.code == i).sum()) for i, n in enumerate(self.NAMES)}
         return (f"RegimeMap({len(self.load)} loads × {len(self.omega)} frequencies, Ω in "
