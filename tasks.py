@@ -3,6 +3,7 @@
 
     python3 tasks.py demo    # install into .venv (first time), run the seed example
     python3 tasks.py test    # install into .venv (first time), unit tests + strict nbval notebooks
+    python3 tasks.py test-other-cpu  # the notebooks again as another CPU computes them (CI)
     python3 tasks.py bench   # timing ratios against plain SciPy -> benchmarks/results.json
     python3 tasks.py lab     # JupyterLab on the notebooks
 
@@ -37,10 +38,24 @@ def ensure_env() -> None:
     STAMP.write_text(_requirements_hash())
 
 
-def run(cmd) -> None:
+# Another CPU, as far as this one can play it: numba compiles for a generic x86-64 (no FMA,
+# no AVX) and NumPy's SIMD dispatch above the x86-64-v2 baseline is switched off.  Stored
+# outputs must carry only digits that survive this (and any other CPU).
+OTHER_CPU = {"NUMBA_CPU_NAME": "generic",
+             "NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"}
+
+
+def pytest_nbval(*paths, extra=()):
+    """pytest on ``paths`` with strict nbval of the notebooks (timings, round-off sanitized)."""
+    return [PY, "-m", "pytest", *paths, "--nbval", "notebooks", "--nbval-sanitize-with",
+            ROOT / "notebooks" / "nbval_sanitize.cfg", "-q", *extra]
+
+
+def run(cmd, env=None) -> None:
     cmd = [str(c) for c in cmd]
-    print("+", " ".join(cmd), flush=True)
-    r = subprocess.run(cmd, cwd=ROOT)
+    print("+", " ".join(f"{k}={v!r}" for k, v in (env or {}).items()), " ".join(cmd),
+          flush=True)
+    r = subprocess.run(cmd, cwd=ROOT, env={**os.environ, **env} if env else None)
     if r.returncode:
         sys.exit(r.returncode)
 
@@ -54,8 +69,10 @@ def main(argv) -> None:
     elif what == "test":
         ensure_env()
         # strict nbval: stored outputs must reproduce (timings and round-off sanitized)
-        run([PY, "-m", "pytest", "tests", "--nbval", "notebooks", "--nbval-sanitize-with",
-             ROOT / "notebooks" / "nbval_sanitize.cfg", "-q", *extra])
+        run(pytest_nbval("tests", extra=extra))
+    elif what == "test-other-cpu":
+        ensure_env()
+        run(pytest_nbval(extra=extra), env=OTHER_CPU)
     elif what == "bench":
         ensure_env()
         run([PY, ROOT / "benchmarks" / "run.py", "--json",

@@ -56,6 +56,11 @@ class SpecialPoint:
 
     @property
     def regime(self) -> str:
+        """The impact regime of the orbit; "grazing" at a grazing point, which lies on a
+        flank (u_min or u_max = ±1) by construction, so that no sign of round-off decides
+        between the regimes on either side (``note`` says which flank)."""
+        if self.kind == "grazing":
+            return "grazing"
         return regime_of(self.u_min, self.u_max)
 
     @property
