@@ -145,26 +145,33 @@ class OperatingMap:
         w = self.crossings(value, "period-doubling")
         return [(w[i], w[i + 1]) for i in range(0, len(w) - 1, 2)]
 
-    def _draw_impact_regions(self, ax, x, gp):
-        """Strips, one per computed row of ``regimes``, of the Ω intervals in which a stable
-        period-1 orbit loses contact (light green) or strikes the back flank (light red)."""
+    def _row_strips(self, ax, rows, x, gp, styles):
+        """Strips of Ω intervals, one band of the parameter per row (value, intervals…)
+        reaching halfway to the neighbouring rows; ``styles`` = [(column, PolyCollection
+        keywords)], one collection per column."""
         from matplotlib.collections import PolyCollection
         from .plotting import axis_values
-        v = np.array([r[0] for r in self.regimes])
-        geometric = v.min() > 0
-        mids = np.sqrt(v[1:] * v[:-1]) if geometric else 0.5 * (v[1:] + v[:-1])
+        v = np.array([r[0] for r in rows])
+        mids = np.sqrt(v[1:] * v[:-1]) if v.min() > 0 else 0.5 * (v[1:] + v[:-1])
         edges = np.concatenate(([self.bounds[0]], mids, [self.bounds[1]]))
-        for k, colour, label in ((1, REGIME_COLOURS[1], "teeth separate (a stable orbit)"),
-                                 (2, REGIME_COLOURS[2], "back-flank impacts (a stable orbit)")):
+        for k, style in styles:
             strips = []
-            for row, y0, y1 in zip(self.regimes, edges[:-1], edges[1:]):
+            for row, y0, y1 in zip(rows, edges[:-1], edges[1:]):
                 ya, yb = parameter_in_units(self.parameter, [y0, y1], gp)[1]
                 for a, b in row[k]:
                     xa, xb = axis_values(np.array([a, b]), x, gp)
                     strips.append([(xa, ya), (xb, ya), (xb, yb), (xa, yb)])
             if strips:
-                ax.add_collection(PolyCollection(strips, facecolors=colour,
-                                                 edgecolors="none", label=label, zorder=0))
+                ax.add_collection(PolyCollection(strips, **style))
+
+    def _draw_impact_regions(self, ax, x, gp):
+        """Strips, one per computed row of ``regimes``, of the Ω intervals in which a stable
+        period-1 orbit loses contact (light green) or strikes the back flank (light red)."""
+        self._row_strips(ax, self.regimes, x, gp, [
+            (1, dict(facecolors=REGIME_COLOURS[1], edgecolors="none", zorder=0,
+                     label="teeth separate (a stable orbit)")),
+            (2, dict(facecolors=REGIME_COLOURS[2], edgecolors="none", zorder=0,
+                     label="back-flank impacts (a stable orbit)"))])
 
     def unbounded_at(self, value):
         """(band, bare) at the probe value nearest ``value``: the Ω intervals of the
@@ -180,24 +187,12 @@ class OperatingMap:
     def _draw_unbounded(self, ax, x, gp):
         """Hatch the band (strips between the probe values) and cross-hatch where no
         bounded attractor was found."""
-        from matplotlib.collections import PolyCollection
-        from .plotting import axis_values
         from .unbounded import UNBOUNDED_LABEL
-        v = np.array([r[0] for r in self.unbounded])
-        mids = np.sqrt(v[1:] * v[:-1]) if v.min() > 0 else 0.5 * (v[1:] + v[:-1])
-        edges = np.concatenate(([self.bounds[0]], mids, [self.bounds[1]]))
-        for k, hatch, label in ((1, "///", UNBOUNDED_LABEL),
-                                (2, "xx", "no bounded attractor (runs grow without bound)")):
-            strips = []
-            for row, y0, y1 in zip(self.unbounded, edges[:-1], edges[1:]):
-                ya, yb = parameter_in_units(self.parameter, [y0, y1], gp)[1]
-                for a, b in row[k]:
-                    xa, xb = axis_values(np.array([a, b]), x, gp)
-                    strips.append([(xa, ya), (xb, ya), (xb, yb), (xa, yb)])
-            if strips:
-                ax.add_collection(PolyCollection(strips, facecolors="none",
-                                                 edgecolors="firebrick", hatch=hatch, lw=0,
-                                                 label=label, zorder=3))
+        common = dict(facecolors="none", edgecolors="firebrick", lw=0, zorder=3)
+        self._row_strips(ax, self.unbounded, x, gp, [
+            (1, dict(hatch="///", label=UNBOUNDED_LABEL, **common)),
+            (2, dict(hatch="xx", label="no bounded attractor (runs grow without bound)",
+                     **common))])
 
     def summary(self) -> str:
         lines = [f"operating map: Ω in [{self.omega[0]:g}, {self.omega[1]:g}], "

@@ -126,7 +126,13 @@ def test_the_map_draws_over_a_regime_map(seed_map):
     fig, ax = plt.subplots()
     seed_map.plot(ax, x="rpm", regime_map=rm)
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
-    assert "single-sided (run-up)" in labels and "cusp" in labels
+    assert "single-sided (teeth separate)" in labels and "cusp" in labels
+    # the unbounded band is hatched, and at 200 N·m no bounded attractor exists in part of it
+    assert "unbounded: parametric instability of the engaged mesh" in labels
+    band, bare = seed_map.unbounded_at(seed_map.bounds[1])
+    assert band == [pytest.approx((1.883144, 2.106392), abs=1e-6)]
+    assert bare and bare[0][0] == pytest.approx(1.883144, abs=1e-6) and bare[0][1] < 2.106392
+    assert seed_map.unbounded_at(seed_map.bounds[0])[1] == []  # light load: bounded throughout
     assert ax.get_ylabel() == "pinion torque [N m]" and ax.get_xlabel() == "pinion speed [rpm]"
     plt.close(fig)
     tm = hl.operating_map(SEED, parameter="te[0]", bounds=(0.05, 0.3), probes=2,
@@ -177,3 +183,21 @@ def test_the_impact_fill_ends_on_the_traced_boundaries(seed_map):
                 assert np.min(np.abs(marks - w)) < 2e-3, (F, w)
                 ends += 1
     assert ends > 40
+
+
+def test_where_the_map_finds_no_bounded_attractor_every_run_escapes(seed_map):
+    # independent of the map: runs from 6 states at the middle of the bare interval at
+    # 200 N·m all pass the escape threshold within 800 periods; in the covered part of the
+    # band (Ω = 2.05) the run from equilibrium stays bounded and settles
+    F = seed_map.bounds[1]
+    m = SEED.replace(load=F)
+    (a, b), = seed_map.unbounded_at(F)[1]
+    w = 0.5 * (a + b)
+    states = np.array([[1 + F, 0.0], [1 + F + 0.5, 0.0], [1 + F, 1.0], [0.0, 0.0],
+                       [1 + F + 3.0, -2.0], [-1.5, 0.0]])
+    fb = hl.flow_many(m, w, states, periods=800, record_from=0)
+    limit = hl.unbounded.escape_threshold(m)
+    assert np.all(np.abs(fb.poincare).max(axis=(1, 2)) > limit)
+    fl = hl.flow(m, 2.05, [1 + F, 0.0], periods=800)
+    assert np.abs(fl.poincare).max() < limit
+    assert hl.detect_period(fl.poincare[-40:], 1e-6) in (1, 2)
