@@ -37,6 +37,7 @@ def _write_outputs(gp, model, d, out: Path, name: str):
         axes[0].axhline(c, color="k", lw=0.5)
     axes[0].set_ylabel("max DTE u = δ/b [-] (contact for |u| > 1)")
     axes[0].set_title("every branch found: solid stable, dashed unstable", fontsize=9)
+    axes[0].tick_params(labelbottom=True)  # the speed axis on both panels
     env = d.envelope(gp)
     qty = "dte_pp_um" if gp is not None else "dte_pp"
     env.plot(ax=axes[1], quantity=qty, x=x, label="envelope: largest stable response")
