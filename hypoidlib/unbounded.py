@@ -39,8 +39,9 @@ __all__ = ["UnboundedBand", "LimitGrowth", "unbounded_band", "limit_growth",
 UNBOUNDED_LABEL = "unbounded: parametric instability of the engaged mesh"
 SCALE = 1e12        # |state| at which the dead zone of half-width 1 is negligible (1e-12)
 DIRECTIONS = 48     # directions sampled to find the locked ones (κ_c ≠ 1)
+SCAN_DIRECTIONS = 16  # … in the scan of a tongue window (the edges and peaks use DIRECTIONS)
 TONGUES = 8         # tongues searched per stiffness harmonic: Ω ≈ 2ω_b/(j r), j ≤ 8
-WINDOW_POINTS = 121  # growth factors sampled per tongue window
+WINDOW_POINTS = 121  # growth factors sampled in the principal tongue's window (j = 1; 121/j)
 EDGE_XTOL = 1e-12   # brentq tolerance on an edge Ω
 ESCAPE = 1e3        # a run beyond ESCAPE·(1 + F) (|u| or |u'|) has escaped: it grows without bound
 
@@ -149,7 +150,7 @@ def _cross(a, b):
 
 
 @lru_cache(maxsize=4096)
-def _growth_cached(lm, omega) -> LimitGrowth:
+def _growth_cached(lm, omega, directions=DIRECTIONS) -> LimitGrowth:
     if lm.coast_ratio == 1.0:
         # linear: Φ is the monodromy of Hill's equation, ρ its largest |μ|
         _, _, M = _one(lm, omega, (1.0, 0.0), 1)
@@ -160,7 +161,7 @@ def _growth_cached(lm, omega) -> LimitGrowth:
         v = np.real(vec[:, i]) if real else np.array([1.0, 0.0])
         return LimitGrowth(float(omega), float(abs(mu[i])), locked,
                            tuple(v / np.linalg.norm(v)))
-    thetas = 2 * math.pi * np.arange(DIRECTIONS) / DIRECTIONS
+    thetas = 2 * math.pi * np.arange(directions) / directions
     X = np.column_stack([np.cos(thetas), np.sin(thetas)])
     best = None
     Y = X
@@ -169,11 +170,11 @@ def _growth_cached(lm, omega) -> LimitGrowth:
             np.linalg.norm(Y, axis=1)[:, None]  # Φ^q(x̂) = Φ(Φ^(q−1)(x̂)), Φ homogeneous
         c = X[:, 0] * Y[:, 1] - X[:, 1] * Y[:, 0]
         d = np.einsum("ij,ij->i", X, Y)
-        for j in range(DIRECTIONS):
-            k = (j + 1) % DIRECTIONS
+        for j in range(directions):
+            k = (j + 1) % directions
             if not (c[j] == 0 or c[j] * c[k] < 0) or d[j] <= 0 or d[k] <= 0:
                 continue
-            step = 2 * math.pi / DIRECTIONS
+            step = 2 * math.pi / directions
             t = thetas[j] + step * c[j] / (c[j] - c[k])
             x, lam = _fixed_direction(lm, omega, q, t, thetas[j], thetas[j] + step, c[j])
             if lam > 0:
@@ -301,12 +302,13 @@ def _bilinear_frequency(kc):
     return 2 * s / (1 + s)
 
 
-def _log_growth(lm, omega):
-    return math.log(_growth_cached(lm, float(omega)).factor)
+def _log_growth(lm, omega, directions=DIRECTIONS):
+    return math.log(_growth_cached(lm, float(omega), directions).factor)
 
 
 def _windows(lm, lo, hi):
-    """Ω windows around the tongue centres 2ω_b/(j r) (harmonic r of the stiffness)."""
+    """(a, b, j): Ω windows around the tongue centres 2ω_b/(j r) (harmonic r of the
+    stiffness), overlapping ones merged (j the lowest tongue order in the window)."""
     wb = _bilinear_frequency(lm.coast_ratio)
     amp = sum(abs(a) for a in lm.stiffness)
     out = []
@@ -318,23 +320,22 @@ def _windows(lm, lo, hi):
             w = max(0.05, 0.6 * amp) / j
             a0, b0 = max(lo, c * (1 - w)), min(hi, c * (1 + w))
             if a0 < b0:
-                out.append((a0, b0))
-    out.sort()
+                out.append((a0, b0, j))
     merged = []
-    for a, b in out:
+    for a, b, j in sorted(out):
         if merged and a <= merged[-1][1]:
-            merged[-1] = (merged[-1][0], max(b, merged[-1][1]))
+            merged[-1] = (merged[-1][0], max(b, merged[-1][1]), min(j, merged[-1][2]))
         else:
-            merged.append((a, b))
+            merged.append((a, b, j))
     return merged
 
 
 @lru_cache(maxsize=256)
 def _band(lm, lo, hi) -> UnboundedBand:
     intervals, peaks, where, locks = [], [], [], []
-    for a, b in _windows(lm, lo, hi):
-        grid = np.linspace(a, b, WINDOW_POINTS)
-        g = np.array([_log_growth(lm, w) for w in grid])
+    for a, b, j in _windows(lm, lo, hi):
+        grid = np.linspace(a, b, max(41, WINDOW_POINTS // j))
+        g = np.array([_log_growth(lm, w, SCAN_DIRECTIONS) for w in grid])
         if not np.any(g > 0):
             # a thin tongue between two samples: refine the largest growth
             i = int(np.argmax(g))
@@ -346,7 +347,7 @@ def _band(lm, lo, hi) -> UnboundedBand:
             if -res.fun <= 0:
                 continue
             grid = np.sort(np.append(grid, res.x))
-            g = np.array([_log_growth(lm, w) for w in grid])
+            g = np.array([_log_growth(lm, w, SCAN_DIRECTIONS) for w in grid])
         inside = g > 0
         i = 0
         while i < len(grid):
