@@ -64,6 +64,13 @@ class SpecialPoint:
         return regime_of(self.u_min, self.u_max)
 
     @property
+    def omega_text(self) -> str:
+        """Ω for a table, 13 characters, with the digits the location guarantees: 8 decimals
+        for a root of a test function (located to 1e-12 in arclength), 6 for a resonance
+        peak (a maximum of u_max is flat: its Ω is located to about 1e-6 of the bracket)."""
+        return f"{self.omega:>11.6f}  " if self.kind == "peak" else f"{self.omega:>13.8f}"
+
+    @property
     def critical_vector(self) -> np.ndarray:
         """Unit eigenvector of M for the critical multiplier (−1 at a period doubling, +1
         at a fold; the one nearest the unit circle otherwise)."""
@@ -298,7 +305,7 @@ class Branch(TableExport):
                  f"{self.parameter} in [{self.values.min():.6g}, {self.values.max():.6g}], "
                  f"{len(self.special_points)} special points", head, "-" * len(head)]
         for p in self.special_points:
-            row = (f"{p.kind:<16}{p.period:>6}{p.omega:>13.8f}{p.load:>10.5g}{p.u_max:>11.6f}"
+            row = (f"{p.kind:<16}{p.period:>6}{p.omega_text}{p.load:>10.5g}{p.u_max:>11.6f}"
                    f"{p.u_min:>11.6f}  {p.regime:<13}{np.max(np.abs(p.multipliers)):>9.5f}")
             if gear_pair is not None:
                 row += engineering_columns(gear_pair, p, mesh_hz=True)

@@ -459,7 +459,7 @@ class Diagram:
             head += f"{'rpm':>9}{'DTE p-p um':>12}{'W max N':>10}"
         lines += ["", "special points", head, "-" * len(head)]
         for p in self.special_points:
-            row = (f"{p.branch:>3} {p.kind:<16}{p.period:>6}{p.omega:>13.8f}{p.u_max:>11.6f}"
+            row = (f"{p.branch:>3} {p.kind:<16}{p.period:>6}{p.omega_text}{p.u_max:>11.6f}"
                    f"{p.u_min:>11.6f}  {p.regime:<13}")
             if gear_pair is not None:
                 row += engineering_columns(gear_pair, p)
