@@ -145,7 +145,9 @@ class Branch(TableExport):
 
     Arrays (one entry per point): ``omega``, ``load``, ``state`` (n, 2) at phase 0,
     ``u_max``, ``u_min`` (located), ``multipliers`` (n, 2) complex, ``stable``;
-    ``parameter`` names the continuation parameter ("omega" or "load")."""
+    ``parameter`` names the continuation parameter ("omega" or "load"); ``notes``: the
+    special points that were detected but not located, or dropped (outside their bracket
+    or the range, not finite), and why."""
 
     model: object
     period: int
@@ -163,6 +165,7 @@ class Branch(TableExport):
     end_reason: str = ""  # why the continuation ended (bound, merge, stall, max_points)
     status: Status | None = None  # the same as a Status (BOUND, STOPPED, STALLED, …)
     origin: str = ""  # how the branch was found ("period-1", "period doubling of …", …)
+    notes: list = field(default_factory=list)  # special points dropped or not located, why
 
     def __post_init__(self):
         if self.segment is None:

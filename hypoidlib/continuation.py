@@ -17,13 +17,16 @@ Test functions (ψ changes sign between two points ⇒ special point in between,
 Brent's method on the arclength of the predictor, to ~1e-12 in λ): a fold is detected by
 a sign change of the λ-component of the tangent and located as a root of det(G_x) (for
 shooting det(M − I): a multiplier passes +1); period doubling by det(M + I) (a multiplier
-passes −1).  The result is a ``ContinuationResult`` with a ``Status`` and a message.
+passes −1).  A located point must lie in its bracket (within the chord ‖z_q − z_p‖ of the
+segment between the two branch points) and in the λ range, and be finite; one that does
+not is dropped and ``ContinuationResult.notes`` says why.  The result is a
+``ContinuationResult`` with a ``Status``, a message and those notes.
 """
 from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -181,6 +184,7 @@ class ContinuationResult:
     special: list
     status: Status
     message: str
+    notes: list = field(default_factory=list)  # special points dropped, and why
 
     @property
     def ok(self) -> bool:
@@ -336,12 +340,12 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, settings=None, direction=1.0
     psi_prev = {k: float((f[0] if isinstance(f, tuple) else f)(pts[0]))
                 for k, f in tests.items()}
     test_pairs = [(k, *(f if isinstance(f, tuple) else (f, f))) for k, f in tests.items()]
-    special = []
+    special, notes = [], []
     h = cfg.ds
     tol, max_iter = cfg.tol, cfg.max_iter
 
     def result(status, message):
-        return ContinuationResult(pts, special, status, message)
+        return ContinuationResult(pts, special, status, message, notes)
 
     while len(pts) < cfg.max_points:
         p = pts[-1]
@@ -383,8 +387,11 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, settings=None, direction=1.0
             # scalars costs more than the test function)
             if (psi_q > 0.0) != (psi_p > 0.0) and min(abs(psi_q), abs(psi_p)) > \
                     cfg.detect_guard:
-                sp = _locate(problem, p, q, locate, tol, max_iter, cfg.locate_tol)
-                if sp is not None:
+                sp, failed = _locate(problem, p, q, locate, tol, max_iter, cfg.locate_tol)
+                if failed:
+                    notes.append(f"{name} detected between the branch points at λ = "
+                                 f"{p.lam:.10g} and {q.lam:.10g} but not located: {failed}")
+                elif sp is not None and _admitted(sp, name, p, q, lo, hi, notes):
                     special.append(LocatedPoint(name, sp, len(pts)))
             psi_prev[name] = psi_q
         pts.append(q)
@@ -392,7 +399,7 @@ def pseudo_arclength(problem, x0, lam0, lam_bounds, settings=None, direction=1.0
             if len(pts) >= 3:
                 sp = _locate_maximum(problem, pts[-3], pts[-2], pts[-1], value, tol,
                                      max_iter, cfg.locate_tol)
-                if sp is not None:
+                if sp is not None and _admitted(sp, name, pts[-3], pts[-1], lo, hi, notes):
                     special.append(LocatedPoint(name, sp, len(pts) - 1))
         if out:
             return result(Status.BOUND, f"reached the bound λ = {q.lam:.10g}")
@@ -414,24 +421,85 @@ def _joined(p):
     return np.concatenate((p.x, (p.lam,)))
 
 
-def _point_at(problem, p, sigma, tol, max_iter):
+def _point_at(problem, p, sigma, tol, max_iter, reach=math.inf, guess=None):
+    """The branch point on the hyperplane t_p·(z − z_p) = σ (Newton from the predictor
+    z_p + σ t_p), or None.  A corrected point farther than ``reach`` from the predictor,
+    or not finite, is not in the bracket: the corrector has diverged and its convergence
+    test, relative to ‖z‖, passed at a meaningless z (e.g. λ ~ 1e15, where one period is
+    too short for the residual to show).  Then, and when the corrector fails, it is
+    retried from ``guess(σ)`` (a point on the polyline of the bracket), same equations."""
     z0 = _joined(p)
-    z, ev, its = _correct(problem, z0 + sigma * p.tangent, p.tangent, tol, max_iter)
-    if z is None:
+    z_pred = z0 + sigma * p.tangent
+
+    def solved(start):
+        z, ev, its = _correct(problem, z_pred, p.tangent, tol, max_iter, start)
+        if z is None or not np.all(np.isfinite(z)) or \
+                not float(np.linalg.norm(z - z_pred)) <= reach:
+            return None
+        return z, ev, its
+
+    out = solved(None)
+    if out is None and guess is not None:
+        out = solved(guess(sigma))
+    if out is None:
         return None
+    z, ev, its = out
     m = p.x.size
     t = tangent(ev.jacobian, ev.parameter_derivative, previous=p.tangent)
     return ContinuationPoint(z[:m].copy(), float(z[m]), t, ev.data, its, sigma)
 
 
+def _polyline(a, *others):
+    """guess(σ): the point at σ = t_a·(z − z_a) on the polyline a → others (linear
+    between consecutive points, held at the ends)."""
+    z0 = _joined(a)
+    Z = [z0] + [_joined(o) for o in others]
+    S = [0.0] + [float(a.tangent @ (z - z0)) for z in Z[1:]]
+
+    def guess(sigma):
+        for k in range(len(Z) - 1):
+            if S[k + 1] != S[k] and (S[k] <= sigma <= S[k + 1] or k == len(Z) - 2):
+                w = min(1.0, max(0.0, (sigma - S[k]) / (S[k + 1] - S[k])))
+                return Z[k] + w * (Z[k + 1] - Z[k])
+        return z0 + sigma * a.tangent
+    return guess
+
+
+def _admitted(sp, name, a, c, lo, hi, notes):
+    """Whether the located point ``sp`` is finite, has λ in [lo, hi] and lies in its
+    bracket: within ‖z_c − z_a‖ of the segment from a to c.  If not, the reason goes to
+    ``notes`` and the point is dropped."""
+    z, za, zc = _joined(sp), _joined(a), _joined(c)
+    e = zc - za
+    chord = float(np.linalg.norm(e))
+    why = None
+    if not np.all(np.isfinite(z)):
+        why = "not finite"
+    elif not lo <= sp.lam <= hi:
+        why = f"outside the range [{lo:.10g}, {hi:.10g}]"
+    else:
+        w = min(1.0, max(0.0, float((z - za) @ e) / max(chord * chord, 1e-300)))
+        if float(np.linalg.norm(z - za - w * e)) > chord:
+            why = "outside its bracket"
+    if why is None:
+        return True
+    notes.append(f"{name} located at λ = {sp.lam:.10g} between the branch points at "
+                 f"λ = {a.lam:.10g} and {c.lam:.10g} dropped: {why}")
+    return False
+
+
 def _locate(problem, p, q, f, tol, max_iter, locate_tol):
-    """Root of ψ between p and q, parametrised by the arclength σ along p's tangent."""
+    """Root of ψ between p and q, parametrised by the arclength σ along p's tangent:
+    (point, None); (None, None) when ψ has no sign change there (a fold's tangent test
+    also changes sign at a branch point, where det(G_x) touches 0 without crossing);
+    (None, reason) when the corrector failed."""
     z0 = _joined(p)
     s_q = float(p.tangent @ (_joined(q) - z0))
+    reach, guess = float(np.linalg.norm(_joined(q) - z0)), _polyline(p, q)
     cache = {}
 
     def psi(sigma):
-        pt = _point_at(problem, p, sigma, tol, max_iter)
+        pt = _point_at(problem, p, sigma, tol, max_iter, reach, guess)
         if pt is None:
             raise ContinuationError(f"corrector failed while locating a special point near "
                                     f"λ = {p.lam:.10g}", p.lam)
@@ -441,9 +509,12 @@ def _locate(problem, p, q, f, tol, max_iter, locate_tol):
     try:
         sigma = brentq(psi, 0.0, s_q, xtol=locate_tol, rtol=4 * np.finfo(float).eps,
                        maxiter=100)
-    except (ValueError, ContinuationError):
-        return None
-    return cache.get(sigma) or _point_at(problem, p, sigma, tol, max_iter)
+    except ValueError:
+        return None, None
+    except ContinuationError:
+        return None, "the corrector failed in that bracket"
+    pt = cache.get(sigma) or _point_at(problem, p, sigma, tol, max_iter, reach, guess)
+    return pt, None if pt is not None else "the corrector failed at the located root"
 
 
 def _locate_maximum(problem, a, b, c, value, tol, max_iter, locate_tol):
@@ -456,10 +527,11 @@ def _locate_maximum(problem, a, b, c, value, tol, max_iter, locate_tol):
     s_c = float(a.tangent @ (_joined(c) - z0))
     if not s_c > 0:
         return None
+    reach, guess = float(np.linalg.norm(_joined(c) - z0)), _polyline(a, b, c)
     cache = {}
 
     def neg(sigma):
-        pt = _point_at(problem, a, sigma, tol, max_iter)
+        pt = _point_at(problem, a, sigma, tol, max_iter, reach, guess)
         if pt is None:
             return -vb  # corrector failed here: never better than the sampled maximum
         cache[sigma] = pt

@@ -524,7 +524,7 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
     opts = dict(omega=(lo, hi), max_amplitude=max_amplitude)
 
     def add(branch):
-        d.branches.append(branch)
+        _append(d, branch)
         bar(f"branch {len(d.branches) - 1}: period {branch.period}")
         _follow_doublings(d, len(d.branches) - 1, opts, bar)
 
@@ -607,8 +607,15 @@ def _follow_doublings(d, k, opts, bar):
         except (ContinuationError, ShootingError) as e:
             d.notes.append(f"branch {k}, Ω = {pd.omega:.6f}: {e}")
             continue
-        d.branches.append(nb)
+        _append(d, nb)
         _follow_doublings(d, len(d.branches) - 1, opts, bar)
+
+
+def _append(d, branch):
+    """Add a branch; its notes (special points not located or dropped) go to the
+    diagram's notes with its number."""
+    d.branches.append(branch)
+    d.notes += [f"branch {len(d.branches) - 1}: {n}" for n in branch.notes]
 
 
 def _covered(d, pd, period):

@@ -139,7 +139,7 @@ def _to_branch(model, period, parameter, omega_fixed, res, origin=""):
                   special_points=sps,
                   newton_iterations=np.array([p.newton_iterations for p in pts]),
                   steps=np.array([p.step for p in pts]), end_reason=res.message,
-                  status=res.status, origin=origin)
+                  status=res.status, origin=origin, notes=list(res.notes))
 
 
 def _distinct(points):
@@ -296,7 +296,7 @@ def _join(a: Branch, b: Branch) -> Branch:
                   steps=cat([a.steps, b.steps]),
                   segment=cat([a.segment, b.segment + a.segment.max() + 1]),
                   end_reason=f"{a.end_reason}; second segment: {b.end_reason}",
-                  status=b.status, origin=a.origin)
+                  status=b.status, origin=a.origin, notes=a.notes + b.notes)
 
 
 def load_response(model, omega, load=(0.05, 3.0), period=1, start="high", guess=None,
@@ -525,5 +525,5 @@ def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, set
         [LocatedPoint(k, p, nb - i) for k, p, i in bwd.special]
         + [LocatedPoint(k, p, i + nb - 1) for k, p, i in fwd.special],
         fwd.status if not fwd.ok else bwd.status,
-        f"decreasing Ω: {bwd.message}; increasing Ω: {fwd.message}")
+        f"decreasing Ω: {bwd.message}; increasing Ω: {fwd.message}", bwd.notes + fwd.notes)
     return _to_branch(model, n, "omega", None, both, origin)

@@ -247,3 +247,47 @@ def test_every_driver_uses_the_one_set_of_defaults(fold_branch):
     cfg = hl.ContinuationSettings.resolve(None, ds_max=0.02)
     assert cfg.ds_max == 0.02 and cfg.replace(ds_max=hl.DEFAULT_SETTINGS.ds_max) == \
         hl.DEFAULT_SETTINGS
+
+
+def test_located_points_lie_in_their_bracket_at_strong_stiffness_variation():
+    # issue 18: on this period-4 branch (α = 0.9) the corrector used to locate the maximum
+    # of u_max diverged and was accepted at Ω ≈ 8e14 (its test is relative to ‖z‖), so a
+    # "peak" far outside the range was reported.  Every special point must be finite, in
+    # the Ω window, near its bracket of branch points (index − 1 … index, or index ± 1
+    # for a peak), and an orbit: one period-4 flow from it returns to it (1e-8), and at a
+    # peak u_max is not below the sampled neighbours it was bracketed by
+    m = hl.Model(zeta=Z, load=0.1, stiffness=[0.9], te=[0.1])
+    b0 = hl.frequency_response(m, omega=(0.3, 2.5), max_amplitude=20.0)
+    pd = min(b0.period_doublings(), key=lambda p: abs(p.omega - 0.302635))
+    b2 = hl.period_doubling_branch(m, pd, omega=(0.3, 2.5), max_amplitude=20.0)
+    pd2 = min(b2.period_doublings(), key=lambda p: abs(p.omega - 0.302638))
+    b4 = hl.period_doubling_branch(m, pd2, omega=(0.3, 2.5), max_amplitude=20.0)
+    assert b4.period == 4 and len(b4.peaks()) >= 2
+    for p in b4.special_points:
+        assert np.all(np.isfinite(p.state)) and 0.3 <= p.omega <= 2.5
+        lo, hi = p.index - 1, min(p.index + (p.kind == "peak"), len(b4) - 1)
+        span = np.ptp(b4.omega[lo:hi + 1])
+        assert b4.omega[lo:hi + 1].min() - span - 1e-9 <= p.omega <= \
+            b4.omega[lo:hi + 1].max() + span + 1e-9, p
+        back = hl.flow(m, p.omega, p.state, periods=4).state
+        assert np.linalg.norm(back - p.state) < 1e-8, p
+        if p.kind == "peak":
+            assert p.u_max >= b4.u_max[lo:hi + 1].max() - 1e-12 and p.u_max < 3.1
+    assert not any("dropped" in n for n in b4.notes)
+
+
+def test_a_point_outside_its_bracket_is_dropped_with_a_note():
+    from hypoidlib.continuation import ContinuationPoint, _admitted
+    t = np.array([0.0, 1.0])
+    a, c = ContinuationPoint(np.array([0.0]), 1.0, t), ContinuationPoint(np.array([0.0]), 1.1, t)
+    notes = []
+    assert _admitted(ContinuationPoint(np.array([0.01]), 1.05, t), "fold", a, c, 0.5, 2.0, notes)
+    assert not notes
+    assert not _admitted(ContinuationPoint(np.array([0.0]), 8e14, t), "peak", a, c, 0.5, 1e20,
+                         notes)
+    assert not _admitted(ContinuationPoint(np.array([0.0]), 1.05, t), "peak", a, c, 1.06, 2.0,
+                         notes)
+    assert not _admitted(ContinuationPoint(np.array([np.nan]), 1.05, t), "peak", a, c, 0.5, 2.0,
+                         notes)
+    assert [n.split(": ")[-1] for n in notes] == ["outside its bracket",
+                                                  "outside the range [1.06, 2]", "not finite"]
