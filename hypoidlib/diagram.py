@@ -12,9 +12,15 @@
    period doublings are followed in turn;
 4. the attractors that are not periodic (no period ≤ ``record // 2`` in the stroboscopic
    samples): their two Lyapunov exponents with an error estimate and a verdict — chaotic
-   where λ₁ exceeds its error, otherwise long-period or not yet settled.  In this
-   single-degree-of-freedom model a periodic orbit's multipliers satisfy μ₁μ₂ = e^{−2ζnT},
-   so no Neimark–Sacker bifurcation (and no quasi-periodic attractor born from one) exists.
+   where λ₁ exceeds its error on two runs (the second twice as long, from the end of the
+   first), otherwise long-period or not yet settled.  In this single-degree-of-freedom
+   model a periodic orbit's multipliers satisfy μ₁μ₂ = e^{−2ζnT}, so no Neimark–Sacker
+   bifurcation (and no quasi-periodic attractor born from one) exists.
+
+Settling.  By the same identity a perturbation of a periodic orbit decays no faster than
+e^{−ζτ} (|μ| = e^{−ζT} for a complex pair), so the time to settle scales with 1/ζ, not with
+a number of periods: by default every integration runs long enough in τ
+(``settling_periods``), and the Lyapunov averages too.
 
 ``Diagram.envelope()`` is what a run-up on a rig shows: per Ω the largest response over
 the stable attractors found (stable branch parts and non-periodic attractors).
@@ -31,7 +37,7 @@ from .branch import _model_dict, engineering_columns, write_rows_csv
 from .continuation import ContinuationError
 from . import validation as check
 from .engine import default_start, flow, flow_many, steps_for
-from .lyapunov import lyapunov_spectrum
+from .lyapunov import lyapunov_runs
 from .model import GearPair, Model
 from .response import (continue_orbit, frequency_response,
                        period_doubling_branch)
@@ -45,6 +51,10 @@ __all__ = ["Diagram", "Envelope", "NonPeriodic", "response_diagram"]
 ESCAPE = 1e3        # |u| beyond this after the transient: the trajectory escapes
 SETTLED_RTOL = 1e-6  # stroboscopic samples repeat to this: a settled periodic attractor
 MATCH_RTOL = 1e-4    # two orbits are the same when their phase-0 states agree to this
+SETTLE_DECAY = 25.0  # settle for ζτ ≥ this: a transient e^{−ζτ} is down by e^{−25} ≈ 1e-11
+LYAPUNOV_DECAY = 50.0  # average the exponents over ζτ ≥ this (their error ~ 1/τ ≪ ζ)
+MAX_RUN_PERIODS = 20_000  # at most this many periods per settling or Lyapunov run (work)
+VERDICTS = ("chaotic", "not chaotic", "not settled")
 
 
 @dataclass
@@ -52,8 +62,12 @@ class NonPeriodic:
     """A bounded attractor without a period ≤ ``record // 2``, found at ``omega``.
 
     ``lyapunov`` = (λ₁, λ₂) per unit τ over the run, ``error`` the estimated error of λ₁
-    (|λ₁(n) − λ₁(n/2)|, the change over the second half of the run), ``verdict``
-    "chaotic" when λ₁ > 2·error and λ₁ > 0, else "not chaotic"."""
+    (|λ₁(n) − λ₁(n/2)|, the change over the second half of the run).  ``verdict``:
+    "chaotic" when λ₁ > 2·error and λ₁ > 0 on this run and on a second one of 2n periods
+    from its end (``confirmation`` = (λ₁, error) of that run); "not settled" when the
+    first run said chaotic but the second did not (and ``record`` periods after it show no
+    period ≤ max_period either: a slow transient); else "not chaotic" (λ₁ ≤ 0 or within
+    its error: a long period or a transient)."""
 
     omega: float
     u_max: float
@@ -64,6 +78,7 @@ class NonPeriodic:
     source: str
     state: np.ndarray
     force_max: float = float("nan")
+    confirmation: tuple | None = None
 
     @property
     def chaotic(self) -> bool:
@@ -344,8 +359,10 @@ class Diagram:
             if gear_pair is not None:
                 r0, r1 = gear_pair.pinion_rpm(np.array([lo, hi]))
                 rng += f" ({r0:.0f}–{r1:.0f} rpm)"
-            verdict = verdict if verdict == "chaotic" else "not chaotic (long period or not " \
-                "yet settled)"
+            verdict = {"chaotic": "chaotic",
+                       "not chaotic": "not chaotic (long period or not yet settled)",
+                       "not settled": "not settled (λ₁ > 0 not confirmed by a run twice as "
+                                      "long)"}[verdict]
             lines.append(f"  {rng}: {verdict}, λ₁ from {l1.min():+.4f} to {l1.max():+.4f} "
                          f"(error ≤ {err:.1e}), {len(pts)} samples")
         if self.notes:
@@ -355,7 +372,7 @@ class Diagram:
     def _np_intervals(self):
         """(lo, hi, verdict, attractors) runs of tested frequencies with one verdict."""
         out = []
-        for verdict in ("chaotic", "not chaotic"):
+        for verdict in VERDICTS:
             pts = [p for p in self.nonperiodic if p.verdict == verdict]
             for lo, hi in _intervals(self.tested_omega, [p.omega for p in pts]):
                 out.append((lo, hi, verdict, [p for p in pts if lo <= p.omega <= hi]))
@@ -383,7 +400,9 @@ class Diagram:
                                    for p in self.special_points],
                    nonperiodic=[dict(omega=p.omega, u_max=p.u_max, u_min=p.u_min,
                                      lambda1=p.lyapunov[0], lambda2=p.lyapunov[1],
-                                     error=p.error, verdict=p.verdict, source=p.source)
+                                     error=p.error, verdict=p.verdict, source=p.source,
+                                     confirmation=(None if p.confirmation is None
+                                                   else list(p.confirmation)))
                                 for p in self.nonperiodic],
                    chaotic=[list(c) for c in self.chaotic], notes=list(self.notes))
         path.write_text(json.dumps(doc, indent=1))
@@ -487,9 +506,23 @@ def _same(points, state):
     return d <= MATCH_RTOL * max(1.0, float(np.linalg.norm(state)))
 
 
+def settling_periods(model, omega, minimum, decay, extra=0):
+    """Periods to run at each Ω of ``omega``: max(minimum, ⌈decay/(ζT)⌉ + extra),
+    T = 2π/Ω, at most ``MAX_RUN_PERIODS``; and a mask of the frequencies where that cap
+    applies (ζτ < decay there; always for ζ = 0).  A perturbation of a periodic orbit
+    decays at best as e^{−ζτ}, so ``decay`` = ζτ is the e-folding count of the transient."""
+    om = np.atleast_1d(np.asarray(omega, dtype=float))
+    z = float(model.zeta)
+    need = np.full(len(om), np.inf) if z == 0.0 else \
+        np.ceil(decay * om / (2.0 * np.pi * z)) + extra
+    capped = need > MAX_RUN_PERIODS
+    n = np.maximum(minimum, np.minimum(need, MAX_RUN_PERIODS))
+    return n.astype(np.int64), capped & (minimum < MAX_RUN_PERIODS)
+
+
 def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progress=True,
-                     sweep_step=0.01, probe_frequencies=45, probe_states=8, periods=400,
-                     record=48, max_amplitude=20.0, lyapunov_periods=800) -> Diagram:
+                     sweep_step=0.01, probe_frequencies=45, probe_states=8, periods=None,
+                     record=48, max_amplitude=20.0, lyapunov_periods=None) -> Diagram:
     """Every branch and attractor of ``model`` over ``omega = (low, high)``.
 
     Branches: period 1, its period doublings (and theirs) up to ``max_period``, and with
@@ -497,9 +530,20 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
     down sweeps (grid step ``sweep_step``) and by a probe of ``probe_states`` initial
     states at each of ``probe_frequencies`` frequencies that lies on no known branch,
     continued both ways.  Each integration runs ``periods`` excitation periods and keeps
-    the last ``record``.  Branches end where (u_max − u_min)/2 > ``max_amplitude``.
-    Non-periodic attractors get Lyapunov exponents over ``lyapunov_periods`` periods.
-    ``model`` may be a GearPair (its nondimensional model is used).
+    the last ``record`` (a count of periods whatever Ω: they must show a period up to
+    ``record // 2``).  Branches end where (u_max − u_min)/2 > ``max_amplitude``.
+    Non-periodic attractors get Lyapunov exponents over ``lyapunov_periods`` periods; a
+    "chaotic" verdict is confirmed by a second run of twice that from its end (else
+    "not settled", or, if periodic by then, the attractor is adopted and continued).
+
+    Default ``periods=None``: settle for ζτ ≥ ``SETTLE_DECAY`` = 25 before the record (a
+    transient e^{−ζτ} decays by e^{−25}), i.e. max(400, ⌈25/(ζT)⌉ + record) periods at
+    each Ω, T = 2π/Ω; ``lyapunov_periods=None``: max(800, ⌈50/(ζT)⌉) (``LYAPUNOV_DECAY``).
+    Both at most ``MAX_RUN_PERIODS`` = 20 000 per run (the bound on work; a note names the
+    frequencies where it cut the settling short, e.g. for ζ = 0).  With ζ = 0.05 the
+    defaults are 400 and 800 for Ω ≤ 4.4; at ζ = 1e-3 they reach 1 200–10 000 periods on
+    Ω = 0.3–2.5.  A number given for ``periods`` or ``lyapunov_periods`` is used as it is
+    at every Ω.  ``model`` may be a GearPair (its nondimensional model is used).
     """
     if isinstance(model, GearPair):
         model = model.model()
@@ -507,13 +551,16 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
         raise ValueError(f"model must be a Model or GearPair, got {type(model).__name__}")
     lo, hi = check.omega_interval(omega)
     max_period = check.count("max_period", max_period, 1, 64)
-    periods = check.count("periods", periods, 20, 100000)
+    auto_periods = periods is None
+    periods = 400 if auto_periods else check.count("periods", periods, 20, 100000)
     if periods <= 2 * max_period:
         raise ValueError(f"periods must exceed 2·max_period = {2 * max_period}, got {periods}")
     record = check.count("record", record, 2 * max_period, periods - 1)
     probe_frequencies = check.count("probe_frequencies", probe_frequencies, 0, 10000)
     probe_states = check.count("probe_states", probe_states, 1, 1000)
-    lyapunov_periods = check.count("lyapunov_periods", lyapunov_periods, 20, 10 ** 6)
+    auto_lyapunov = lyapunov_periods is None
+    lyapunov_periods = 800 if auto_lyapunov else check.count(
+        "lyapunov_periods", lyapunov_periods, 20, 10 ** 6)
     sweep_step = check.real("sweep_step", sweep_step, 0.0, hi - lo, lo_open=True,
                             what="Ω grid step of the sweeps, at most the omega range")
     max_amplitude = check.real("max_amplitude", max_amplitude, 0.0, None, lo_open=True)
@@ -534,18 +581,40 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
         bar(None)
         return d
     grid = np.linspace(lo, hi, int(round((hi - lo) / sweep_step)) + 1)
+    probe_grid = np.linspace(lo, hi, probe_frequencies) if probe_frequencies else np.empty(0)
+    d.tested_omega = np.unique(np.concatenate([grid, probe_grid]))
+
+    def run_lengths(om, minimum, decay, extra, auto, what):
+        if not auto:
+            return np.full(len(om), minimum, dtype=np.int64)
+        n, capped = settling_periods(model, om, minimum, decay, extra)
+        if capped.any():
+            w = np.asarray(om)[capped]
+            d.notes.append(
+                f"{what} capped at {MAX_RUN_PERIODS} periods for Ω {w.min():.5g}–{w.max():.5g}"
+                f" (ζ = {model.zeta:g}): a transient e^(−ζτ) decays only to "
+                f"e^(−{(MAX_RUN_PERIODS - extra) * 2 * np.pi * model.zeta / w.max():.3g}) "
+                "there, so the attractors found may not have settled")
+        return n
+
+    def settle(om, what):
+        return run_lengths(om, periods, SETTLE_DECAY, record, auto_periods, what)
+
+    def lyap(om):
+        return run_lengths(om, lyapunov_periods, LYAPUNOV_DECAY, 0, auto_lyapunov,
+                           "Lyapunov averages")
     bar("sweeps up and down")
-    d.sweeps = sweep(model, grid, "both", periods=periods, record=record)
+    d.sweeps = sweep(model, grid, "both", periods=settle(grid, "settling of the sweeps"),
+                     record=record, escapes="keep")
     cands = []
     for sw in d.sweeps:
         for i, w in enumerate(sw.omega):
             cands.append((float(w), sw.poincare[i], float(sw.u_max[i]), float(sw.u_min[i]),
                           f"sweep {sw.direction}"))
-    probe_grid = np.linspace(lo, hi, probe_frequencies) if probe_frequencies else np.empty(0)
     if probe_frequencies:
         bar("multi-start probe")
-        cands += _probe(model, probe_grid, probe_states, periods, record)
-    d.tested_omega = np.unique(np.concatenate([grid, probe_grid]))
+        cands += _probe(model, probe_grid, probe_states,
+                        settle(probe_grid, "settling of the probe"), record)
     periodic, other = [], []
     for c in cands:
         w, samples, umax, umin, src = c
@@ -561,7 +630,12 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
     bar(f"checking {len(periodic)} periodic attractors")
     _adopt_periodic(d, model, periodic, add, max_amplitude)
     bar(f"Lyapunov exponents of {len(other)} non-periodic attractors")
-    d.nonperiodic = _classify(model, other, lyapunov_periods, record)
+    n_lyap = lyap(np.array([c[0] for c in other])) if other else np.empty(0, dtype=np.int64)
+    d.nonperiodic, settled, escaped = _classify(model, other, n_lyap, record, max_period)
+    d.notes += escaped
+    if settled:
+        bar(f"checking {len(settled)} attractors that settled on a longer run")
+        _adopt_periodic(d, model, settled, add, max_amplitude)
     _note_amplitude_bounds(d)
     bar(None)
     return d
@@ -639,7 +713,8 @@ def _covered(d, pd, period):
 
 
 def _probe(model, omegas, n_states, periods, record):
-    """Integrate ``n_states`` initial states at every frequency (one parallel batch)."""
+    """Integrate ``n_states`` initial states at every frequency, ``periods[i]`` periods at
+    ``omegas[i]`` (one parallel batch per distinct count)."""
     rng = np.random.default_rng(20261213)  # fixed: the probe is reproducible
     u_c = default_start(model)[0]
     base = np.array([[u_c + 3.0, 0.0], [u_c - 3.0, 0.0], [u_c, 3.0], [u_c, -3.0],
@@ -649,10 +724,17 @@ def _probe(model, omegas, n_states, periods, record):
                                                  rng.uniform(-4, 4, n_states - len(base))])])
     states = np.tile(base[:n_states], (len(omegas), 1))
     om = np.repeat(omegas, n_states)
-    ends, ext, poinc = flow_many(model, om, states, periods=periods,
-                                 record_from=periods - record)
-    return [(float(w), poinc[i, periods - record:], float(ext[i, 0]), float(ext[i, 1]),
-             "probe") for i, w in enumerate(om)]
+    per = np.repeat(np.asarray(periods, dtype=np.int64), n_states)
+    out = [None] * len(om)
+    for n in np.unique(per):
+        idx = np.flatnonzero(per == n)
+        n = int(n)
+        ends, ext, poinc = flow_many(model, om[idx], states[idx], periods=n,
+                                     record_from=n - record, escapes="keep")
+        for j, i in enumerate(idx):
+            out[i] = (float(om[i]), poinc[j, n - record:], float(ext[j, 0]), float(ext[j, 1]),
+                      "probe")
+    return out
 
 
 def _adopt_periodic(d, model, periodic, add, max_amplitude):
@@ -712,22 +794,60 @@ def _on_branch(d, model, w, p, points):
     return False
 
 
-def _classify(model, other, n_periods, record):
-    """Lyapunov exponents and a verdict for each non-periodic attractor."""
+def _classify(model, other, n_periods, record, max_period):
+    """Lyapunov exponents and a verdict for each non-periodic attractor (``n_periods[i]``
+    periods for the i-th): (NonPeriodic list, attractors that turned out periodic, notes
+    on trajectories that escaped during the runs).
+
+    λ₁ > 0 and λ₁ > 2·error (error = |λ₁(n) − λ₁(n/2)|) must hold on the first run and
+    on a second of 2n periods from its end.  Where the second run does not confirm it,
+    ``record`` periods after it are checked for a period ≤ ``max_period``: such an
+    attractor is returned as (Ω, period, samples, source) for adoption; else "not
+    settled"."""
     if not other:
-        return []
+        return [], [], []
     om = np.array([c[0] for c in other])
     states = np.array([c[1][-1] for c in other])
-    full = lyapunov_spectrum(model, om, states, transient=0, periods=n_periods)
-    half = lyapunov_spectrum(model, om, states, transient=0, periods=n_periods // 2)
-    out = []
-    for (w, samples, umax, umin, src), l12, lh in zip(other, full, half):
-        err = abs(l12[0] - lh[0])
-        verdict = "chaotic" if (l12[0] > 0 and l12[0] > 2 * err) else "not chaotic"
+    n1 = np.asarray(n_periods, dtype=np.int64)
+    full, half, ends = lyapunov_runs(model, om, states, n1)
+    err = np.abs(full[:, 0] - half)
+    first = (full[:, 0] > 0) & (full[:, 0] > 2 * err)
+    second = {}
+    if first.any():  # confirm on a run twice as long from the end of the first
+        k = np.flatnonzero(first)
+        full2, half2, ends2 = lyapunov_runs(model, om[k], ends[k], 2 * n1[k])
+        err2 = np.abs(full2[:, 0] - half2)
+        ok2 = (full2[:, 0] > 0) & (full2[:, 0] > 2 * err2)
+        late = flow_many(model, om[k], ends2, periods=record, record_from=0, escapes="keep")
+        for j, i in enumerate(k):
+            second[i] = (float(full2[j, 0]), float(err2[j]), bool(ok2[j]), late.poincare[j],
+                         late.extremes[j])
+    out, settled, notes = [], [], []
+    for i, (w, samples, umax, umin, src) in enumerate(other):
+        verdict, conf = "not chaotic", None
+        if not np.all(np.isfinite(full[i])) or (
+                first[i] and not np.all(np.isfinite(second[i][3]))):
+            notes.append(f"Ω = {w:.5f} ({src}): the trajectory escapes during the Lyapunov "
+                         "runs: unbounded motion")
+            continue
+        if first[i]:
+            l1b, e2, ok2, late_samples, late_ext = second[i]
+            conf = (l1b, e2)
+            if ok2:
+                verdict = "chaotic"
+            else:
+                p = detect_period(late_samples, SETTLED_RTOL,
+                                  max_period=max(max_period, record // 2))
+                if 1 <= p <= max_period and np.max(np.abs(late_samples)) < ESCAPE:
+                    settled.append((w, p, late_samples,
+                                    f"{src}; periodic after {3 * int(n1[i])} more periods"))
+                    continue
+                verdict = "not settled"
         tr = time_response(model, w, state=samples[-1], transient=0, periods=record,
                            steps_per_period=steps_for(model, w))
         out.append(NonPeriodic(omega=w, u_max=umax, u_min=umin,
-                               lyapunov=(float(l12[0]), float(l12[1])), error=float(err),
-                               verdict=verdict, source=src, state=samples[-1].copy(),
-                               force_max=float(tr.mesh_force.max())))
-    return out
+                               lyapunov=(float(full[i, 0]), float(full[i, 1])),
+                               error=float(err[i]), verdict=verdict, source=src,
+                               state=samples[-1].copy(), force_max=float(tr.mesh_force.max()),
+                               confirmation=conf))
+    return out, settled, notes

@@ -976,21 +976,25 @@ def run_setup(model, omega, state, transient, periods, steps_per_period):
 
 
 def flow_many(model, omega, states, periods=100, record_from=None,
-              steps_per_period=None) -> FlowBatch:
+              steps_per_period=None, escapes="raise") -> FlowBatch:
     """Integrate many independent trajectories in parallel (numba ``prange``).
 
     ``omega``: scalar or one value per trajectory; ``states``: (n, 2) initial states at
     phase 0.  Returns a ``FlowBatch`` (end states, located extremes over the recorded
-    periods — by default the last one — and stroboscopic samples).
+    periods — by default the last one — and stroboscopic samples).  ``escapes``:
+    "raise" (a trajectory that overflowed is a FloatingPointError naming its Ω) or
+    "keep" (its results are returned as they are, inf or NaN, for the caller to sort out).
     """
     check.model(model)
     states, om, Ns = _batch(model, omega, states, steps_per_period)
     periods = check.count("periods", periods, 1, check.MAX_PERIODS)
     rec = periods - 1 if record_from is None else check.count("record_from", record_from, 0,
                                                                 periods)
+    escapes = check.choice("escapes", escapes, ("raise", "keep"))
     out = FlowBatch(*parallel(_many, om, states, int(periods), Ns, rec, model.harmonic_table(),
                             kernel_params(model)))
-    check.finite_result("flow_many: the end state", out.states, om)
+    if escapes == "raise":
+        check.finite_result("flow_many: the end state", out.states, om)
     return out
 
 

@@ -82,6 +82,38 @@ def _lyap_many(omegas, s0s, transient, periods, Ns, H, P0):
     return out
 
 
+@numba.njit(cache=True, parallel=True)
+def _lyap_runs(omegas, s0s, periods, Ns, H, P0):
+    """Run i: (λ₁, λ₂) over ``periods[i]`` periods from ``s0s[i]`` (no transient), λ₁
+    after the first ``periods[i] // 2`` of them, and the end state."""
+    n = omegas.shape[0]
+    out = np.empty((n, 2))
+    half = np.empty(n)
+    ends = np.empty((n, 2))
+    for i in prange(n):
+        l1, l2, run, end = _lyap_core(s0s[i], 0, periods[i], Ns[i], H,
+                                      at_omega(P0, omegas[i]))
+        out[i, 0] = l1
+        out[i, 1] = l2
+        half[i] = run[max(periods[i] // 2, 1) - 1]
+        ends[i, 0] = end[0]
+        ends[i, 1] = end[1]
+    return out, half, ends
+
+
+def lyapunov_runs(model, omega, states, periods):
+    """For the checks of ``response_diagram``: at each ``omega[i]`` from ``states[i]``,
+    ``periods[i]`` periods (one count per run): ((n, 2) exponents, (n,) λ₁ after half
+    the run, (n, 2) end states).  λ₁(n) − λ₁(n/2) estimates the error of λ₁.  A run that
+    overflowed (an escaping trajectory) is returned as it is (not finite)."""
+    om = np.ascontiguousarray(omega, dtype=float)
+    Ns = np.array([steps_for(model, w) for w in om], dtype=np.int64)
+    out, half, ends = parallel(_lyap_runs, om, np.ascontiguousarray(states, dtype=float),
+                               np.ascontiguousarray(periods, dtype=np.int64), Ns,
+                               model.harmonic_table(), kernel_params(model))
+    return out, half, ends
+
+
 def lyapunov_exponents(model, omega, state=None, transient=200, periods=500,
                        steps_per_period=None) -> LyapunovExponents:
     """Lyapunov exponents (λ₁, λ₂) per unit τ at frequency ratio ``omega`` after

@@ -63,18 +63,19 @@ class Sweep:
 
 @numba.njit(cache=True)
 def _sweep_core(omegas, s0, periods, record, Ns, H, P):
-    """One swept integration: each frequency starts from the end state of the previous."""
+    """One swept integration: each frequency starts from the end state of the previous
+    and runs ``periods[i]`` periods, the last ``record`` recorded."""
     n = omegas.shape[0]
     ext = np.empty((n, 2))
     poinc = np.empty((n, record + 1, 2))
     ends = np.empty((n, 2))
     s = s0.copy()
     for i in range(n):
-        y, umax, umin, pc = advance(s, periods, Ns[i], NV_STATE, periods - record, H,
+        y, umax, umin, pc = advance(s, periods[i], Ns[i], NV_STATE, periods[i] - record, H,
                                     at_omega(P, omegas[i]))
         ext[i, 0] = umax
         ext[i, 1] = umin
-        poinc[i] = pc[periods - record:]
+        poinc[i] = pc[periods[i] - record:]
         ends[i, 0] = y[0]
         ends[i, 1] = y[1]
         s[0] = y[0]
@@ -83,15 +84,15 @@ def _sweep_core(omegas, s0, periods, record, Ns, H, P):
 
 
 @numba.njit(cache=True, parallel=True)
-def _sweep_many(omega_sets, s0s, periods, record, N_sets, H, P, loads):
+def _sweep_many(omega_sets, s0s, period_sets, record, N_sets, H, P, loads):
     """Several independent sweeps (up and down, or one per load ``loads[j]``) in
-    parallel."""
+    parallel; ``period_sets[j, i]`` periods at ``omega_sets[j, i]``."""
     m, n = omega_sets.shape
     ext = np.empty((m, n, 2))
     poinc = np.empty((m, n, record + 1, 2))
     ends = np.empty((m, n, 2))
     for j in prange(m):
-        e, p, s = _sweep_core(omega_sets[j], s0s[j], periods, record, N_sets[j], H,
+        e, p, s = _sweep_core(omega_sets[j], s0s[j], period_sets[j], record, N_sets[j], H,
                               at_load(P, loads[j]))
         ext[j] = e
         poinc[j] = p
@@ -118,26 +119,43 @@ def detect_period(samples, rtol=1e-5, max_period=None) -> int:
 
 
 def sweep(model, omega, direction="up", periods=200, record=20, state=None,
-          steps_per_period=None, rtol=1e-5, progress=False):
+          steps_per_period=None, rtol=1e-5, progress=False, escapes="raise"):
     """Swept time integration over the frequency grid ``omega`` (API contract).
 
-    ``direction``: "up" (increasing Ω), "down", or "both" (a ``SweepPair`` (up, down),
-    run in parallel).  ``state``: initial (u, u') at the first frequency (default the static
+    ``periods``: excitation periods at each frequency, the last ``record`` recorded: one
+    count, or one per frequency of ``omega`` (in its order; e.g. a settling time in τ
+    that is the same at every Ω).  ``direction``: "up" (increasing Ω), "down", or "both"
+    (a ``SweepPair`` (up, down), run in parallel).  ``state``: initial (u, u') at the first frequency (default the static
     equilibrium 1 + F).  Steps per period default to ``default_steps(Ω, h_max=0.1)``.
     ``progress=True`` runs the grid in chunks behind a tqdm progress bar (same result).
+    ``escapes``: "raise" (a response that overflowed is a FloatingPointError naming where)
+    or "keep" (returned as it is, inf or NaN from there on: ``response_diagram`` notes
+    such frequencies as escaping).
     """
     check.model(model)
     grid = check.grid("omega", omega, check.OMEGA_MIN, check.OMEGA_MAX)
     direction = check.choice("direction", direction, ("up", "down", "both"))
-    periods = check.count("periods", periods, 2, check.MAX_PERIODS)
-    record = check.count("record", record, 1, periods - 1,
+    if np.ndim(periods) == 0:
+        per_omega = np.full(len(grid), check.count("periods", periods, 2, check.MAX_PERIODS))
+    else:
+        if len(periods) != len(grid):
+            raise ValueError(f"periods must be one count, or one per frequency of omega "
+                             f"({len(grid)}), got {len(periods)} counts")
+        per_omega = np.array([check.count("periods", n, 2, check.MAX_PERIODS)
+                              for n in periods], dtype=np.int64)
+    record = check.count("record", record, 1, int(per_omega.min()) - 1,
                          what="recorded periods, fewer than periods")
     rtol = check.real("rtol", rtol, 0.0, 1.0, lo_open=True)
     check.flag("progress", progress)
+    escapes = check.choice("escapes", escapes, ("raise", "keep"))
     for w in (grid.min(), grid.max()):
         check.steps(steps_per_period, w, model.harmonics)
-    up = np.sort(grid)
+    order = np.argsort(grid, kind="stable")
+    up, per_up = grid[order], per_omega[order]
     sets = {"up": [up], "down": [up[::-1]], "both": [up, up[::-1].copy()]}[direction]
+    period_sets = np.ascontiguousarray(
+        {"up": [per_up], "down": [per_up[::-1]], "both": [per_up, per_up[::-1]]}[direction],
+        dtype=np.int64)
     names = {"up": ["up"], "down": ["down"], "both": ["up", "down"]}[direction]
     s0 = default_start(model) if state is None else check.state("state", state)
     om = np.array(sets)
@@ -147,18 +165,20 @@ def sweep(model, omega, direction="up", periods=200, record=20, state=None,
     loads = np.full(len(sets), model.load)
     starts = np.array([s0] * len(sets))
     if not progress:
-        ext, poinc, ends = parallel(_sweep_many, om, starts, periods, record, Ns, H, P, loads)
+        ext, poinc, ends = parallel(_sweep_many, om, starts, period_sets, record, Ns, H, P,
+                                    loads)
     else:
         from tqdm.auto import tqdm
         parts = []
         for idx in tqdm(np.array_split(np.arange(om.shape[1]), min(20, om.shape[1])),
                         desc=f"sweep {direction}", leave=False):
-            part = parallel(_sweep_many, np.ascontiguousarray(om[:, idx]), starts, periods, record,
-                               np.ascontiguousarray(Ns[:, idx]), H, P, loads)
+            part = parallel(_sweep_many, np.ascontiguousarray(om[:, idx]), starts,
+                            np.ascontiguousarray(period_sets[:, idx]), record,
+                            np.ascontiguousarray(Ns[:, idx]), H, P, loads)
             starts = part[2][:, -1].copy()
             parts.append(part)
         ext, poinc, ends = (np.concatenate([p[k] for p in parts], axis=1) for k in range(3))
-    for j in range(len(names)):
+    for j in range(len(names) if escapes == "raise" else 0):
         check.finite_result(f"sweep {names[j]}: the response", ext[j], om[j])
     out = []
     for j, name in enumerate(names):
@@ -234,7 +254,8 @@ def _regime_rows(loads, model, om, Ns, periods, record):
     run in parallel (one chunk of ``regime_map``; a Dask task with a client)."""
     s0 = np.array([default_start(model.replace(load=F)) for F in loads])
     n = len(loads)
-    ext, poinc, _ = parallel(_sweep_many, np.array([om] * n), s0, int(periods), int(record),
+    ext, poinc, _ = parallel(_sweep_many, np.array([om] * n), s0,
+                             np.full((n, len(om)), int(periods), dtype=np.int64), int(record),
                              np.array([Ns] * n), model.harmonic_table(), kernel_params(model),
                              np.ascontiguousarray(loads))
     umax, umin = ext[:, :, 0], ext[:, :, 1]

@@ -131,6 +131,12 @@ def test_chaotic_interval_and_lyapunov_sum(constant_family):
     for p in ch:
         assert p.lyapunov[0] > 2 * p.error > 0
         assert p.lyapunov[0] + p.lyapunov[1] == pytest.approx(-2 * Z, abs=1e-8)
+        # confirmed by the run twice as long from the end of the first
+        assert p.confirmation[0] > 2 * p.confirmation[1] > 0
+    # and that run agrees with an independent one ten times as long (spread 0.003)
+    for p in ch[::24]:
+        long = hl.lyapunov_exponents(m, p.omega, state=p.state, transient=0, periods=8000)
+        assert long.lambda1 > 0.02 and abs(p.confirmation[0] - long.lambda1) < 0.005
     # no stable periodic orbit of period ≤ 8 on the branches at a chaotic frequency seen
     # by both sweeps is also what the sweeps sat on: the sweeps' samples there are aperiodic
     for sw in d.sweeps:
@@ -193,3 +199,56 @@ def test_bad_input_names_the_parameter(kw, name):
         hl.response_diagram(m, **kw)
     with pytest.raises(ValueError, match="model"):
         hl.response_diagram("seed")
+
+
+def test_settling_time_scales_with_one_over_zeta():
+    # a transient decays at best as e^{−ζτ} (μ₁μ₂ = e^{−2ζnT}): ζτ ≥ 25 before the record,
+    # i.e. ⌈25 Ω/(2πζ)⌉ + record periods, at least the given minimum, at most
+    # MAX_RUN_PERIODS (exact integers)
+    from hypoidlib.diagram import MAX_RUN_PERIODS, settling_periods
+    n, capped = settling_periods(hl.Model(zeta=Z, load=0.1), [0.3, 2.5, 100.0], 400, 25.0, 48)
+    assert n.tolist() == [400, 400, 7958 + 48] and not capped.any()  # 2500/(0.1π) = 7957.7
+    n, capped = settling_periods(hl.Model(zeta=1e-3, load=0.1), [0.3, 1.0, 2.5], 400, 25.0, 48)
+    assert n.tolist() == [1194 + 48, 3979 + 48, 9948 + 48] and not capped.any()
+    n, capped = settling_periods(hl.Model(zeta=0.0, load=0.1), [1.0], 400, 25.0, 48)
+    assert n.tolist() == [MAX_RUN_PERIODS] and capped.all()
+
+
+def test_slow_transients_at_low_damping_are_not_called_chaotic():
+    # issue 18: at ζ = 1e-3 the diagram reported 17 "chaotic" attractors, all slow
+    # transients onto periodic orbits (six of them at the probe frequencies 2.4, 2.45, 2.5
+    # used here; the whole diagram takes over a minute).  With the old fixed lengths (400
+    # periods, Lyapunov over 800) the first run still says λ₁ > 2·error > 0 for some, and
+    # the run twice as long must overrule it; with the settling scaled by 1/ζ no attractor
+    # looks chaotic, and the non-periodic ones left (periods 12–21 > max_period) have
+    # λ₁ = −ζ, the exponent of a stable orbit with complex multipliers (5e-5)
+    m = hl.Model(zeta=1e-3, load=0.1, stiffness=[0.3], te=[0.1])
+    old = hl.response_diagram(m, (2.4, 2.5), probe_frequencies=3, periods=400,
+                              lyapunov_periods=800, progress=False)
+    looked = [p for p in old.nonperiodic if p.confirmation is not None]
+    assert len(looked) >= 3 and not old.chaotic
+    assert all(p.verdict == "not settled" and p.lyapunov[0] > 2 * p.error > 0 for p in looked)
+    assert "not settled (λ₁ > 0 not confirmed" in old.summary()
+    new = hl.response_diagram(m, (2.4, 2.5), probe_frequencies=3, progress=False)
+    assert not new.chaotic and {p.verdict for p in new.nonperiodic} <= {"not chaotic"}
+    assert len(new.nonperiodic) < len(old.nonperiodic) / 3
+    for p in new.nonperiodic:
+        assert abs(p.lyapunov[0] + m.zeta) < 5e-5
+
+
+def test_a_transient_that_looks_chaotic_is_adopted_once_it_settles():
+    # constant family at Ω = 1.83: from this start the first 40 periods give λ₁ = 0.037
+    # (> 2·error), the next 80 give λ₁ < 0, and 48 periods later the samples repeat with
+    # period 4: returned for adoption, not as a non-periodic attractor; shooting from it
+    # finds a stable period-4 orbit (|μ| = e^{−ζ·4T} for its complex pair, 1e-9)
+    from hypoidlib.diagram import _classify
+    m = hl.Model(zeta=Z, load=0.1, te=[0.1])
+    fb = hl.flow_many(m, 1.83, [[-1.37338956, -2.60350502]], periods=60, record_from=12)
+    found, settled, notes = _classify(m, [(1.83, fb.poincare[0, 12:], 0.0, 0.0, "test")],
+                                      np.array([40]), 48, 8)
+    assert not found and not notes and len(settled) == 1
+    w, period, samples, src = settled[0]
+    assert period == 4 and "periodic after 120 more periods" in src
+    o = hl.periodic_orbit(m, w, period=4, guess=samples[-1])
+    assert o.stable and np.abs(o.multipliers) == pytest.approx(
+        np.exp(-Z * 4 * 2 * np.pi / w), abs=1e-9)
