@@ -105,7 +105,16 @@ EXTREMUM_MARGIN = 2.0    # |u_extremum − u_endpoint| ≤ this × h (|u'₀| + 
 
 def default_steps(omega: float, harmonics: int = 1, h_max: float = H_MAX) -> int:
     """Grid steps per excitation period: N = max(48 r_max, 2π/(Ω h_max)), rounded up to a
-    multiple of 8 (so that N changes rarely along a branch)."""
+    multiple of 8 (so that N changes rarely along a branch).
+
+    What it buys, per domain (against 4× the grid; relative to max(1, |value|); measured
+    and tested, docs/validation.md §6.13): for a stiffness variation Σ|α_r| ≤ 0.3 (the
+    seed's), 1e-9 in a periodic orbit's phase-0 state and located extremes and 1e-8 in its
+    multipliers; for Σ|α_r| up to 0.95, 1e-8 and 2e-7.  Both hold away from folds and
+    grazings: near a fold the error of a fixed point is amplified by 1/min|1 − μ| (4e-7 at
+    min|1 − μ| = 0.02, α = 0.6), and near a grazing (a global or local extremum of u at
+    ±1, where the monodromy varies like the square root of the grazing depth) the
+    multipliers are good to about 1e-6 only."""
     n = max(STEPS_PER_HARMONIC * harmonics, 2 * math.pi / (omega * h_max))
     return int(8 * math.ceil(n / 8))
 

@@ -16,8 +16,8 @@ SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow],
 
 
 @st.composite
-def models(draw):
-    alpha = draw(st.floats(0.0, 0.4))
+def models(draw, alpha_range=(0.0, 0.4)):
+    alpha = draw(st.floats(*alpha_range))
     return hl.Model(zeta=draw(st.floats(0.02, 0.2)), load=draw(st.floats(0.05, 2.0)),
                     stiffness=[alpha], te=[draw(st.floats(0.0, 0.3))],
                     te_phase=[draw(st.floats(-math.pi, math.pi))],
@@ -68,6 +68,46 @@ def test_default_grid_equals_a_fine_grid(m, omega):
     assert np.abs(a.state0 - b.state0).max() <= 1e-9 * max(1.0, np.abs(b.state0).max())
     assert a.u_max == pytest.approx(b.u_max, abs=1e-9 * max(1.0, abs(b.u_max)))
     assert a.u_min == pytest.approx(b.u_min, abs=1e-9 * max(1.0, abs(b.u_min)))
+
+
+def _fine_grid_gap(m, omega):
+    """Default grid against 4× the grid: (state, extremes, multipliers) differences
+    (relative to max(1, |value|)) and min|1 − μ| and the distance of the extremes from ±1."""
+    try:
+        a = hl.periodic_orbit(m, omega)
+        b = hl.periodic_orbit(m, omega, guess=a.state0, steps_per_period=4 * a.steps_per_period)
+    except (hl.ShootingError, ValueError):
+        assume(False)
+    ds = np.abs(a.state0 - b.state0).max() / max(1.0, np.abs(b.state0).max())
+    dx = max(abs(a.u_max - b.u_max) / max(1.0, abs(b.u_max)),
+             abs(a.u_min - b.u_min) / max(1.0, abs(b.u_min)))
+    dm = np.abs(np.sort_complex(a.multipliers) - np.sort_complex(b.multipliers)).max()
+    graze = min(abs(abs(u) - 1.0) for u in (b.u_max, b.u_min))
+    return ds, dx, dm, np.min(np.abs(1.0 - b.multipliers)), graze
+
+
+@settings(max_examples=12, **SETTINGS)
+@given(models(alpha_range=(0.0, 0.3)), omegas)
+def test_default_grid_multipliers(m, omega):
+    # docs/validation.md §6.13: multipliers to 1e-8 against 4× the grid for α ≤ 0.3 away
+    # from folds and grazings (min|1 − μ| ≥ 0.1, extremes 0.01 from ±1)
+    ds, dx, dm, fold, graze = _fine_grid_gap(m, omega)
+    assume(fold >= 0.1 and graze >= 0.01)
+    assert dm <= 1e-8
+
+
+@settings(max_examples=12, **SETTINGS)
+@given(models(alpha_range=(0.3, 0.95)), omegas)
+def test_default_grid_at_strong_stiffness_variation(m, omega):
+    # docs/validation.md §6.13: for 0.3 < α ≤ 0.95 the promise is 1e-8 in the orbit and its
+    # extremes and 2e-7 in the multipliers (measured: 6e-9 and 7e-9 at most on random
+    # models, 7.6e-9 and 1.1e-7 along branches), away from folds and grazings (near a fold
+    # the fixed point's error grows as 1/min|1 − μ|; near a grazing the monodromy varies
+    # like √depth)
+    ds, dx, dm, fold, graze = _fine_grid_gap(m, omega)
+    assume(fold >= 0.1 and graze >= 0.01)
+    assert ds <= 1e-8 and dx <= 1e-8
+    assert dm <= 2e-7
 
 
 @settings(max_examples=10, **SETTINGS)
