@@ -584,7 +584,7 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
     probe_grid = np.linspace(lo, hi, probe_frequencies) if probe_frequencies else np.empty(0)
     d.tested_omega = np.unique(np.concatenate([grid, probe_grid]))
 
-    def run_lengths(om, minimum, decay, extra, auto, what):
+    def run_lengths(om, minimum, decay, extra, auto, what, consequence):
         if not auto:
             return np.full(len(om), minimum, dtype=np.int64)
         n, capped = settling_periods(model, om, minimum, decay, extra)
@@ -592,17 +592,19 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
             w = np.asarray(om)[capped]
             d.notes.append(
                 f"{what} capped at {MAX_RUN_PERIODS} periods for Ω {w.min():.5g}–{w.max():.5g}"
-                f" (ζ = {model.zeta:g}): a transient e^(−ζτ) decays only to "
-                f"e^(−{(MAX_RUN_PERIODS - extra) * 2 * np.pi * model.zeta / w.max():.3g}) "
-                "there, so the attractors found may not have settled")
+                f" (ζ = {model.zeta:g}): ζτ = "
+                f"{(MAX_RUN_PERIODS - extra) * 2 * np.pi * model.zeta / w.max():.3g} instead of "
+                f"{decay:g} there, so {consequence}")
         return n
 
     def settle(om, what):
-        return run_lengths(om, periods, SETTLE_DECAY, record, auto_periods, what)
+        return run_lengths(om, periods, SETTLE_DECAY, record, auto_periods, what,
+                           "the attractors found may not have settled")
 
     def lyap(om):
         return run_lengths(om, lyapunov_periods, LYAPUNOV_DECAY, 0, auto_lyapunov,
-                           "Lyapunov averages")
+                           "Lyapunov averages", "the error of λ₁ may exceed ζ and a verdict "
+                           "(chaotic or not) may be wrong")
     bar("sweeps up and down")
     d.sweeps = sweep(model, grid, "both", periods=settle(grid, "settling of the sweeps"),
                      record=record, escapes="keep")

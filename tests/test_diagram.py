@@ -252,3 +252,13 @@ def test_a_transient_that_looks_chaotic_is_adopted_once_it_settles():
     o = hl.periodic_orbit(m, w, period=4, guess=samples[-1])
     assert o.stable and np.abs(o.multipliers) == pytest.approx(
         np.exp(-Z * 4 * 2 * np.pi / w), abs=1e-9)
+
+
+def test_settling_cut_short_by_the_work_bound_is_noted():
+    # ζ = 1e-5 would need ⌈25 Ω/(2πζ)⌉ ≈ 8e5 periods: the runs stop at MAX_RUN_PERIODS and
+    # the notes say where and how far the transient got: ζτ = (20 000 − 48)·2π·1e-5/2.1 = 0.597
+    m = hl.Model(zeta=1e-5, load=0.1, stiffness=[0.3], te=[0.1])
+    d = hl.response_diagram(m, (2.0, 2.1), sweep_step=0.05, probe_frequencies=0,
+                            progress=False)
+    note = [n for n in d.notes if n.startswith("settling of the sweeps capped")]
+    assert len(note) == 1 and "Ω 2–2.1" in note[0] and "ζτ = 0.597 instead of 25" in note[0]
