@@ -125,8 +125,9 @@ def sweep(model, omega, direction="up", periods=200, record=20, state=None,
     ``periods``: excitation periods at each frequency, the last ``record`` recorded: one
     count, or one per frequency of ``omega`` (in its order; e.g. a settling time in τ
     that is the same at every Ω).  ``direction``: "up" (increasing Ω), "down", or "both"
-    (a ``SweepPair`` (up, down), run in parallel).  ``state``: initial (u, u') at the first frequency (default the static
-    equilibrium 1 + F).  Steps per period default to ``default_steps(Ω, h_max=0.1)``.
+    (a ``SweepPair`` (up, down), run in parallel).  ``state``: initial (u, u') at the first
+    frequency (default the static equilibrium 1 + F).  Steps per period default to
+    ``default_steps(Ω, h_max=0.1)``.
     ``progress=True`` runs the grid in chunks behind a tqdm progress bar (same result).
     ``escapes``: "raise" (a response that overflowed is a FloatingPointError naming where)
     or "keep" (returned as it is, inf or NaN from there on: ``response_diagram`` notes

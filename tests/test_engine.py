@@ -169,3 +169,19 @@ def test_default_grid_is_converged_along_a_branch_grazing_orbits_included():
         b = hl.periodic_orbit(m, w, guess=a.state0, steps_per_period=4 * a.steps_per_period)
         assert np.abs(a.state0 - b.state0).max() < 1e-9, w
         assert abs(a.u_max - b.u_max) < 1e-9 and abs(a.u_min - b.u_min) < 1e-9, w
+
+
+def test_flow_many_can_keep_an_escaping_trajectory():
+    # α = 0.9 at Ω = 1.8 lies in the unbounded band: from u = 7.1 the response overflows
+    # within 4000 periods; by default that is a FloatingPointError naming Ω, with
+    # escapes="keep" the batch comes back with that run not finite and the other intact
+    m = hl.Model(zeta=Z, load=0.1, stiffness=[0.9], te=[0.1])
+    s0 = [[7.1, 0.0], [1.1, 0.0]]
+    with pytest.raises(FloatingPointError, match="Ω = 1.8 "):
+        hl.flow_many(m, [1.8, 1.0], s0, periods=4000)
+    out = hl.flow_many(m, [1.8, 1.0], s0, periods=4000, escapes="keep")
+    assert not np.isfinite(out.states[0]).all() and np.isfinite(out.states[1]).all()
+    np.testing.assert_array_equal(out.states[1],
+                                  hl.flow_many(m, 1.0, [s0[1]], periods=4000).states[0])
+    with pytest.raises(ValueError, match="escapes"):
+        hl.flow_many(m, 1.0, [s0[1]], escapes="no")

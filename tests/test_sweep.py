@@ -57,3 +57,29 @@ def test_sweep_in_chunks_with_progress_bar_is_the_same_sweep():
     for x, y in zip(a, b):
         np.testing.assert_array_equal(x.u_max, y.u_max)
         np.testing.assert_array_equal(x.poincare, y.poincare)
+
+
+def test_sweep_with_one_period_count_per_frequency():
+    # a count per frequency: the same counts give the same sweep bit for bit; each
+    # frequency runs its own count from the previous end state, so the first frequency of
+    # a (300, 60) run-up is a 300-period run there and the second continues from its end
+    m = hl.Model(zeta=Z, load=0.1, te=[0.1])
+    grid = np.array([1.0, 1.3])
+    a = hl.sweep(m, grid, periods=200, record=20)
+    b = hl.sweep(m, grid, periods=[200, 200], record=20)
+    np.testing.assert_array_equal(a.poincare, b.poincare)
+    np.testing.assert_array_equal(a.u_max, b.u_max)
+    c = hl.sweep(m, grid[::-1], periods=[60, 300], record=20)  # given in omega's order
+    one = hl.sweep(m, [1.0], periods=300, record=20)
+    np.testing.assert_array_equal(c.poincare[0], one.poincare[0])
+    two = hl.sweep(m, [1.3], periods=60, record=20, state=one.end_state[0])
+    np.testing.assert_array_equal(c.poincare[1], two.poincare[0])
+    down = hl.sweep(m, grid, "down", periods=[300, 60], record=20)
+    np.testing.assert_array_equal(down.poincare[0],
+                                  hl.sweep(m, [1.3], periods=60, record=20).poincare[0])
+    with pytest.raises(ValueError, match="periods"):
+        hl.sweep(m, grid, periods=[200], record=20)
+    with pytest.raises(ValueError, match="record"):
+        hl.sweep(m, grid, periods=[200, 20], record=20)
+    with pytest.raises(ValueError, match="escapes"):
+        hl.sweep(m, grid, escapes="ignore")
