@@ -168,7 +168,9 @@ class Branch(TableExport):
 
     Arrays (one entry per point): ``omega``, ``load``, ``state`` (n, 2) at phase 0,
     ``u_max``, ``u_min`` (located), ``multipliers`` (n, 2) complex, ``stable``;
-    ``parameter`` names the continuation parameter ("omega" or "load")."""
+    ``parameter`` names the continuation parameter ("omega" or "load"); ``notes``: the
+    special points that were detected but not located, or dropped (outside their bracket
+    or the range, not finite), and why."""
 
     model: object
     period: int
@@ -189,6 +191,7 @@ class Branch(TableExport):
     divergences: tuple = ()  # a Divergence per end that grows without bound (status UNBOUNDED)
     ends: tuple = ()  # the Status that ended each traced end (one per direction or segment)
     amplitude_cuts: tuple = ()  # Ω of each end cut by max_amplitude (Status.AMPLITUDE_BOUND)
+    notes: list = field(default_factory=list)  # special points dropped or not located, why
 
     def __post_init__(self):
         if self.segment is None:

@@ -140,7 +140,8 @@ def _to_branch(model, period, parameter, omega_fixed, res, origin=""):
                   special_points=sps,
                   newton_iterations=np.array([p.newton_iterations for p in pts]),
                   steps=np.array([p.step for p in pts]), end_reason=res.message,
-                  status=res.status, origin=origin, ends=res.ends or (res.status,))
+                  status=res.status, origin=origin, ends=res.ends or (res.status,),
+                  notes=list(res.notes))
 
 
 def _distinct(points):
@@ -301,7 +302,8 @@ def _join(a: Branch, b: Branch) -> Branch:
                   end_reason=f"{a.end_reason}; second segment: {b.end_reason}",
                   status=b.status, origin=a.origin, divergences=a.divergences + b.divergences,
                   amplitude_cuts=a.amplitude_cuts + b.amplitude_cuts,
-                  ends=a.ends + b.ends)
+                  ends=a.ends + b.ends,
+                  notes=a.notes + b.notes)
 
 
 def load_response(model, omega, load=(0.05, 3.0), period=1, start="high", guess=None,
@@ -639,7 +641,7 @@ def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, set
         + [LocatedPoint(k, p, i + nb - 1) for k, p, i in fwd.special],
         fwd.status if not fwd.ok else bwd.status,
         f"decreasing Ω: {bwd.message}; increasing Ω: {fwd.message}",
-        (bwd.status, fwd.status))
+        ends=(bwd.status, fwd.status), notes=bwd.notes + fwd.notes)
     br = _to_branch(model, n, "omega", None, both, origin)
     br.divergences, br.amplitude_cuts = tuple(too_large.divergences), tuple(too_large.cuts)
     return br
