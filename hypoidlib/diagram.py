@@ -531,11 +531,15 @@ class Diagram:
         return sorted(out, key=lambda r: r[0])
 
     def rows(self, gear_pair=None):
-        """Branch points of every branch with a ``branch`` column (Branch.rows layout)."""
+        """Branch points of every branch with a ``branch`` column (Branch.rows layout) and
+        an ``unbounded_here`` column: the point's Ω lies where the response is unbounded
+        (``unbounded_intervals``)."""
+        ivs = self.unbounded_intervals()
         out = []
         for i, b in enumerate(self.branches):
-            for r in b.rows(gear_pair):
-                out.append(dict(branch=i, period=b.period, **r))
+            for w, r in zip(b.omega, b.rows(gear_pair)):
+                out.append(dict(branch=i, period=b.period, **r,
+                                unbounded_here=any(lo <= w <= hi for lo, hi in ivs)))
         return out
 
     def to_csv(self, path, gear_pair=None) -> Path:

@@ -221,6 +221,12 @@ def test_envelope_marks_the_unbounded_intervals_exactly(heavy_diagram, tmp_path)
     env.to_csv(tmp_path / "env.csv")
     head = (tmp_path / "env.csv").read_text().splitlines()[0]
     assert "unbounded" in head and "escape" in head and "diverging" in head
+    d.to_csv(tmp_path / "d.csv")
+    import csv
+    with open(tmp_path / "d.csv") as f:
+        flags = [(float(r["omega"]), r["unbounded_here"] == "True") for r in csv.DictReader(f)]
+    assert all(flag == any(a <= w <= b for a, b in ivs) for w, flag in flags)
+    assert any(flag for _, flag in flags) and not all(flag for _, flag in flags)
     import json
     d.to_json(tmp_path / "d.json")
     doc = json.loads((tmp_path / "d.json").read_text())
