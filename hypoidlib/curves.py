@@ -29,12 +29,16 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
+from scipy.optimize import brentq
 
 from . import validation as check
 from .model import GearPair
 from .branch import TableExport, _model_dict, orbit_columns
 from .continuation import (ContinuationError, ContinuationSettings, Evaluation, Status,
                            pseudo_arclength)
+from .corners import (FD_STEP, FREE_BAND, FREE_SIDE, GRAZE_BAND, PROBE_STEP, Cut, Setup,
+                      follow_gamma, gamma_point, gamma_rows, gap_gradient, locate_corner,
+                      nearest_graze, null_vector, offset, solve_curve_at_gap)
 from .engine import kernel_params, period_map, steps_for
 from .response import _det_shift
 from .shooting import MAX_PERIOD, multipliers_of
@@ -43,7 +47,6 @@ __all__ = ["Curve", "CurvePoint", "fold_curve", "period_doubling_curve", "grazin
            "CURVE_PARAMETERS", "GRAZING_BOUNDARIES", "parameter_in_units"]
 
 CURVE_PARAMETERS = ("load", "zeta", "coast_ratio", "te[r]", "stiffness[r]")
-FD_STEP = 1e-6  # relative step of the central differences
 CURVE_STEPS = {"ds": 0.01, "ds_max": 0.05}  # the curves' default step lengths
 
 
@@ -62,9 +65,11 @@ _TEST_FUNCTIONS = {
 
 
 class CurvePoint(NamedTuple):
-    """A special point of a Curve: ``kind`` "cusp", "corner" (the curve ends where its
-    orbit grazes a flank boundary: the period map is not differentiable there) or "end"
-    (it leaves the bounds or could not be continued); ``note`` says why."""
+    """A special point of a Curve: ``kind`` "cusp", "corner" (where its orbit grazes a
+    flank boundary: the period map is not differentiable there; the curve passes it, or
+    ends there with ``corners="stop"``) or "end" (it leaves the bounds or could not be
+    continued); ``note`` says why.  A corner and an end are points of the curve
+    (``Curve.index_of``)."""
 
     kind: str
     omega: float
@@ -118,6 +123,19 @@ class Curve(TableExport):
 
     def cusps(self):
         return [p for p in self.special_points if p.kind == "cusp"]
+
+    def corners(self):
+        """The grazing corners on the curve (passed, or where it ends), in curve order."""
+        return sorted((p for p in self.special_points if p.kind == "corner"),
+                      key=self.index_of)
+
+    def index_of(self, point) -> int:
+        """The index of a corner or end (a CurvePoint of this curve) in the point arrays."""
+        hit = np.flatnonzero((self.omega == point.omega) & (self.values == point.value))
+        if not hit.size:
+            raise ValueError(f"{point.kind} at Ω = {point.omega:g}, {self.parameter} = "
+                             f"{point.value:g} is not a point of this curve")
+        return int(hit[0])
 
     @property
     def stable(self) -> np.ndarray:
@@ -315,7 +333,7 @@ def _grazing_boundary(point):
 
 
 def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, settings,
-           options) -> Curve:
+           options, corners="continue") -> Curve:
     check.model(model)
     if getattr(point, "kind", None) != kind:
         raise ValueError(f"point must be a {kind} point (a SpecialPoint of kind {kind!r}), "
@@ -327,6 +345,7 @@ def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, setti
     w_lo, w_hi = check.omega_interval(omega)
     for w in (w_lo, w_hi):
         check.steps(steps_per_period, w, model.harmonics)
+    corners = check.choice("corners", corners, CORNER_MODES)
     p0, model_at = _parameter(model, parameter)
     d_lo, d_hi = parameter_domain(model, parameter)
     if not (d_lo <= lo and hi < d_hi):
@@ -349,49 +368,30 @@ def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, setti
     boundary = _grazing_boundary(point) if kind == "grazing" else ""
     g = _TEST_FUNCTIONS[f"grazing:{boundary}" if boundary else kind]
     cfg = ContinuationSettings.resolve(settings, **(CURVE_STEPS | options))
-    problem = _curve_problem(_evaluator(model, parameter, model_at, period,
-                                        steps_per_period), g)
-    x0 = np.append(state, point.omega)
-    x0_z = np.append(x0, p0)
-    last = {}  # the last accepted point of the run being traced (z = (s, Ω, p))
-
-    def stop(q):
-        last["z"] = np.append(q.x, q.lam)
-        if not w_lo <= q.x[2] <= w_hi:
-            return f"Ω left omega = ({w_lo:g}, {w_hi:g}) at {parameter} = {q.lam:.8g}"
-        if q.step < CORNER_STEP:  # creeping: at a grazing corner the steps shrink to nil
-            return _corner_message(q, parameter, boundary)
-        return None
-
-    def reject(q):
-        # a corrected point much farther than the step from the last one has jumped to
-        # another curve (Newton across a grazing corner): refuse it, the step shrinks
-        prev = last.get("z", x0_z)
-        return float(np.linalg.norm(np.append(q.x, q.lam) - prev)) > MAX_JUMP * q.step
-
-    tests = {"cusp": lambda q: float(q.tangent[-1])} if kind == "fold" else None
-    runs = []
+    pm = _evaluator(model, parameter, model_at, period, steps_per_period)
+    setup = Setup(model, parameter, model_at, period, steps_per_period, pm, g, kind,
+                  boundary)
+    tracer = _Tracer(setup, _curve_problem(pm, g), (lo, hi), (w_lo, w_hi), cfg, corners)
+    z0 = np.append(np.append(state, point.omega), p0)
+    chains = []
     for d in (-1.0, 1.0):
-        last.clear()
         try:
-            runs.append(pseudo_arclength(problem, x0, p0, (lo, hi), cfg, direction=d,
-                                         tests=tests, stop=stop, reject=reject,
-                                         partial=True))
+            chains.append(tracer.run(z0, d))
         except ContinuationError as e:
             raise ValueError(f"the point is not a {kind} orbit of model at Ω = "
                              f"{point.omega:g}, {parameter} = {p0:g}: {e}") from None
-    pts = _inside(runs[0].points[::-1] + runs[1].points[1:], w_lo, w_hi)
-    special = [CurvePoint("cusp", float(sp.point.x[2]), float(sp.point.lam),
+    pts = _inside(chains[0].points[::-1] + chains[1].points[1:], w_lo, w_hi)
+    index = {id(p): i for i, p in enumerate(pts)}
+    special = [CurvePoint("cusp", float(sp.x[2]), float(sp.lam),
                           "two folds meet: hysteresis on one side only")
-               for r in runs for sp in r.special]
-    ends = []
-    for r, end in zip(runs, (pts[0], pts[-1])):
-        corner = None if r.status is Status.BOUND else _corner_message(end, parameter,
-                                                                        boundary)
-        ends.append(("corner", corner) if corner else
-                    ("end", r.message.replace("λ", parameter)))
-    for (kind_end, msg), end in zip(ends, (pts[0], pts[-1])):
-        special.append(CurvePoint(kind_end, float(end.x[2]), float(end.lam), msg))
+               for ch in chains for sp in ch.cusps]
+    for ch in chains:  # the corners passed, along the curve
+        for pt, note in (ch.passed[::-1] if ch is chains[0] else ch.passed):
+            if id(pt) in index:
+                special.append(CurvePoint("corner", float(pt.x[2]), float(pt.lam), note))
+    for ch, end in zip(chains, (pts[0], pts[-1])):
+        special.append(CurvePoint(ch.end_kind, float(end.x[2]), float(end.lam), ch.end))
+    reasons = [ch.summary() for ch in chains]
     return Curve(model=model, kind=kind, parameter=parameter, period=period,
                  omega=np.array([p.x[2] for p in pts]), values=np.array([p.lam for p in pts]),
                  state=np.array([p.x[:2] for p in pts]),
@@ -399,12 +399,376 @@ def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, setti
                  u_min=np.array([p.data.u_min for p in pts]),
                  multipliers=np.array([multipliers_of(p.data.monodromy) for p in pts]),
                  boundary=boundary, special_points=special,
-                 end_reason=f"started towards lower {parameter}: {ends[0][1]}; started "
-                            f"towards higher {parameter}: {ends[1][1]}",
-                 status=runs[1].status if runs[1].ok else runs[0].status)
+                 end_reason=f"started towards lower {parameter}: {reasons[0]}; started "
+                            f"towards higher {parameter}: {reasons[1]}",
+                 status=chains[1].status if chains[1].status not in _FAILED
+                 else chains[0].status)
 
 
 MAX_JUMP = 1.5  # a corrected point farther than this × the step from the last is refused
+CORNER_MODES = ("continue", "stop")
+MAX_CORNERS = 16  # corners passed in one direction before a curve is ended
+_FAILED = (Status.STALLED, Status.FAILED)
+
+
+class _Pt(NamedTuple):
+    """A point of a curve: x = (s0, s1, Ω), λ = the parameter, the PeriodMap there."""
+
+    x: np.ndarray
+    lam: float
+    data: object
+
+
+def _pt(z, data):
+    return _Pt(np.asarray(z[:3], dtype=float).copy(), float(z[3]), data)
+
+
+def _z(p):
+    return np.append(p.x, p.lam)
+
+
+class _Chain:
+    """The curve traced from its start point one way: points in order of travel, the
+    cusps, the corners passed (point, note), why it ended."""
+
+    def __init__(self):
+        self.points, self.cusps, self.passed = [], [], []
+        self.end, self.end_kind, self.status = "", "end", None
+
+    def add(self, pts):
+        """Append points, skipping one that repeats the last."""
+        for p in pts:
+            if self.points and np.array_equal(p.x, self.points[-1].x) and \
+                    p.lam == self.points[-1].lam:
+                continue
+            self.points.append(p)
+
+    def finish(self, message, status, kind="end"):
+        self.end, self.status, self.end_kind = message, status, kind
+        return self
+
+    def summary(self) -> str:
+        if not self.passed:
+            return self.end
+        where = "; ".join(n.split(": a corner")[0].replace("meets", "passed")
+                          for _, n in self.passed)
+        return f"{where}; then {self.end}"
+
+
+class _Tracer:
+    """Traces a curve one way from its start point, through grazing corners
+    (``corners.py`` says how): ordinary continuation of [φ − s; g] away from grazing,
+    an offset of the grazing curve Γ within GRAZE_BAND of it, a located corner between."""
+
+    def __init__(self, setup, problem, bounds, window, cfg, corners):
+        self.setup, self.problem, self.cfg, self.mode = setup, problem, cfg, corners
+        self.lo, self.hi = bounds
+        self.w_lo, self.w_hi = window
+        self.tests = ({"cusp": lambda q: float(q.tangent[-1])} if setup.kind == "fold"
+                      else None)
+        self.parameter = setup.parameter
+
+    # -- the pieces ----------------------------------------------------------------------
+    def _run(self, problem, z, direction=1.0, tangent=None, tests=None, watch=None):
+        """One pseudo-arclength run from z; returns (result, why it stopped).  ``watch``: a
+        Graze whose gap ends the run when it approaches the boundary (within FREE_BAND/4
+        on the free side, GRAZE_BAND/4 on the far side) and may not cross."""
+        setup, why, last = self.setup, {}, {"z": np.asarray(z, float)}
+        wstate, wcache = {}, {}
+        if watch is not None:
+            wstate["gap"] = watch.gap(setup, np.asarray(z, float))[0]
+
+        def stop(q):
+            zq = np.append(q.x, q.lam)
+            last["z"] = zq
+            if not self.w_lo <= q.x[2] <= self.w_hi:
+                why["window"] = True
+                return (f"Ω left omega = ({self.w_lo:g}, {self.w_hi:g}) at "
+                        f"{self.parameter} = {q.lam:.8g}")
+            if watch is not None:
+                gam = watched(q)
+                prev = wstate.get("gap")
+                wstate["gap"] = gam
+                near = 0.0 < gam < 0.25 * FREE_BAND or 0.0 < -gam < 0.25 * GRAZE_BAND
+                if near and prev is not None and abs(gam) < abs(prev):
+                    why["watch"] = gam
+                    return "near grazing"
+            if q.step < CORNER_STEP:  # creeping: at a grazing corner the steps shrink
+                why["creep"] = True
+                return "the steps shrink to nil"
+            return None
+
+        def watched(q):
+            key = (q.lam, *q.x.tolist())
+            if key not in wcache:
+                gam, te = watch.gap(setup, np.append(q.x, q.lam))
+                wcache.clear()
+                wcache[key] = gam
+                if math.isfinite(te):
+                    watch.tau = te
+            return wcache[key]
+
+        def reject(q):
+            # a corrected point much farther than the step from the last one has jumped to
+            # another curve (Newton across a grazing corner): refuse it, the step shrinks;
+            # so is one across the watched grazing boundary (the corner is located first)
+            if float(np.linalg.norm(np.append(q.x, q.lam) - last["z"])) > MAX_JUMP * q.step:
+                return True
+            if watch is not None and wstate.get("gap") is not None:
+                gam = watched(q)
+                return math.isfinite(gam) and (gam > 0.0) != (wstate["gap"] > 0.0)
+            return False
+
+        res = pseudo_arclength(problem, z[:3], z[3], (self.lo, self.hi), self.cfg,
+                               direction=direction, initial_tangent=tangent, tests=tests,
+                               stop=stop, reject=reject, partial=True)
+        return res, why
+
+    def _regular(self, chain, z, direction=1.0, tangent=None, watch=None):
+        res, why = self._run(self.problem, z, direction, tangent, self.tests, watch)
+        pts = [_Pt(p.x, p.lam, p.data) for p in res.points]
+        chain.add(pts)
+        chain.cusps += [sp.point for sp in res.special]
+        return res, why
+
+    def _restart(self, chain, z, tangent, graze, after):
+        """An ordinary run from z (a solution found beyond a corner) along ``tangent``,
+        watching ``graze``; (result, why) or (None, message) if it cannot start."""
+        try:
+            return self._regular(chain, z, tangent=tangent, watch=graze)
+        except ContinuationError as e:
+            return None, (f"{after}, the curve could not be continued from Ω = "
+                          f"{z[2]:.8g}, {self.parameter} = {z[3]:.8g}: {e}")
+
+    def _grazing(self, chain, graze, zG, tG):
+        """Γ of ``graze`` from zG along tG, with the curve's offset at each of its points.
+        Returns (reason, the last offset point, the bracket of a sign change of g on Γ):
+        reason "bound", "window", "flip" (g_free changes sign: a corner), "handover" (the
+        offset leaves GRAZE_BAND), or why Γ could not be continued."""
+        setup, e_p = self.setup, np.array([0.0, 0.0, 0.0, 1.0])
+        state = {"rho": None, "sign": None, "prev": None, "flip": None}
+        good = []
+
+        def visit(gp):
+            ell = e_p if good and gp.z[3] in (self.lo, self.hi) else gp.tangent
+            o = offset(setup, graze, gp.z, ell, gp.data, state["rho"])
+            if o is not None and o.z is None and state["rho"] is not None:
+                o = offset(setup, graze, gp.z, ell, gp.data)  # bracket afresh
+            if o is None:
+                return "lost"
+            sign = o.g_free > 0.0
+            if state["sign"] is None:
+                state["sign"] = sign
+            if sign != state["sign"]:
+                state["flip"] = (state["prev"], gp)
+                return "flip"
+            state["prev"] = gp
+            if o.z is None:
+                return "handover"
+            state["rho"] = o.rho
+            if self.lo <= o.z[3] <= self.hi:
+                good.append(_pt(o.z, o.data))
+            if not self.w_lo <= o.z[2] <= self.w_hi:
+                return "window"
+            return None
+
+        pts, reason = follow_gamma(setup, graze, zG, tG, (self.lo, self.hi), self.cfg, visit)
+        chain.add(good)
+        return reason, (good[-1] if good else None), state["flip"], pts
+
+    def _flip_corner(self, graze, a, b):
+        """The corner between two points a, b of Γ at which g (free side) has opposite
+        signs: Brent's method along a's tangent (each point on Γ), then polished."""
+        setup = self.setup
+        grad = gap_gradient(setup, graze, a.z)
+        t = a.tangent
+        found = {}
+
+        def f(sigma):
+            if sigma == 0.0:
+                return setup.g(a.data)
+            hit = gamma_point(setup, graze, a.z + sigma * t, t, float(t @ a.z) + sigma,
+                              grad, self.cfg.max_iter)
+            if hit is None:
+                raise ArithmeticError
+            found[sigma] = hit[0]
+            return setup.g(hit[1])
+
+        try:
+            sigma = brentq(f, 0.0, float(t @ (b.z - a.z)), xtol=1e-13, rtol=1e-12)
+            z0 = found.get(sigma, a.z)
+        except (ArithmeticError, ValueError, RuntimeError):
+            z0 = a.z
+        return locate_corner(setup, graze, z0)
+
+    # -- corners -------------------------------------------------------------------------
+    def _corner_note(self, corner, passed):
+        z = corner.z
+        note = (f"meets the grazing boundary {corner.graze.label} at Ω = {z[2]:.8g}, "
+                f"{self.parameter} = {z[3]:.8g}: a corner of the non-smooth system (the "
+                f"period map is not differentiable there)")
+        if passed:
+            return note + "; continued on the other side"
+        return note + ("; the curve beyond it is traced from a special point on the other "
+                       "side (corners='stop')")
+
+    def _at_corner(self, chain, corner, seen):
+        """Record a located corner; None to go on, else the chain (ended)."""
+        pt = _pt(corner.z, corner.data)
+        chain.add([pt])
+        if self.mode == "stop":
+            return chain.finish(self._corner_note(corner, False), Status.STOPPED, "corner")
+        for z in seen:
+            if np.max(np.abs(z - corner.z)) < 1e-7:
+                return chain.finish(f"closes on itself at the corner at Ω = "
+                                    f"{corner.z[2]:.8g}, {self.parameter} = "
+                                    f"{corner.z[3]:.8g}", Status.STOPPED)
+        seen.append(corner.z)
+        chain.passed.append((chain.points[-1], self._corner_note(corner, True)))
+        return None
+
+    def _cannot_pass(self, chain, corner, why):
+        z = corner.z
+        return chain.finish(f"meets the grazing boundary {corner.graze.label} at Ω = "
+                            f"{z[2]:.8g}, {self.parameter} = {z[3]:.8g} and cannot be "
+                            f"continued past this corner: {why}", Status.STALLED, "corner")
+
+    def _leave_free_corner(self, corner):
+        """From a corner reached on the free side: the side of Γ on which the curve's
+        offset exists (a fold or period doubling), or straight on (a grazing curve, or
+        no offset within GRAZE_BAND).  Returns ("grazing", zG, tG) or ("ordinary", z, t)
+        or ("fail", reason)."""
+        setup, graze, zc = self.setup, corner.graze, corner.z
+        if setup.kind != "grazing":
+            tG = null_vector(gamma_rows(setup, graze, zc, corner.data,
+                                        corner.gap_gradient))
+            found = []
+            for sgn in (1.0, -1.0):
+                ref = zc + sgn * PROBE_STEP * tG
+                hit = Cut(setup, graze, ref, tG).point(FREE_SIDE)
+                if hit is None:
+                    continue
+                o = offset(setup, graze, hit[0], tG, hit[1])
+                if o is not None and o.z is not None:
+                    found.append((o.rho, hit[0], sgn * tG))
+            if found:
+                rho, zG, t = min(found, key=lambda f: f[0])
+                return "grazing", zG, t
+        t = -corner.free_tangent  # on along the free branch, into the far side
+        sigma = FREE_BAND / max(abs(float(corner.gap_gradient @ t)), 1e-300)
+        hit = solve_curve_at_gap(setup, graze, zc + min(sigma, 0.1) * t, -FREE_BAND)
+        if hit is None:
+            return "fail", (f"no point of the curve at depth {FREE_BAND:g} beyond it")
+        return "ordinary", hit[0], t
+
+    def _leave_far_corner(self, corner):
+        """From a corner reached along Γ: the free branch, from its point at gap
+        GRAZE_BAND.  Returns (z, t) or None."""
+        t = corner.free_tangent
+        sigma = FREE_BAND / max(abs(float(corner.gap_gradient @ t)), 1e-300)
+        hit = solve_curve_at_gap(self.setup, corner.graze, corner.z + min(sigma, 0.1) * t,
+                                 FREE_BAND)
+        return None if hit is None else (hit[0], t)
+
+    # -- one direction -------------------------------------------------------------------
+    def run(self, z0, direction) -> _Chain:
+        chain, seen = _Chain(), []
+        res, why = self._regular(chain, z0, direction=direction)
+        watch = None
+        for _ in range(MAX_CORNERS + 1):
+            # an ordinary run has ended
+            if res.status is Status.BOUND:
+                return chain.finish(res.message.replace("λ", self.parameter), res.status)
+            if why.get("window") or res.status is Status.MAX_POINTS:
+                return chain.finish(res.message, res.status)
+            end = chain.points[-1]
+            z_end = _z(end)
+            if "watch" in why:
+                graze, gam = watch, why["watch"]
+            else:
+                graze, gam = nearest_graze(self.setup, z_end, end.data, CORNER_GAP,
+                                           GRAZE_BAND)
+            if graze is None:
+                return chain.finish(res.message.replace("λ", self.parameter), res.status)
+            if gam > 0.0:  # reached a corner from its free side
+                corner = locate_corner(self.setup, graze, z_end)
+                if isinstance(corner, str):
+                    return chain.finish(f"stops near the grazing boundary {graze.label} "
+                                        f"at Ω = {z_end[2]:.8g}, {self.parameter} = "
+                                        f"{z_end[3]:.8g}; the corner there was not "
+                                        f"located: {corner}", Status.STALLED, "corner")
+                if self._at_corner(chain, corner, seen):
+                    return chain
+                how = self._leave_free_corner(corner)
+                if how[0] == "fail":
+                    return self._cannot_pass(chain, corner, how[1])
+                if how[0] == "ordinary":
+                    res, why = self._restart(chain, how[1], how[2], graze,
+                                             "past the corner")
+                    if res is None:
+                        return chain.finish(why, Status.STALLED)
+                    watch = graze
+                    continue
+                zG, tG = how[1], how[2]
+            else:  # back near Γ from the far side: on along Γ
+                t_end = res.points[-1].tangent
+                hit = Cut(self.setup, graze, z_end, t_end, end.data).point(FREE_SIDE)
+                if hit is None:
+                    return chain.finish(f"stops near the grazing boundary {graze.label} at "
+                                        f"Ω = {z_end[2]:.8g}, {self.parameter} = "
+                                        f"{z_end[3]:.8g}: no grazing orbit on the cut",
+                                        Status.STALLED)
+                zG = hit[0]
+                tG = null_vector(gamma_rows(self.setup, graze, zG, hit[1]), t_end)
+            # along Γ
+            reason, last_off, flip, gpts = self._grazing(chain, graze, zG, tG)
+            if reason == "bound":
+                return chain.finish(f"reached the bound {self.parameter} = "
+                                    f"{gpts[-1].z[3]:.10g}", Status.BOUND)
+            if reason == "window":
+                return chain.finish(f"Ω left omega = ({self.w_lo:g}, {self.w_hi:g}) at "
+                                    f"{self.parameter} = {chain.points[-1].lam:.8g}",
+                                    Status.STOPPED)
+            if reason == "flip":  # the far branch meets the free branch: a corner
+                a, b = flip
+                corner = self._flip_corner(graze, a, b) if a is not None else \
+                    locate_corner(self.setup, graze, b.z)
+                if isinstance(corner, str):
+                    return chain.finish(f"meets the grazing boundary {graze.label} again "
+                                        f"near Ω = {b.z[2]:.8g}, {self.parameter} = "
+                                        f"{b.z[3]:.8g}; the corner there was not "
+                                        f"located: {corner}", Status.STALLED, "corner")
+                if self._at_corner(chain, corner, seen):
+                    return chain
+                nxt = self._leave_far_corner(corner)
+                if nxt is None:
+                    return self._cannot_pass(chain, corner, "no point of the free branch "
+                                             f"at gap {FREE_BAND:g}")
+                res, why = self._restart(chain, nxt[0], nxt[1], graze, "past the corner")
+                if res is None:
+                    return chain.finish(why, Status.STALLED)
+                watch = graze
+                continue
+            if reason == "handover" and last_off is not None:  # leaves the band
+                hit = solve_curve_at_gap(self.setup, graze, _z(last_off), -GRAZE_BAND)
+                z_h = hit[0] if hit is not None else _z(last_off)
+                res, why = self._restart(chain, z_h, gpts[-1].tangent, graze,
+                                         f"leaving the grazing boundary {graze.label}")
+                if res is None:
+                    return chain.finish(why, Status.STALLED)
+                watch = graze
+                continue
+            q = gpts[-1].z
+            why_not = {"handover": "the curve has no continuation along it here",
+                       "lost": "no grazing orbit on the cut of the grazing curve",
+                       "stalled": "the grazing curve itself stalls",
+                       "max_points": f"max_points = {self.cfg.max_points} reached"}
+            return chain.finish(f"meets the grazing boundary {graze.label} at Ω = "
+                                f"{q[2]:.8g}, {self.parameter} = {q[3]:.8g} and cannot be "
+                                f"continued along it: {why_not.get(reason, reason)}",
+                                Status.MAX_POINTS if reason == "max_points" else
+                                Status.STALLED, "corner")
+        return chain.finish(f"ended after {MAX_CORNERS} corners", Status.STOPPED)
 
 
 def _inside(pts, w_lo, w_hi):
@@ -423,53 +787,42 @@ CORNER_GAP = 1e-4  # an end this close to a flank boundary is a grazing corner
 CORNER_STEP = 1e-6  # a curve creeping with steps below this is stopped (at a corner)
 
 
-def _corner_message(q, parameter, own_boundary=""):
-    """At a grazing corner — an extreme of the orbit on a flank boundary (other than the
-    curve's own), where the period map is not differentiable — the message that says so;
-    else None."""
-    gaps = {b: abs(f(q.data)) for b, f in GRAZING_BOUNDARIES.items()
-            if b != own_boundary}
-    b = min(gaps, key=gaps.get)
-    if gaps[b] > CORNER_GAP:
-        return None
-    return (f"meets the grazing boundary {b} at Ω = {q.x[2]:.8g}, {parameter} = "
-            f"{q.lam:.8g}: a corner of the non-smooth system (the period map is not "
-            f"differentiable there); the curve beyond it is traced from a special point "
-            f"on the other side")
-
-
 _DOC_OPTIONS = """
     Traced both ways until the parameter leaves ``bounds`` or Ω leaves ``omega``; the
-    ends are special points of kind "end" (or "corner" at a grazing corner) with the
-    reason.  ``settings``/``options`` as for
-    ``frequency_response`` (default steps ``CURVE_STEPS``)."""
+    ends are special points of kind "end" with the reason.  Where the orbit grazes a flank
+    boundary (a local extremum of u reaches u = ±1) the curve has a corner: it is located
+    (φ − s = 0, g = 0 and the extremum on the boundary) and passed, the curve continued on
+    the other side (``corners.py``); each is a special point of kind "corner".  With
+    ``corners="stop"`` the curve ends at its first corner instead.  ``settings``/``options``
+    as for ``frequency_response`` (default steps ``CURVE_STEPS``)."""
 
 
 def fold_curve(model, point, parameter="load", bounds=(0.0, 5.0), omega=(0.3, 2.5),
-               steps_per_period=None, settings=None, **options) -> Curve:
+               steps_per_period=None, settings=None, corners="continue", **options) -> Curve:
     """The curve of folds, det(M − I) = 0, through the fold ``point`` (a SpecialPoint of
     kind "fold" of a response of ``model``) in (Ω, ``parameter``); cusps located."""
     return _trace(model, point, "fold", parameter, bounds, omega, steps_per_period,
-                  settings, options)
+                  settings, options, corners)
 
 
 def period_doubling_curve(model, point, parameter="load", bounds=(0.0, 5.0),
                           omega=(0.3, 2.5), steps_per_period=None, settings=None,
-                          **options) -> Curve:
+                          corners="continue", **options) -> Curve:
     """The curve of period doublings, det(M + I) = 0, through the period-doubling
     ``point`` in (Ω, ``parameter``).  In permanent contact the system is linear: the curve
     is vertical in the load at the transition frequencies of Hill's equation."""
     return _trace(model, point, "period-doubling", parameter, bounds, omega,
-                  steps_per_period, settings, options)
+                  steps_per_period, settings, options, corners)
 
 
 def grazing_curve(model, point, parameter="load", bounds=(0.0, 5.0), omega=(0.3, 2.5),
-                  steps_per_period=None, settings=None, **options) -> Curve:
+                  steps_per_period=None, settings=None, corners="continue",
+                  **options) -> Curve:
     """The grazing curve through the grazing ``point`` in (Ω, ``parameter``): u_min = 1
     (the contact-loss boundary), u_min = −1 (the back-flank boundary), or u_max = ±1 —
     whichever the point lies on (``Curve.boundary``)."""
     return _trace(model, point, "grazing", parameter, bounds, omega, steps_per_period,
-                  settings, options)
+                  settings, options, corners)
 
 
 for _f in (fold_curve, period_doubling_curve, grazing_curve):

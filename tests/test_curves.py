@@ -98,7 +98,7 @@ def test_the_period_doubling_curve_is_vertical_at_the_hill_values_in_contact(ome
     hill = brentq(_hill_monodromy_det_plus_identity, *bracket, xtol=1e-13)
     br = hl.frequency_response(SEED, omega=(0.3, 2.5))
     pd = min(br.period_doublings(), key=lambda p: abs(p.omega - omega_guess))
-    c = hl.period_doubling_curve(SEED, pd, bounds=(0.01, 5.0))
+    c = hl.period_doubling_curve(SEED, pd, bounds=(0.01, 5.0), corners="stop")
     contact = c.u_min > 1.0
     assert contact.sum() > 50 and c.values.max() == pytest.approx(5.0, abs=1e-12)
     # linear in contact: the multipliers do not depend on the load (independent method, 1e-8)
@@ -161,7 +161,7 @@ def test_a_curve_does_not_jump_to_another_curve_across_a_grazing_corner():
     # Newton from there once converged on the impacting tongue (Ω ≈ 1.77): refused now
     m = hl.Model(zeta=Z, load=0.3, stiffness=[0.3], te=[0.1])
     pd = min(hl.frequency_response(m).period_doublings(), key=lambda p: p.omega)
-    c = hl.period_doubling_curve(m, pd, bounds=(0.05, 0.3))
+    c = hl.period_doubling_curve(m, pd, bounds=(0.05, 0.3), corners="stop")
     assert np.max(np.abs(c.omega - 1.883144)) < 1e-6
     steps = np.hypot(np.diff(c.omega), np.diff(c.values))
     assert steps.max() < 0.06 and steps.min() > 0  # within ds_max, no repeated point
