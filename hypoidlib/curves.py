@@ -496,6 +496,10 @@ class _Tracer:
             if q.step < CORNER_STEP:  # creeping: at a grazing corner the steps shrink
                 why["creep"] = True
                 return "the steps shrink to nil"
+            linear = self._linear(zq, q.data)
+            if linear:
+                why["linear"] = True
+                return linear
             return None
 
         def watched(q):
@@ -531,9 +535,25 @@ class _Tracer:
         chain.cusps += [sp.point for sp in res.special]
         return res, why
 
+    def _linear(self, z, data):
+        """Why a period-n curve (n ≥ 2) ends at z, if its orbit there stays in one flank's
+        contact: the system is linear, its period-n orbits exist only at Hill's transition
+        frequencies (as a family), so the curve cannot be continued there; else None."""
+        n = self.setup.period
+        if n < 2 or data is None or not (data.u_min > 1.0 or data.u_max < -1.0):
+            return None
+        flank = "drive" if data.u_min > 1.0 else "back-flank"
+        return (f"its period-{n} orbit stays in {flank} contact at Ω = {z[2]:.8g}, "
+                f"{self.parameter} = {z[3]:.8g}: the equation is linear there and has "
+                f"period-{n} orbits only at a transition frequency of Hill's equation, a "
+                f"family of them; the curve ends")
+
     def _restart(self, chain, z, tangent, graze, after):
         """An ordinary run from z (a solution found beyond a corner) along ``tangent``,
         watching ``graze``; (result, why) or (None, message) if it cannot start."""
+        linear = self._linear(z, self.setup.evaluate(z))
+        if linear:
+            return None, f"{after}, {linear}"
         try:
             return self._regular(chain, z, tangent=tangent, watch=graze)
         except ContinuationError as e:
@@ -679,7 +699,7 @@ class _Tracer:
             # an ordinary run has ended
             if res.status is Status.BOUND:
                 return chain.finish(res.message.replace("λ", self.parameter), res.status)
-            if why.get("window") or res.status is Status.MAX_POINTS:
+            if why.get("window") or why.get("linear") or res.status is Status.MAX_POINTS:
                 return chain.finish(res.message, res.status)
             end = chain.points[-1]
             z_end = _z(end)
@@ -690,6 +710,16 @@ class _Tracer:
                                            GRAZE_BAND)
             if graze is None:
                 return chain.finish(res.message.replace("λ", self.parameter), res.status)
+            if self.setup.period > 1 and graze.extreme and graze.maximum == (graze.flank < 0):
+                # beyond, the orbit would stay in contact: linear, no period-n orbits
+                return chain.finish(
+                    f"meets the grazing boundary {graze.label} at Ω = {z_end[2]:.8g}, "
+                    f"{self.parameter} = {z_end[3]:.8g}; beyond it the period-"
+                    f"{self.setup.period} orbit would stay in "
+                    f"{'drive' if graze.flank > 0 else 'back-flank'} contact, where the "
+                    f"equation is linear and has period-{self.setup.period} orbits only at "
+                    f"a transition frequency of Hill's equation: the curve ends there",
+                    Status.STOPPED, "corner")
             if gam > 0.0:  # reached a corner from its free side
                 corner = locate_corner(self.setup, graze, z_end)
                 if isinstance(corner, str):
