@@ -5,14 +5,16 @@ hits the back flank or goes subharmonic — by continuation of the boundaries th
 of another parameter, e.g. the TE amplitude), collects their folds, period doublings and
 grazing points (u_min = 1: contact loss; u_min = −1: back-flank contact), and continues
 each through (Ω, F) with ``fold_curve``,
-``period_doubling_curve`` and ``grazing_curve``.  A probe's special point that lies on a
-curve already traced is not traced again, so each boundary is computed once; a curve that
-stops at a grazing corner is continued from a special point of another probe beyond it.
-The boundaries are located to the continuation tolerance, not to a grid spacing.
+``period_doubling_curve`` and ``grazing_curve``, through the grazing corners on them.  A
+probe's special point that lies on a curve already traced is not traced again, so each
+boundary is computed once; a curve that still ends early is continued from a special point
+of another probe beyond it.  The boundaries are located to the continuation tolerance, not
+to a grid spacing.
 
 Between the two branches of a fold curve the response has two stable orbits (hysteresis:
 a run-up and a run-down jump at different speeds); the cusp, where they meet, ends the jump
-region.  Between the period-doubling curves lies the period-2 tongue.
+region.  Between the period-doubling curves lies the period-2 tongue; where its edges lose
+contact they pass a corner each and join in an arc just below contact loss, which closes it.
 """
 from __future__ import annotations
 
