@@ -184,6 +184,18 @@ def nearest_graze(setup, z, data, limit, far_limit=None):
     return best, best_gap
 
 
+class Outside(ArithmeticError):
+    """A difference stencil left the parameter's domain (the model refuses the value)."""
+
+
+def _must(setup, z):
+    """The PeriodMap at z, raising Outside where there is none."""
+    out = setup.evaluate(z)
+    if out is None:
+        raise Outside(f"{setup.parameter} = {z[3]:.8g} lies outside its domain")
+    return out
+
+
 def _step(x, rel):
     return rel * max(1.0, abs(x))
 
@@ -210,13 +222,20 @@ def phi_rows(setup, z, base, rel=1e-7, side=0.0):
     zp = z.copy()
     if side:
         zp[3] += side * d
-        plus = setup.evaluate(zp)
-        J[:, 3] = (plus.state - base.state) / (side * d)
+        J[:, 3] = (_must(setup, zp).state - base.state) / (side * d)
     else:
         zm = z.copy()
         zp[3] += d
         zm[3] -= d
-        J[:, 3] = (setup.evaluate(zp).state - setup.evaluate(zm).state) / (2 * d)
+        plus, minus = setup.evaluate(zp), setup.evaluate(zm)
+        if plus is None or minus is None:  # at the edge of the domain: one-sided
+            other = minus if plus is None else plus
+            if other is None:
+                raise Outside(f"{setup.parameter} = {z[3]:.8g}: both differences outside "
+                              f"its domain")
+            J[:, 3] = (other.state - base.state) / (d if plus is not None else -d)
+        else:
+            J[:, 3] = (plus.state - minus.state) / (2 * d)
     return J
 
 
@@ -244,6 +263,13 @@ def locate_corner(setup, graze, z0):
     """The corner near z0: φ(s) − s = 0, g = 0, γ = FREE_SIDE by Newton, the derivatives
     of g (and ∂φ/∂p) one-sided towards the free side, each iterate kept on it.  Returns a
     Corner, or a string saying why it failed."""
+    try:
+        return _locate_corner(setup, graze, z0)
+    except Outside as e:
+        return str(e)
+
+
+def _locate_corner(setup, graze, z0):
     z = np.asarray(z0, dtype=float).copy()
     g = setup.g
     for it in range(CORNER_ITER):
@@ -263,7 +289,7 @@ def locate_corner(setup, graze, z0):
             d = side[j] * _step(z[j], CORNER_FD)
             zp = z.copy()
             zp[j] += d
-            J[2, j] = (g(setup.evaluate(zp)) - g0) / d
+            J[2, j] = (g(_must(setup, zp)) - g0) / d
         J[3] = grad
         F = np.concatenate((base.state - z[:2], [g0, gam - FREE_SIDE]))
         if np.max(np.abs(F)) <= 0.1 * CORNER_RESIDUAL and it > 0:
@@ -288,7 +314,7 @@ def locate_corner(setup, graze, z0):
                 d = side[j] * _step(z[j], CORNER_FD)
                 zp = z.copy()
                 zp[j] += d
-                rows[2, j] = (g(setup.evaluate(zp)) - g(base)) / d
+                rows[2, j] = (g(_must(setup, zp)) - g(base)) / d
             t = null_vector(rows)
             return Corner(z, base, graze, t if t @ grad > 0 else -t, grad)
     return (f"Newton did not converge on the corner near Ω = {z0[2]:.8g}, "
@@ -317,6 +343,13 @@ def gamma_point(setup, graze, z_pred, ell, value, grad, max_iter=10, tol=1e-11):
     """The point of Γ with ℓ·z = value: φ(s) − s = 0, γ = FREE_SIDE, by Newton with each
     iterate kept on the free side (there φ is smooth and its derivatives exact, so the
     iteration converges quadratically).  Returns (z, PeriodMap, iterations) or None."""
+    try:
+        return _gamma_point(setup, graze, z_pred, ell, value, grad, max_iter, tol)
+    except Outside:
+        return None
+
+
+def _gamma_point(setup, graze, z_pred, ell, value, grad, max_iter, tol):
     z = np.asarray(z_pred, float).copy()
     A = np.empty((4, 4))
     A[2], A[3] = ell, grad
@@ -342,12 +375,14 @@ def gamma_point(setup, graze, z_pred, ell, value, grad, max_iter=10, tol=1e-11):
 
 
 class GammaPoint(NamedTuple):
-    """A point of Γ: z, the PeriodMap, the unit tangent, the step that reached it."""
+    """A point of Γ: z, the PeriodMap, the unit tangent, the step that reached it, and
+    whether it lies on a bound of the parameter."""
 
     z: np.ndarray
     data: object
     tangent: np.ndarray
     step: float
+    on_bound: bool = False
 
 
 def follow_gamma(setup, graze, z0, t0, bounds, cfg, visit, ds_max=0.02):
@@ -359,7 +394,10 @@ def follow_gamma(setup, graze, z0, t0, bounds, cfg, visit, ds_max=0.02):
     lo, hi = bounds
     base = setup.evaluate(z0)
     grad = gap_gradient(setup, graze, z0)
-    t = null_vector(gamma_rows(setup, graze, z0, base, grad), t0)
+    try:
+        t = null_vector(gamma_rows(setup, graze, z0, base, grad), t0)
+    except (Outside, AttributeError):
+        return [], "stalled"
     pts = [GammaPoint(np.asarray(z0, float), base, t, 0.0)]
     reason = visit(pts[0])
     if reason:
@@ -374,7 +412,12 @@ def follow_gamma(setup, graze, z0, t0, bounds, cfg, visit, ds_max=0.02):
         if ok:
             z, data, its = hit
             grad_new = gap_gradient(setup, graze, z)
-            t_new = null_vector(gamma_rows(setup, graze, z, data, grad_new), p.tangent)
+            try:
+                t_new = null_vector(gamma_rows(setup, graze, z, data, grad_new), p.tangent)
+            except Outside:
+                t_new = None
+            ok = t_new is not None and np.all(np.isfinite(t_new))
+        if ok:
             angle = math.acos(min(1.0, abs(float(t_new @ p.tangent))))
             ok = angle <= cfg.max_angle and \
                 float(np.linalg.norm(z - p.z)) <= 1.5 * h
@@ -393,7 +436,8 @@ def follow_gamma(setup, graze, z0, t0, bounds, cfg, visit, ds_max=0.02):
             if hit is None:
                 return pts, "stalled"
             z, data, its = hit
-            pts.append(GammaPoint(z, data, t_new, h))
+            z[3] = bound  # (to round-off already)
+            pts.append(GammaPoint(z, data, t_new, h, True))
             reason = visit(pts[-1])
             return pts, reason or "bound"
         pts.append(GammaPoint(z, data, t_new, h))
@@ -442,7 +486,10 @@ class Cut:
                 return z, base
             side = (1.0 if self.grad[3] >= 0 else -1.0) if target > 0.0 else \
                 (-1.0 if self.grad[3] >= 0 else 1.0)
-            A[:2] = phi_rows(self.setup, z, base, side=side)
+            try:
+                A[:2] = phi_rows(self.setup, z, base, side=side)
+            except Outside:
+                return None
             try:
                 z = z - np.linalg.solve(A, R)
             except np.linalg.LinAlgError:
@@ -513,6 +560,13 @@ def offset(setup, graze, z_ref, ell, base=None, guess=None):
 def solve_curve_at_gap(setup, graze, z0, target):
     """A point of the curve itself with γ = target (|target| well beyond the reach of the
     differences): φ − s = 0, g = 0, γ = target by Newton, central differences."""
+    try:
+        return _solve_curve_at_gap(setup, graze, z0, target)
+    except Outside:
+        return None
+
+
+def _solve_curve_at_gap(setup, graze, z0, target):
     z = np.asarray(z0, dtype=float).copy()
     for it in range(CUT_ITER):
         base = setup.evaluate(z)
@@ -530,7 +584,7 @@ def solve_curve_at_gap(setup, graze, z0, target):
             zp, zm = z.copy(), z.copy()
             zp[j] += d
             zm[j] -= d
-            J[2, j] = (setup.g(setup.evaluate(zp)) - setup.g(setup.evaluate(zm))) / (2 * d)
+            J[2, j] = (setup.g(_must(setup, zp)) - setup.g(_must(setup, zm))) / (2 * d)
         J[3] = gap_gradient(setup, graze, z, FD_STEP)
         try:
             z = z + np.linalg.solve(J, -F)

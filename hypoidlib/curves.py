@@ -36,9 +36,9 @@ from .model import GearPair
 from .branch import TableExport, _model_dict, orbit_columns
 from .continuation import (ContinuationError, ContinuationSettings, Evaluation, Status,
                            pseudo_arclength)
-from .corners import (FD_STEP, FREE_BAND, FREE_SIDE, GRAZE_BAND, PROBE_STEP, Cut, Setup,
-                      follow_gamma, gamma_point, gamma_rows, gap_gradient, locate_corner,
-                      nearest_graze, null_vector, offset, solve_curve_at_gap)
+from .corners import (FD_STEP, FREE_BAND, FREE_SIDE, GRAZE_BAND, PROBE_STEP, Cut, Outside,
+                      Setup, follow_gamma, gamma_point, gamma_rows, gap_gradient,
+                      locate_corner, nearest_graze, null_vector, offset, solve_curve_at_gap)
 from .engine import kernel_params, period_map, steps_for
 from .response import _det_shift
 from .shooting import MAX_PERIOD, multipliers_of
@@ -495,7 +495,8 @@ class _Tracer:
                     return "near grazing"
             if q.step < CORNER_STEP:  # creeping: at a grazing corner the steps shrink
                 why["creep"] = True
-                return "the steps shrink to nil"
+                return (f"the steps shrink below {CORNER_STEP:g} at Ω = {q.x[2]:.8g}, "
+                        f"{self.parameter} = {q.lam:.8g}")
             linear = self._linear(zq, q.data)
             if linear:
                 why["linear"] = True
@@ -570,7 +571,7 @@ class _Tracer:
         good = []
 
         def visit(gp):
-            ell = e_p if good and gp.z[3] in (self.lo, self.hi) else gp.tangent
+            ell = e_p if gp.on_bound else gp.tangent
             o = offset(setup, graze, gp.z, ell, gp.data, state["rho"])
             if o is not None and o.z is None and state["rho"] is not None:
                 o = offset(setup, graze, gp.z, ell, gp.data)  # bracket afresh
@@ -586,9 +587,12 @@ class _Tracer:
             if o.z is None:
                 return "handover"
             state["rho"] = o.rho
-            if self.lo <= o.z[3] <= self.hi:
-                good.append(_pt(o.z, o.data))
-            if not self.w_lo <= o.z[2] <= self.w_hi:
+            z = o.z.copy()
+            if gp.on_bound:
+                z[3] = gp.z[3]  # the cut p = bound (to round-off already)
+            if self.lo <= z[3] <= self.hi:
+                good.append(_pt(z, o.data))
+            if not self.w_lo <= z[2] <= self.w_hi:
                 return "window"
             return None
 
@@ -659,9 +663,14 @@ class _Tracer:
         no offset within GRAZE_BAND).  Returns ("grazing", zG, tG) or ("ordinary", z, t)
         or ("fail", reason)."""
         setup, graze, zc = self.setup, corner.graze, corner.z
+        tG = None
         if setup.kind != "grazing":
-            tG = null_vector(gamma_rows(setup, graze, zc, corner.data,
-                                        corner.gap_gradient))
+            try:
+                tG = null_vector(gamma_rows(setup, graze, zc, corner.data,
+                                            corner.gap_gradient))
+            except Outside:
+                pass
+        if tG is not None:
             found = []
             for sgn in (1.0, -1.0):
                 ref = zc + sgn * PROBE_STEP * tG
@@ -749,7 +758,12 @@ class _Tracer:
                                         f"{z_end[3]:.8g}: no grazing orbit on the cut",
                                         Status.STALLED)
                 zG = hit[0]
-                tG = null_vector(gamma_rows(self.setup, graze, zG, hit[1]), t_end)
+                try:
+                    tG = null_vector(gamma_rows(self.setup, graze, zG, hit[1]), t_end)
+                except Outside as e:
+                    return chain.finish(f"stops near the grazing boundary {graze.label} at "
+                                        f"Ω = {z_end[2]:.8g}, {self.parameter} = "
+                                        f"{z_end[3]:.8g}: {e}", Status.STALLED)
             # along Γ
             reason, last_off, flip, gpts = self._grazing(chain, graze, zG, tG)
             if reason == "bound":

@@ -100,8 +100,9 @@ def test_the_upper_fold_curve_passes_its_corner_down_to_load_0_02(upper_fold):
     assert c.values[0] == pytest.approx(0.02, abs=1e-12) and k > 2
     assert np.all(c.values[:k] < corner.value) and "continued" in corner.note
     assert "u=1 (a local maximum)" in corner.note
-    # every sampled point, on both sides of the corner, is a fold of the response (1e-8)
-    for i in sorted({0, 1, k // 2, k - 1, k, k + 1, k + 4}):
+    # every point beyond the corner, the corner and points before it are folds of the
+    # one-parameter response at their load (1e-8)
+    for i in list(range(k + 1)) + [k + 1, k + 4, k + 10, len(c) // 2]:
         b = hl.frequency_response(MODEL.replace(load=c.values[i]), omega=(0.3, 1.2))
         assert _nearest(b, "fold", c.omega[i]) < 1e-8, (i, c.omega[i], c.values[i])
         assert np.min(np.abs(c.multipliers[i] - 1.0)) < 1e-8
@@ -168,8 +169,9 @@ def test_the_tongue_is_one_closed_curve_with_two_corners(tongue):
     assert (left.omega, left.value) == pytest.approx((1.883144017, 0.1070517078), abs=1e-9)
     assert (right.omega, right.value) == pytest.approx((2.106392378, 0.1018096218),
                                                        abs=1e-9)
-    # every sampled point on either side of each corner is a period doubling (1e-8)
-    for i in (2, i_r + 1, (i_r + i_l) // 2, i_l - 1, i_l + 2):
+    # every point of the arc and points of both edges are period doublings of the
+    # one-parameter response at their load (1e-8)
+    for i in [2, i_r - 2] + list(range(i_r + 1, i_l + 1)) + [i_l + 2, len(c) - 3]:
         b = hl.frequency_response(MODEL.replace(load=c.values[i]), omega=(1.5, 2.5))
         assert _nearest(b, "period-doubling", c.omega[i]) < 1e-8, (i, c.omega[i])
         assert np.min(np.abs(c.multipliers[i] + 1.0)) < 1e-8
