@@ -28,7 +28,10 @@ Hence
 * it comes back to the free side where g_free on Γ changes sign: the next corner.
 
 A grazing curve's own test function (an extreme of u) changes only by O(b^{3/2}) across
-another extremum's corner: it is restarted on the far side along its own direction.
+another extremum's corner: it is restarted on the far side along its own direction.  A
+period-n curve (n ≥ 2) ends at a corner beyond which its orbit would stay in one flank's
+contact: the equation is linear there, with period-n orbits only at Hill's transition
+frequencies.
 """
 from __future__ import annotations
 
@@ -45,11 +48,11 @@ from .engine import NV_STATE, integrate, kernel_params, region_of, steps_for
 GRAZE_BAND = 1e-2   # depth within which the far side of a curve is an offset of Γ
 FREE_BAND = 1e-4    # gap at which a free branch leaves (or is stopped before) a corner
 FREE_SIDE = 1e-12   # a located corner lies this far on the free side (γ = FREE_SIDE)
-CORNER_FD = 1e-8    # relative step of the one-sided differences at a corner
+CORNER_FD = 1e-6    # relative step of the one-sided differences at a corner
 CORNER_ITER = 20    # Newton iterations to locate a corner
 CORNER_RESIDUAL = 1e-10  # a located corner: ‖φ − s‖, |g| and |γ − FREE_SIDE| below this
 PROBE_STEP = 1e-3   # first step along Γ from a corner (to find the side of the offset)
-CUT_ITER = 25       # chord-Newton iterations for a point on a cut
+CUT_ITER = 25       # Newton iterations for a point on a cut
 CUT_TOL = 1e-13     # their tolerance (max norm of the residual)
 FD_STEP = 1e-6      # relative step of the central differences (of the curves, too)
 
@@ -220,9 +223,12 @@ def phi_rows(setup, z, base, rel=1e-7, side=0.0):
     J[:, 2] = base.sensitivity
     d = _step(z[3], rel)
     zp = z.copy()
-    if side:
+    if side:  # second order, both points on one side: (−3 f0 + 4 f1 − f2) / 2h
         zp[3] += side * d
-        J[:, 3] = (_must(setup, zp).state - base.state) / (side * d)
+        zq = z.copy()
+        zq[3] += 2 * side * d
+        J[:, 3] = (4 * _must(setup, zp).state - _must(setup, zq).state - 3 * base.state) / \
+            (2 * side * d)
     else:
         zm = z.copy()
         zp[3] += d
@@ -260,63 +266,65 @@ class Corner(NamedTuple):
 
 
 def locate_corner(setup, graze, z0):
-    """The corner near z0: φ(s) − s = 0, g = 0, γ = FREE_SIDE by Newton, the derivatives
-    of g (and ∂φ/∂p) one-sided towards the free side, each iterate kept on it.  Returns a
+    """The corner near z0: φ(s) − s = 0, g = 0, γ = FREE_SIDE (``free_point``).  Returns a
     Corner, or a string saying why it failed."""
+    r = free_point(setup, graze, z0, FREE_SIDE)
+    return r if isinstance(r, str) else Corner(r[0], r[1], graze, r[2], r[3])
+
+
+def free_point(setup, graze, z0, target):
+    """The point of the curve's free branch with gap γ = ``target`` (≥ FREE_SIDE), from
+    z0: φ(s) − s = 0, g = 0, γ = target by Newton, the derivatives of g (and ∂φ/∂p)
+    one-sided towards the free side and each iterate kept on it, so that only the smooth
+    free-side map is ever differentiated.  Returns (z, PeriodMap, the tangent of the free
+    branch pointing into the free side, ∇γ), or a string saying why it failed."""
     try:
-        return _locate_corner(setup, graze, z0)
+        return _free_point(setup, graze, z0, target)
     except Outside as e:
         return str(e)
 
 
-def _locate_corner(setup, graze, z0):
+def _free_rows(setup, z, base, grad):
+    """[φ − s; g] rows of the Jacobian at z, by differences of second order with both
+    points on the free side (the direction in which γ grows)."""
+    side = np.where(grad >= 0.0, 1.0, -1.0)
+    rows = np.empty((3, 4))
+    rows[:2] = phi_rows(setup, z, base, CORNER_FD, side[3])
+    g0 = setup.g(base)
+    for j in range(4):
+        d = side[j] * _step(z[j], CORNER_FD)
+        z1, z2 = z.copy(), z.copy()
+        z1[j] += d
+        z2[j] += 2 * d
+        rows[2, j] = (4 * setup.g(_must(setup, z1)) - setup.g(_must(setup, z2)) - 3 * g0) / \
+            (2 * d)
+    return rows
+
+
+def _free_point(setup, graze, z0, target):
     z = np.asarray(z0, dtype=float).copy()
-    g = setup.g
-    for it in range(CORNER_ITER):
+    for it in range(CORNER_ITER + 1):
         base = setup.evaluate(z)
         gam = graze.gap(setup, z)[0]
         if base is None or not math.isfinite(gam):
             return f"the orbit was lost at Ω = {z[2]:.8g}, {setup.parameter} = {z[3]:.8g}"
         grad = gap_gradient(setup, graze, z)
-        if gam < 0.5 * FREE_SIDE:  # back onto the free side first
-            z = z + (FREE_SIDE - gam) * grad / float(grad @ grad)
+        if gam < 0.5 * target:  # back onto the free side first
+            z = z + (target - gam) * grad / float(grad @ grad)
             continue
-        side = np.where(grad >= 0.0, 1.0, -1.0)
-        J = np.empty((4, 4))
-        J[:2] = phi_rows(setup, z, base, CORNER_FD, side[3])
-        g0 = g(base)
-        for j in range(4):
-            d = side[j] * _step(z[j], CORNER_FD)
-            zp = z.copy()
-            zp[j] += d
-            J[2, j] = (g(_must(setup, zp)) - g0) / d
-        J[3] = grad
-        F = np.concatenate((base.state - z[:2], [g0, gam - FREE_SIDE]))
-        if np.max(np.abs(F)) <= 0.1 * CORNER_RESIDUAL and it > 0:
-            t = null_vector(J[:3])
-            return Corner(z, base, graze, t if t @ grad > 0 else -t, grad)
+        rows = _free_rows(setup, z, base, grad)
+        F = np.concatenate((base.state - z[:2], [setup.g(base), gam - target]))
+        if np.max(np.abs(F)) <= 0.1 * CORNER_RESIDUAL or \
+                (it == CORNER_ITER and np.max(np.abs(F)) <= CORNER_RESIDUAL):
+            t = null_vector(rows)
+            return z, base, (t if t @ grad > 0 else -t), grad
+        if it == CORNER_ITER:
+            break
         try:
-            dz = np.linalg.solve(J, -F)
+            z = z + np.linalg.solve(np.vstack([rows, grad]), -F)
         except np.linalg.LinAlgError:
             return (f"singular corner system at Ω = {z[2]:.8g}, {setup.parameter} = "
                     f"{z[3]:.8g}")
-        z = z + dz
-    base = setup.evaluate(z)
-    gam = graze.gap(setup, z)[0]
-    if base is not None and gam >= 0.5 * FREE_SIDE:
-        F = np.concatenate((base.state - z[:2], [g(base), gam - FREE_SIDE]))
-        if np.max(np.abs(F)) <= CORNER_RESIDUAL:
-            grad = gap_gradient(setup, graze, z)
-            side = np.where(grad >= 0.0, 1.0, -1.0)
-            rows = np.empty((3, 4))
-            rows[:2] = phi_rows(setup, z, base, CORNER_FD, side[3])
-            for j in range(4):
-                d = side[j] * _step(z[j], CORNER_FD)
-                zp = z.copy()
-                zp[j] += d
-                rows[2, j] = (g(_must(setup, zp)) - g(base)) / d
-            t = null_vector(rows)
-            return Corner(z, base, graze, t if t @ grad > 0 else -t, grad)
     return (f"Newton did not converge on the corner near Ω = {z0[2]:.8g}, "
             f"{setup.parameter} = {z0[3]:.8g}")
 

@@ -37,8 +37,9 @@ from .branch import TableExport, _model_dict, orbit_columns
 from .continuation import (ContinuationError, ContinuationSettings, Evaluation, Status,
                            pseudo_arclength)
 from .corners import (FD_STEP, FREE_BAND, FREE_SIDE, GRAZE_BAND, PROBE_STEP, Cut, Outside,
-                      Setup, follow_gamma, gamma_point, gamma_rows, gap_gradient,
-                      locate_corner, nearest_graze, null_vector, offset, solve_curve_at_gap)
+                      Setup, follow_gamma, free_point, gamma_point, gamma_rows,
+                      gap_gradient, locate_corner, nearest_graze, null_vector, offset,
+                      solve_curve_at_gap)
 from .engine import kernel_params, period_map, steps_for
 from .response import _det_shift
 from .shooting import MAX_PERIOD, multipliers_of
@@ -652,6 +653,7 @@ class _Tracer:
         return None
 
     def _cannot_pass(self, chain, corner, why):
+        chain.passed.pop()  # recorded by _at_corner, not passed after all
         z = corner.z
         return chain.finish(f"meets the grazing boundary {corner.graze.label} at Ω = "
                             f"{z[2]:.8g}, {self.parameter} = {z[3]:.8g} and cannot be "
@@ -691,13 +693,16 @@ class _Tracer:
         return "ordinary", hit[0], t
 
     def _leave_far_corner(self, corner):
-        """From a corner reached along Γ: the free branch, from its point at gap
-        GRAZE_BAND.  Returns (z, t) or None."""
-        t = corner.free_tangent
-        sigma = FREE_BAND / max(abs(float(corner.gap_gradient @ t)), 1e-300)
-        hit = solve_curve_at_gap(self.setup, corner.graze, corner.z + min(sigma, 0.1) * t,
-                                 FREE_BAND)
-        return None if hit is None else (hit[0], t)
+        """From a corner reached along Γ: the free branch, from its point at gap FREE_BAND
+        (reached through gaps 1e-8 and 1e-6).  Returns (z, t) or a string saying why not."""
+        z, t, grad = corner.z, corner.free_tangent, corner.gap_gradient
+        for eta in (1e-8, 1e-6, FREE_BAND):
+            sigma = (eta - FREE_SIDE) / max(float(grad @ t), 1e-300)
+            hit = free_point(self.setup, corner.graze, z + min(sigma, 0.05) * t, eta)
+            if isinstance(hit, str):
+                return f"no point of the free branch at gap {eta:g}: {hit}"
+            z, _, t, grad = hit
+        return z, t
 
     # -- one direction -------------------------------------------------------------------
     def run(self, z0, direction) -> _Chain:
@@ -785,9 +790,8 @@ class _Tracer:
                 if self._at_corner(chain, corner, seen):
                     return chain
                 nxt = self._leave_far_corner(corner)
-                if nxt is None:
-                    return self._cannot_pass(chain, corner, "no point of the free branch "
-                                             f"at gap {FREE_BAND:g}")
+                if isinstance(nxt, str):
+                    return self._cannot_pass(chain, corner, nxt)
                 res, why = self._restart(chain, nxt[0], nxt[1], graze, "past the corner")
                 if res is None:
                     return chain.finish(why, Status.STALLED)
