@@ -214,10 +214,11 @@ class OperatingMap:
         for value, band, bare in self.unbounded:
             if not band:
                 continue
-            val = (f"{parameter_in_units(self.parameter, [value], self.gear_pair)[1][0]:.4g} "
-                   f"{parameter_in_units(self.parameter, [value], self.gear_pair)[0].split('[')[-1].rstrip(']')}"
-                   if self.gear_pair is not None else f"{value:.6g}")
-            row = f"  unbounded band at {self.parameter} = {val}: " + ", ".join(
+            label, v = parameter_in_units(self.parameter, [value], self.gear_pair)
+            name, _, unit = label.partition(" [")
+            where = (f"{name} {v[0]:.4g} {unit.rstrip(']')}" if self.gear_pair is not None
+                     else f"{self.parameter} = {value:.6g}")
+            row = f"  unbounded band at {where}: " + ", ".join(
                 _omega_rpm(a, b, self.gear_pair) for a, b in band)
             row += ("; no bounded attractor (period ≤ 2) in " + ", ".join(
                 _omega_rpm(a, b, self.gear_pair) for a, b in bare)) if bare else \
