@@ -23,6 +23,7 @@ from .continuation import (DEFAULT_SETTINGS, FINE_SETTINGS, ContinuationError,
 from .engine import (Flow, FlowBatch, PeriodMap, PeriodMapBatch, default_steps, flow,
                      flow_many, period_map_many)
 from .model import GearPair, Model, regime_of
+from .validation import ImplausibleInputWarning
 from .response import (continue_orbit, frequency_response, load_response,
                        period_doubling_branch, rattle_response, shooting_problem)
 from .shooting import Orbit, ShootingError, multipliers_of, periodic_orbit
@@ -43,7 +44,7 @@ from .tolerance import ToleranceStudy, tolerance_study
 from .widgets import Explorer, explore
 
 __all__ = [
-    "Model", "GearPair", "presets", "plotting", "widgets",
+    "Model", "GearPair", "ImplausibleInputWarning", "presets", "plotting", "widgets",
     "flow", "flow_many", "Flow", "FlowBatch", "PeriodMap", "PeriodMapBatch", "period_map_many",
     "default_steps",
     "periodic_orbit", "Orbit", "ShootingError", "multipliers_of", "regime_of",

@@ -33,23 +33,38 @@ class FourierFit:
             r[:, None] * th.reshape(1, -1) + self.phases[:, None]), axis=0).reshape(th.shape)
 
     def relative(self):
-        """(α_r, φ_r) = amplitudes over the mean (for a stiffness curve)."""
+        """(α_r, φ_r) = amplitudes over the mean (for a stiffness curve: the mean must be
+        positive and not zero to rounding)."""
+        top = float(np.max(self.amplitudes, initial=0.0))
+        if not self.mean > 1e-9 * top or self.mean == 0.0:
+            raise ValueError(f"relative(): the fit's mean {self.mean:g} is not positive "
+                             f"against amplitudes up to {top:g}; α_r = A_r/mean needs a "
+                             "stiffness curve (positive mean)")
         return self.amplitudes / self.mean, self.phases
 
 
 def fit_mesh_series(position, values, harmonics=5):
-    """Least-squares fit of ``values`` sampled at ``position`` ∈ [0, 1) of one mesh cycle
-    (any spacing; at least 2R + 1 distinct samples) to R = ``harmonics`` harmonics."""
+    """Least-squares fit of ``values`` sampled at ``position`` ∈ [0, 1] of one mesh cycle
+    (any spacing, no gap over half the cycle; at least 2R + 1 distinct samples) to
+    R = ``harmonics`` harmonics."""
+    from . import validation as check
     x = np.asarray(position, dtype=float).reshape(-1)
     y = np.asarray(values, dtype=float).reshape(-1)
-    R = int(harmonics)
+    R = check.count("harmonics", harmonics, 1, 1000)
     if x.shape != y.shape:
         raise ValueError(f"position and values must have the same length, got {x.size} and "
                          f"{y.size}")
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
         raise ValueError("position and values must be finite")
-    if R < 1:
-        raise ValueError(f"harmonics must be ≥ 1, got {harmonics!r}")
+    if np.any(x < 0) or np.any(x > 1):
+        raise ValueError(f"position must be the fraction of one mesh cycle, in [0, 1], got "
+                         f"values in [{x.min():g}, {x.max():g}]")
+    xs = np.unique(np.mod(x, 1.0))
+    gap = float(np.max(np.diff(np.append(xs, xs[0] + 1.0)))) if xs.size else 1.0
+    if gap > 0.5:
+        raise ValueError(f"position must sample the whole mesh cycle [0, 1): the samples "
+                         f"span [{x.min():g}, {x.max():g}] and leave a gap of {gap:.3g} of "
+                         "the cycle (positions in another unit? divide by the mesh pitch)")
     if len(np.unique(np.mod(x, 1.0))) < 2 * R + 1:
         raise ValueError(f"need at least 2·harmonics + 1 = {2 * R + 1} distinct samples per "
                          f"mesh cycle, got {len(np.unique(np.mod(x, 1.0)))}")

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq
+from . import validation as check
 
 __all__ = ["HarmonicBalanceResponse", "harmonic_balance_response", "describing_functions"]
 
@@ -73,6 +74,7 @@ def harmonic_balance_response(model, amplitudes=None):
     ``amplitudes``: grid of x_a (default 4000 points up to the largest amplitude with a
     real solution).  Folds (extrema of Ω along the curve) are refined by a parabola
     through the three nearest points."""
+    check.model(model)
     if any(a != 0 for a in model.stiffness) or len(model.te) != 1 or model.external_force:
         raise ValueError("harmonic_balance_response needs constant stiffness (stiffness=[]) "
                          "and exactly one TE harmonic (te=[ε]), no external force")
@@ -81,7 +83,7 @@ def harmonic_balance_response(model, amplitudes=None):
     eps, z, F, kc = abs(model.te[0]), model.zeta, model.load, model.coast_ratio
     if amplitudes is None:
         amplitudes = np.geomspace(1e-4 * eps, 60 * eps, 4000)
-    xa_all = np.asarray(amplitudes, dtype=float)
+    xa_all = check.grid("amplitudes", amplitudes, 0.0, lo_open=True)
     low, high = [], []
     for xa in xa_all:
         xm = brentq(lambda m: describing_functions(m, xa, kc)[0] - F,

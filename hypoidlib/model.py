@@ -71,9 +71,23 @@ def _series(name: str, values) -> tuple:
         return ()
     if isinstance(values, (str, bytes)):
         raise ValueError(f"{name} must be a sequence of real numbers, got {values!r}")
+    if isinstance(values, (dict, set, frozenset)):
+        raise TypeError(f"{name} must be a sequence of real numbers (one per mesh harmonic), "
+                        f"got a {type(values).__name__}: {values!r}")
     if np.isscalar(values):
         values = [values]
+    if isinstance(values, np.ndarray) and values.ndim > 1:
+        raise ValueError(f"{name} must be a 1-D sequence of real numbers (one per mesh "
+                         f"harmonic), got an array of shape {values.shape}")
     return tuple(_finite(f"{name}[{i}]", v) for i, v in enumerate(values))
+
+
+def _nonnegative(name: str, values):
+    """``values`` as a float array, refusing negative or infinite entries (NaN passes)."""
+    a = np.asarray(values, dtype=float)
+    if np.any(a < 0) or np.any(np.isinf(a)):
+        raise ValueError(f"{name} must be ≥ 0 and finite (a speed or frequency), got {values!r}")
+    return a
 
 
 def _phases(name: str, values, n: int, amp_name: str) -> tuple:
@@ -208,6 +222,16 @@ class Model:
                                self.coast_ratio).reshape(u.shape)
 
 
+_MAGNITUDES = (
+    ("inertia_pinion", "inertia", "inertias are in kg m²"),
+    ("inertia_gear", "inertia", "inertias are in kg m²"),
+    ("radius_pinion", "radius", "radii are in metres: 16 mm is 0.016"),
+    ("radius_gear", "radius", "radii are in metres: 16 mm is 0.016"),
+    ("mesh_stiffness", "mesh_stiffness", "mesh_stiffness is in N/m: 250 N/µm is 2.5e8"),
+    ("backlash", "backlash", "backlash is the total backlash 2b in metres: 20 µm is 2e-05"),
+)
+
+
 @dataclass(frozen=True)
 class GearPair:
     """Dimensional gear pair in SI units; ``.model()`` gives the nondimensional ``Model``.
@@ -217,6 +241,13 @@ class GearPair:
     Give exactly one of ``damping_ratio`` and ``damping`` (c_m [N s/m]).
     ``backlash`` is the total backlash 2b [m]; ``te`` the static-TE harmonic amplitudes [m];
     ``stiffness_variation`` the α_r of k(t)/k_mean.
+
+    Magnitudes are checked (``validation.PLAUSIBLE``, docs/validation.md): refused outside
+    inertia 1e-8–1e4 kg m², radius 0.1 mm–10 m, mesh stiffness 1e4–1e12 N/m, backlash
+    0.1 µm–10 mm, |TE| ≤ 1 mm, torque ≤ 1e8 N m, teeth 1–10 000 (integers); an
+    ``ImplausibleInputWarning`` outside inertia 1e-6–1e2 kg m², radius 1 mm–1 m, stiffness
+    1e6–1e10 N/m, backlash 1 µm–2 mm, |TE| ≤ 100 µm or Σ|TE| > backlash, torque > 1e5 N m,
+    more than 1000 teeth.  ``name`` and ``notes`` are strings.
     """
 
     inertia_pinion: float
@@ -240,16 +271,19 @@ class GearPair:
 
     def __post_init__(self):
         s = object.__setattr__
-        for n in ("inertia_pinion", "inertia_gear", "radius_pinion", "radius_gear",
-                  "mesh_stiffness", "backlash"):
-            s(self, n, _positive(n, getattr(self, n)))
-        s(self, "torque_pinion", _positive("torque_pinion", self.torque_pinion,
-                                           allow_zero=True))
+        for n in ("name", "notes"):
+            if not isinstance(getattr(self, n), str):
+                raise TypeError(f"{n} must be a str, got {getattr(self, n)!r} "
+                                f"({type(getattr(self, n)).__name__})")
+        for n, kind, hint in _MAGNITUDES:
+            s(self, n, check.magnitude(n, _positive(n, getattr(self, n)), kind, hint))
+        s(self, "torque_pinion", check.magnitude(
+            "torque_pinion", _positive("torque_pinion", self.torque_pinion, allow_zero=True),
+            "torque_pinion", "torque_pinion is in N m"))
         for n in ("teeth_pinion", "teeth_gear"):
-            v = getattr(self, n)
-            if isinstance(v, bool) or int(v) != v or v < 1:
-                raise ValueError(f"{n} must be a positive integer, got {v!r}")
-            s(self, n, int(v))
+            lo, _, _, hi = check.PLAUSIBLE["teeth"][:4]
+            s(self, n, check.magnitude(n, check.count(n, getattr(self, n), lo, hi,
+                                                      what="number of teeth"), "teeth"))
         if (self.damping_ratio is None) == (self.damping is None):
             raise ValueError("give exactly one of damping_ratio (ζ in [0, 1)) and "
                              "damping (c_m ≥ 0 [N s/m])")
@@ -260,7 +294,18 @@ class GearPair:
             s(self, "damping_ratio", z)
         else:
             s(self, "damping", _positive("damping", self.damping, allow_zero=True))
-        s(self, "te", _series("te", self.te))
+        te = _series("te", self.te)
+        for i, e in enumerate(te):
+            if e != 0.0:
+                check.magnitude(f"te[{i}]", e, "te", "te amplitudes are in metres: 1 µm is "
+                                "1e-06")
+        if sum(abs(e) for e in te) > self.backlash:
+            import warnings
+            warnings.warn(f"te: the TE amplitudes (sum {sum(abs(e) for e in te) * 1e6:g} µm) "
+                          f"exceed the total backlash 2b = {self.backlash * 1e6:g} µm: the "
+                          "teeth hit the back flank at almost every speed (both are in "
+                          "metres)", check.ImplausibleInputWarning, stacklevel=3)
+        s(self, "te", te)
         s(self, "stiffness_variation", _series("stiffness_variation",
                                                self.stiffness_variation))
         self.model()  # validates the nondimensional groups (e.g. Σ|α| < 1, ζ < 1)
@@ -327,18 +372,18 @@ class GearPair:
 
     # -- unit conversions ------------------------------------------------------------------
     def mesh_hz(self, omega):
-        """Mesh frequency [Hz] of the frequency ratio Ω."""
-        return np.asarray(omega) * self.omega_n / (2 * math.pi)
+        """Mesh frequency [Hz] of the frequency ratio Ω (Ω ≥ 0; NaN stays NaN)."""
+        return _nonnegative("omega", omega) * self.omega_n / (2 * math.pi)
 
     def omega_from_mesh_hz(self, hz):
-        return np.asarray(hz) * 2 * math.pi / self.omega_n
+        return _nonnegative("hz", hz) * 2 * math.pi / self.omega_n
 
     def pinion_rpm(self, omega):
         """Pinion speed [rpm] at Ω: ω_mesh = z_p · 2π n/60."""
         return self.mesh_hz(omega) * 60.0 / self.teeth_pinion
 
     def omega_from_rpm(self, rpm):
-        return self.omega_from_mesh_hz(np.asarray(rpm) * self.teeth_pinion / 60.0)
+        return self.omega_from_mesh_hz(_nonnegative("rpm", rpm) * self.teeth_pinion / 60.0)
 
     def dte_um(self, u):
         """Dynamic transmission error b·u [µm]."""
@@ -360,7 +405,11 @@ class GearPair:
         return np.asarray(load) / self.load_from_torque(1.0)
 
     def mesh_force_n(self, u, du=0.0, k=1.0):
-        """Dynamic mesh force W = k_mean b [k(τ) f(u) + 2ζ u'] [N]."""
+        """Dynamic mesh force W = k_mean b [k(τ) f(u) + 2ζ u'] [N] (finite inputs)."""
+        for n, v in (("u", u), ("du", du), ("k", k)):
+            a = np.asarray(v, dtype=float)
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"mesh_force_n: {n} must be finite, got {v!r}")
         m = self.model()
         f = m.backlash(u)
         return self.force_scale * (np.asarray(k) * f + 2 * self.zeta * np.asarray(du))

@@ -22,7 +22,8 @@ import numpy as np
 
 __all__ = ["real", "count", "state", "states", "grid", "interval", "choice", "omega",
            "steps", "flag", "model", "finite_result", "OMEGA_MIN", "OMEGA_MAX", "STATE_MAX", "MIN_STEPS_PER_PERIOD",
-           "MAX_STEPS_PER_PERIOD", "H_LIMIT", "MAX_PERIODS"]
+           "MAX_STEPS_PER_PERIOD", "H_LIMIT", "MAX_PERIODS", "ImplausibleInputWarning",
+           "magnitude", "PLAUSIBLE"]
 
 OMEGA_MIN = 0.01      # below, a period needs > 10⁴ steps: quasi-static, use the statics
 OMEGA_MAX = 100.0     # far above every mesh resonance of the model
@@ -31,6 +32,49 @@ MIN_STEPS_PER_PERIOD = 16
 MAX_STEPS_PER_PERIOD = 100_000
 H_LIMIT = 0.5         # largest step in τ that keeps RK6 within 1e-6 per period (notebook 02)
 MAX_PERIODS = 10_000_000  # periods in one call (bounded work)
+
+
+class ImplausibleInputWarning(UserWarning):
+    """A dimensional input that is legal but outside the usual range for gear pairs."""
+
+
+# GearPair magnitudes [SI]: (error below, warn below, warn above, error above, unit, scale
+# for the message, unit of the message).  Outside the outer bounds a value is refused
+# (almost surely a unit slip); between outer and inner bounds it is warned about.
+# Arguments for the ranges: docs/validation.md "Plausible gear-pair inputs".
+PLAUSIBLE = {
+    "inertia":        (1e-8, 1e-6, 1e2, 1e4, "kg m²", 1.0, "kg m²"),
+    "radius":         (1e-4, 1e-3, 1.0, 10.0, "m", 1e3, "mm"),
+    "mesh_stiffness": (1e4, 1e6, 1e10, 1e12, "N/m", 1.0, "N/m"),
+    "backlash":       (1e-7, 1e-6, 2e-3, 1e-2, "m", 1e6, "µm"),
+    "te":             (None, None, 1e-4, 1e-3, "m", 1e6, "µm"),
+    "torque_pinion":  (None, None, 1e5, 1e8, "N m", 1.0, "N m"),
+    "teeth":          (1, 1, 1000, 10000, "", 1.0, ""),
+}
+
+
+def magnitude(name, x, kind, hint=""):
+    """Check a (finite) dimensional GearPair value against ``PLAUSIBLE[kind]``: a
+    ValueError with the range, unit and ``hint`` outside the outer bounds, an
+    ``ImplausibleInputWarning`` between outer and inner bounds.  Returns x."""
+    import warnings
+    e_lo, w_lo, w_hi, e_hi, unit, scale, shown = PLAUSIBLE[kind]
+    ax = abs(x)
+    u = f" {unit}" if unit else ""
+
+    def txt(v):
+        return f"{v:g}{u}" + (f" ({v * scale:g} {shown})" if shown != unit else "")
+    lo_t = txt(e_lo) if e_lo is not None else "0"
+    hint = f"; {hint}" if hint else ""
+    if (e_lo is not None and ax < e_lo) or ax > e_hi:
+        raise ValueError(f"{name} = {x:g}{u} is implausible: it must be in [{lo_t}, "
+                         f"{txt(e_hi)}]{hint}")
+    if (w_lo is not None and ax < w_lo) or ax > w_hi:
+        w_lo_t = txt(w_lo) if w_lo is not None else "0"
+        warnings.warn(f"{name} = {x:g}{u} is unusual for a gear pair (usual range "
+                      f"[{w_lo_t}, {txt(w_hi)}]){hint}", ImplausibleInputWarning,
+                      stacklevel=4)
+    return x
 
 
 def _fmt(x):
@@ -126,7 +170,11 @@ def grid(name, value, lo=None, hi=None, lo_open=False, min_size=1) -> np.ndarray
     """A 1-D float array of at least ``min_size`` finite values in the range."""
     rng = _range_text(lo, hi, lo_open, False)
     what = f"a non-empty 1-D grid of finite values{' ' + rng if rng else ''}"
-    a = _array(name, value, what).reshape(-1)
+    a = _array(name, value, what)
+    if a.ndim > 1:
+        raise ValueError(f"{name} must be {what}, got an array of shape {a.shape} (not "
+                         "flattened: pass a 1-D grid)")
+    a = a.reshape(-1)
     bad = a.size < min_size or not np.all(np.isfinite(a))
     if not bad and lo is not None:
         bad = bool(np.any(a <= lo) if lo_open else np.any(a < lo))

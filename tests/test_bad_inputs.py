@@ -1,7 +1,9 @@
 """Every public call either returns a correct answer or says why: a table of bad inputs
 across the public API, each expected to raise the stated exception naming the parameter
 (and, where there is one, its allowed range) before any computation starts."""
+import dataclasses
 import math
+import warnings
 import time
 
 import numpy as np
@@ -27,6 +29,11 @@ def hill_pd():
     return br.period_doublings()[0]
 
 
+def _gp(**changes):
+    """The seed pair with some fields changed (validated again)."""
+    return dataclasses.replace(hl.presets.seed_hypoid(), **changes)
+
+
 nan, inf = float("nan"), float("inf")
 V, T = ValueError, TypeError
 
@@ -48,6 +55,42 @@ CASES = [
         **{**hl.presets.seed_hypoid().__dict__, "teeth_pinion": 2.5}), V, "teeth_pinion"),
     ("GearPair backlash 0", lambda: hl.presets.seed_hypoid().__class__(
         **{**hl.presets.seed_hypoid().__dict__, "backlash": 0.0}), V, "backlash"),
+    # -- GearPair magnitudes (SI units, range and hint in the message) -----------------
+    ("GearPair backlash 20 (µm as m)", lambda: _gp(backlash=20), V, "backlash is the total"),
+    ("GearPair backlash 1e-9", lambda: _gp(backlash=1e-9), V, "backlash = 1e-09 m"),
+    ("GearPair inertia 1e6", lambda: _gp(inertia_gear=1e6), V, "inertia_gear = 1e+06 kg m²"),
+    ("GearPair radius 16 (mm as m)", lambda: _gp(radius_pinion=16), V, "16 mm is 0.016"),
+    ("GearPair radius 1e-6", lambda: _gp(radius_gear=1e-6), V, "radius_gear"),
+    ("GearPair stiffness 250 (N/µm as N/m)", lambda: _gp(mesh_stiffness=250), V,
+     "mesh_stiffness is in N/m"),
+    ("GearPair stiffness 1e15", lambda: _gp(mesh_stiffness=1e15), V, "mesh_stiffness"),
+    ("GearPair te 1 (µm as m)", lambda: _gp(te=[1.0]), V, "te[0] = 1 m"),
+    ("GearPair torque 1e12", lambda: _gp(torque_pinion=1e12), V, "torque_pinion"),
+    ("GearPair teeth 1e30", lambda: _gp(teeth_pinion=1e30), V, "teeth_pinion"),
+    ("GearPair teeth inf", lambda: _gp(teeth_pinion=inf), V, "teeth_pinion"),
+    ("GearPair teeth NaN", lambda: _gp(teeth_gear=nan), V, "teeth_gear"),
+    ("GearPair teeth 'abc'", lambda: _gp(teeth_gear="abc"), V, "teeth_gear"),
+    ("GearPair name 5", lambda: _gp(name=5), T, "name must be a str"),
+    ("GearPair mesh_force_n NaN", lambda: _gp().mesh_force_n(nan), V, "u must be finite"),
+    ("GearPair pinion_rpm -1", lambda: _gp().pinion_rpm(-1), V, "omega must be ≥ 0"),
+    ("GearPair omega_from_rpm -5", lambda: _gp().omega_from_rpm(-5), V, "rpm must be ≥ 0"),
+    # -- no silent coercion -------------------------------------------------------------
+    ("Model te dict", lambda: hl.Model(0.05, 0.1, te={0.1: 1}), T, "te must be a sequence"),
+    ("Model te 2-D array", lambda: hl.Model(0.05, 0.1, te=np.array([[0.1, 0.2]])), V,
+     "te must be a 1-D"),
+    ("sweep omega 2-D grid", lambda: hl.sweep(M, GRID.reshape(2, 2)), V, "not flattened"),
+    ("fit harmonics 2.7", lambda: hl.fit_mesh_series(np.linspace(0, 1, 50), np.ones(50),
+                                                     harmonics=2.7), V, "harmonics"),
+    ("fit positions 0…1e-9", lambda: hl.fit_mesh_series(
+        np.linspace(0, 1e-9, 50), np.cos(np.arange(50.0))), V, "whole mesh cycle"),
+    ("fit positions in degrees", lambda: hl.fit_mesh_series(
+        np.linspace(0, 360, 50), np.ones(50)), V, "in [0, 1]"),
+    ("fit relative of zero mean", lambda: hl.fit_mesh_series(
+        np.arange(50) / 50, np.cos(2 * np.pi * np.arange(50) / 50)).relative(), V,
+     "not positive"),
+    ("HB amplitudes negative", lambda: hl.harmonic_balance_response(
+        hl.Model(0.05, 0.1, te=[0.1]), amplitudes=[-1, 0.5]), V, "amplitudes"),
+    ("HB model GearPair", lambda: hl.harmonic_balance_response(_gp()), T, "model"),
     # -- flow ---------------------------------------------------------------------------
     ("flow omega 0", lambda: hl.flow(M, 0, [1.1, 0]), V, "omega"),
     ("flow omega NaN", lambda: hl.flow(M, nan, [1.1, 0]), V, "omega"),
@@ -238,3 +281,31 @@ def test_overflow_is_never_a_converged_orbit():
 def test_zero_load_says_why():
     with pytest.raises((hl.ShootingError, hl.ContinuationError), match="no mean load"):
         hl.frequency_response(hl.Model(zeta=0.05, load=0.0, stiffness=[0.3], te=[0.1]))
+
+
+def test_plausible_pairs_are_accepted_silently():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for gp in (hl.presets.seed_hypoid(), hl.presets.kahraman_singh_1991(),
+                   _gp(backlash=3e-6), _gp(backlash=40e-6, torque_pinion=5.0),
+                   _gp(inertia_gear=50.0, radius_gear=0.5, teeth_gear=200)):
+            assert gp.model().load > 0
+        assert _gp(backlash=2e-4).backlash == 2e-4
+
+
+@pytest.mark.parametrize("changes, needle", [
+    (dict(backlash=5e-3), "backlash = 0.005 m is unusual"),
+    (dict(inertia_gear=1e3), "inertia_gear = 1000 kg m² is unusual"),
+    (dict(radius_pinion=5e-4), "radius_pinion"),
+    (dict(mesh_stiffness=5e10), "mesh_stiffness"),
+    (dict(te=[3e-4], backlash=1e-3), "te[0] = 0.0003 m is unusual"),
+    (dict(te=[3e-5]), "exceed the total backlash"),
+    (dict(torque_pinion=5e5), "torque_pinion"),
+    (dict(teeth_gear=2000), "teeth_gear = 2000 is unusual"),
+])
+def test_unusual_pairs_warn_with_the_range(changes, needle):
+    with pytest.warns(hl.ImplausibleInputWarning, match="") as rec:
+        gp = _gp(**changes)
+    assert any(needle in str(w.message) for w in rec), [str(w.message) for w in rec]
+    assert all(getattr(gp, k) == (tuple(v) if isinstance(v, list) else v)
+               for k, v in changes.items())
