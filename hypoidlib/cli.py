@@ -148,22 +148,42 @@ def _common(p, torque=False):
 
 
 def read_pair(path):
-    """A GearPair from a TOML or JSON file of its fields (SI units); unknown fields are an
-    error naming them."""
-    from dataclasses import fields
+    """A GearPair from a TOML (.toml) or JSON (.json) file of its fields (SI units); every
+    failure is a ValueError naming the file (unknown or missing fields, a file that is
+    empty, unreadable, not a table, or of another format)."""
+    from dataclasses import MISSING, fields
 
     from .model import GearPair
     path = Path(path)
-    text = path.read_text()
-    if path.suffix.lower() == ".json":
+    suffix = path.suffix.lower()
+    if suffix not in (".toml", ".json"):
+        raise ValueError(f"{path}: a gear pair file must be .toml or .json, got "
+                         f"{suffix or 'no extension'!r}")
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path}: cannot read the gear pair file "
+                         f"({getattr(e, 'strerror', None) or e})") from None
+    if not text.strip():
+        raise ValueError(f"{path}: the gear pair file is empty")
+    if suffix == ".json":
         import json
-        data = json.loads(text)
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise ValueError(f"{path}: not valid JSON ({e})") from None
     else:
         try:
             import tomllib
         except ModuleNotFoundError:  # Python 3.10
             import tomli as tomllib
-        data = tomllib.loads(text)
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as e:
+            raise ValueError(f"{path}: not valid TOML ({e})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: the gear pair must be a table of GearPair fields, got a "
+                         f"{type(data).__name__}")
     if isinstance(data.get("gear_pair"), dict):
         data = data["gear_pair"]
     known = {f.name for f in fields(GearPair)}
@@ -171,8 +191,16 @@ def read_pair(path):
     if unknown:
         raise ValueError(f"{path}: unknown GearPair field(s) {', '.join(unknown)}; known: "
                          f"{', '.join(sorted(known))}")
+    required = sorted(f.name for f in fields(GearPair)
+                      if f.default is MISSING and f.default_factory is MISSING)
+    missing = [n for n in required if n not in data]
+    if missing:
+        raise ValueError(f"{path}: missing GearPair field(s) {', '.join(missing)}")
     data.setdefault("name", path.stem)
-    return GearPair(**data)
+    try:
+        return GearPair(**data)
+    except (ValueError, TypeError) as e:
+        raise type(e)(f"{path}: {e}") from None
 
 
 def main(argv=None) -> int:

@@ -170,6 +170,9 @@ class Envelope:
         """Draw ``quantity`` ("dte_pp", "dte_pp_um", "force_max", "force_max_n") against
         ``x`` ("omega" or "rpm")."""
         import matplotlib.pyplot as plt
+        check.choice("quantity", quantity, ("dte_pp", "dte_pp_um", "force_max",
+                                            "force_max_n", "u_max"))
+        check.choice("x", x, ("omega", "rpm"))
         if ax is None:
             _, ax = plt.subplots(figsize=(8, 4))
         X = self.rpm if x == "rpm" else self.omega
@@ -280,6 +283,8 @@ class Diagram:
         non-periodic attractor counts at the tested frequency where it was found and,
         between two neighbouring tested frequencies that both have one, by interpolation.
         """
+        check.gear_pair(gear_pair, self.model)
+        n = check.count("n", n, 2, MAX_ENVELOPE_POINTS, what="points of the Ω grid")
         lo, hi = self.omega_range
         peaks = [p.omega for p in self.special_points if p.kind == "peak"]
         stable_pts = [b.omega[b.stable] for b in self.branches]
@@ -387,6 +392,9 @@ class Diagram:
         ``attractors()``, "non-periodic" (period 0 or above ``max_period``), or None when
         no stable attractor of that period matches (u_max and u_min within 2 % of one of
         its stretches, interpolated linearly in Ω, the closest wins)."""
+        omega = check.real("omega", omega)
+        period = check.count("period", period, 0)
+        u_max, u_min = check.real("u_max", u_max), check.real("u_min", u_min)
         if not 1 <= period <= self.max_period:
             return "non-periodic"
         best, label = 0.02 * (1.0 + abs(u_max)), None
@@ -430,7 +438,11 @@ class Diagram:
             prev = None
             step = float(np.median(np.abs(np.diff(sw.omega)))) if len(sw.omega) > 1 else 0.0
             for i, w in enumerate(sw.omega):
-                lab = self.attractor_of(w, int(sw.period[i]), sw.u_max[i], sw.u_min[i])
+                if np.isfinite(sw.u_max[i]) and np.isfinite(sw.u_min[i]):
+                    lab = self.attractor_of(w, int(sw.period[i]), sw.u_max[i], sw.u_min[i])
+                else:  # an escaped sample lies on no periodic attractor
+                    lab = (None if 1 <= int(sw.period[i]) <= self.max_period
+                           else "non-periodic")
                 if lab == "non-periodic" and not any(lo <= w <= hi for lo, hi in chaotic):
                     lab = None  # not settled (slow transient near a bifurcation)
                 if lab is None:
@@ -453,6 +465,7 @@ class Diagram:
     def summary(self, gear_pair=None) -> str:
         """One table of the branches, one of all special points (with the branch number),
         and the non-periodic intervals with their Lyapunov exponents."""
+        check.gear_pair(gear_pair, self.model)
         lines = [f"response diagram, Ω in [{self.omega_range[0]:g}, {self.omega_range[1]:g}]"
                  f", periods up to {self.max_period}: {len(self.branches)} branches"]
         if gear_pair is not None:
@@ -534,6 +547,7 @@ class Diagram:
         """Branch points of every branch with a ``branch`` column (Branch.rows layout) and
         an ``unbounded_here`` column: the point's Ω lies where the response is unbounded
         (``unbounded_intervals``)."""
+        check.gear_pair(gear_pair, self.model)
         ivs = self.unbounded_intervals()
         out = []
         for i, b in enumerate(self.branches):
@@ -543,7 +557,10 @@ class Diagram:
         return out
 
     def to_csv(self, path, gear_pair=None) -> Path:
-        return write_rows_csv(path, self.rows(gear_pair))
+        rows = self.rows(gear_pair)
+        if not rows:
+            raise ValueError(f"to_csv: the diagram has no branch points to write ({path})")
+        return write_rows_csv(path, rows)
 
     def to_json(self, path, gear_pair=None) -> Path:
         path = Path(path)
@@ -582,6 +599,10 @@ class Diagram:
         import matplotlib.pyplot as plt
 
         from .plotting import axis_values, plot_branch, special_point_legend
+        check.gear_pair(gear_pair, self.model)
+        if self.branches:  # the quantity is checked before anything is drawn
+            from .plotting import _quantity
+            _quantity(self.branches[0], quantity, gear_pair)
         if ax is None:
             _, ax = plt.subplots(figsize=(9, 5))
         if sweeps and quantity in ("u_max", "u_min"):
@@ -734,6 +755,11 @@ def settling_periods(model, omega, minimum, decay, extra=0):
     return n.astype(np.int64), capped & (minimum < MAX_RUN_PERIODS)
 
 
+MAX_PROBES = 100_000       # probe runs of one diagram (probe_frequencies × probe_states)
+MAX_SWEEP_POINTS = 100_000  # sweep frequencies of one diagram
+MAX_ENVELOPE_POINTS = 1_000_000
+
+
 def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progress=True,
                      sweep_step=0.01, probe_frequencies=45, probe_states=8, periods=None,
                      record=48, max_amplitude=20.0, lyapunov_periods=None) -> Diagram:
@@ -769,14 +795,29 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
     periods = 400 if auto_periods else check.count("periods", periods, 20, 100000)
     if periods <= 2 * max_period:
         raise ValueError(f"periods must exceed 2·max_period = {2 * max_period}, got {periods}")
+    record = check.count("record", record, 2, periods - 1)
+    if record < 2 * max_period:
+        raise ValueError(f"max_period = {max_period} and record = {record} conflict: the "
+                         f"record must show two cycles of the longest period, record ≥ "
+                         f"2·max_period = {2 * max_period} (raise record or lower max_period)")
     record = check.count("record", record, 2 * max_period, periods - 1)
     probe_frequencies = check.count("probe_frequencies", probe_frequencies, 0, 10000)
     probe_states = check.count("probe_states", probe_states, 1, 1000)
+    if probe_frequencies * probe_states > MAX_PROBES:
+        raise ValueError(f"probe_frequencies × probe_states = {probe_frequencies} × "
+                         f"{probe_states} = {probe_frequencies * probe_states} runs exceeds "
+                         f"the bound {MAX_PROBES} (bounded work and memory)")
     auto_lyapunov = lyapunov_periods is None
     lyapunov_periods = 800 if auto_lyapunov else check.count(
         "lyapunov_periods", lyapunov_periods, 20, 10 ** 6)
-    sweep_step = check.real("sweep_step", sweep_step, 0.0, hi - lo, lo_open=True,
-                            what="Ω grid step of the sweeps, at most the omega range")
+    check.flag("search", search)
+    if search:
+        sweep_step = check.real("sweep_step", sweep_step, 0.0, hi - lo, lo_open=True,
+                                what="Ω grid step of the sweeps, at most the omega range")
+        if (hi - lo) / sweep_step > MAX_SWEEP_POINTS:
+            raise ValueError(f"sweep_step = {sweep_step:g} gives {(hi - lo) / sweep_step:.3g} "
+                             f"sweep frequencies over Ω {lo:g}–{hi:g}, more than "
+                             f"{MAX_SWEEP_POINTS} (bounded work)")
     max_amplitude = check.real("max_amplitude", max_amplitude, 0.0, None, lo_open=True)
     check.flag("search", search)
     check.flag("progress", progress)

@@ -127,7 +127,13 @@ def steps_for(model, omega, steps_per_period=None, h_max=H_MAX) -> int:
 
 
 def default_start(model) -> np.ndarray:
-    """The static equilibrium (u, u') = (1 + F, 0): the default initial state."""
+    """The static equilibrium (u, u') = (1 + F, 0): the default initial state (a
+    ValueError naming ``load`` when 1 + F exceeds ``STATE_MAX``)."""
+    if not 1.0 + model.load <= check.STATE_MAX:
+        raise ValueError(f"load = {model.load:g} is too large: the static equilibrium "
+                         f"u = 1 + F = {1.0 + model.load:g} is beyond |u| ≤ "
+                         f"{check.STATE_MAX:g} half backlashes (the start states that can "
+                         "be integrated without overflow)")
     return np.array([1.0 + model.load, 0.0])
 
 

@@ -120,7 +120,7 @@ class Model:
         Σ|α_r| < 1 so that the stiffness stays positive.
     te : ε_r, static-TE amplitudes over the half backlash b.
     stiffness_phase, te_phase : φ_r, ψ_r [rad] (default 0: k and TE in phase).
-    coast_ratio : κ_c > 0, coast-side over drive-side mesh stiffness.
+    coast_ratio : κ_c in [1e-3, 1e3], coast-side over drive-side mesh stiffness.
     external_force, external_force_phase : optional constant-amplitude force harmonics.
     """
 
@@ -148,8 +148,11 @@ class Model:
         eps = _series("te", self.te)
         fa = _series("external_force", self.external_force)
         kc = _finite("coast_ratio", self.coast_ratio)
-        if kc <= 0:
-            raise ValueError(f"coast_ratio (coast/drive stiffness) must be > 0, got {kc!r}")
+        if not check.COAST_MIN <= kc <= check.COAST_MAX:
+            raise ValueError(f"coast_ratio (coast/drive stiffness) must be in "
+                             f"[{check.COAST_MIN:g}, {check.COAST_MAX:g}], got {kc!r} (above, "
+                             "the coast flank is too stiff for the integration step; below, "
+                             "it is no flank)")
         s = object.__setattr__
         s(self, "zeta", zeta)
         s(self, "load", load)

@@ -61,7 +61,12 @@ def _quantity(obj, quantity, gear_pair):
                              "first (it integrates every orbit of the branch once)")
         w = obj.mesh_force[:, 0]
         return w if quantity == "mesh_force_max" else gear_pair.force_scale * w
-    return np.asarray(getattr(obj, quantity))
+    v = getattr(obj, quantity, None) if isinstance(quantity, str) else None
+    if v is None or callable(v) or isinstance(v, str):
+        raise ValueError("quantity must be 'u_max', 'u_min', 'half_peak_to_peak', "
+                         "'dte_pp_um', 'mesh_force_max', 'force_max_n' or another per-point "
+                         f"array of the {type(obj).__name__}, got {quantity!r}")
+    return np.asarray(v)
 
 
 def _next_colour(ax):

@@ -20,6 +20,7 @@ from .engine import (KernelParams, _shooting_correct, default_steps, kernel_para
                      phase_table, steps_for, unpack_period_map)
 from . import validation as check
 from .shooting import MAX_PERIOD, Orbit, ShootingError, multipliers_of, periodic_orbit
+from .shooting import ZERO_LOAD as _ZERO_LOAD
 from .sweep import sweep
 
 __all__ = ["frequency_response", "load_response", "period_doubling_branch",
@@ -211,7 +212,7 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
                                       origin))
         br.divergences, br.amplitude_cuts = tuple(too_large.divergences), tuple(too_large.cuts)
     except (ShootingError, ContinuationError) as e:
-        if model.load == 0.0:
+        if model.load == 0.0 and ZERO_LOAD not in str(e):
             raise type(e)(f"{e}.  {ZERO_LOAD}") from e
         raise
     if model.load == 0.0:
@@ -276,11 +277,7 @@ def _on_branch(b, orbit, tol=1e-3):
     return False
 
 
-ZERO_LOAD = ("With no mean load (load = 0) the pair floats in the backlash: the motions "
-             "that touch neither flank form a continuum (a multiplier is exactly +1), so "
-             "they are not isolated orbits to continue.  Use a small load > 0, or "
-             "continue_orbit() from a double-sided impacting orbit (gear rattle) found with "
-             "periodic_orbit(..., guess=...)")
+ZERO_LOAD = _ZERO_LOAD
 
 
 def _join(a: Branch, b: Branch) -> Branch:
@@ -313,6 +310,9 @@ def load_response(model, omega, load=(0.05, 3.0), period=1, start="high", guess=
     ``frequency_response``."""
     check.model(model)
     lo, hi = check.interval("load", load, 0.0)
+    if lo == 0.0:
+        raise ValueError(f"load must be a (low, high) range with low > 0, got {load!r}: "
+                         f"{ZERO_LOAD}")
     omega = check.omega(omega)
     period = check.count("period", period, 1, MAX_PERIOD, what="excitation periods")
     start = check.choice("start", start, ("low", "high"))

@@ -100,13 +100,49 @@ class Orbit:
                 f" μ=({mu}))")
 
 
+ZERO_LOAD = ("With no mean load (load = 0) the pair floats in the backlash: the motions "
+             "that touch neither flank form a continuum (a multiplier is exactly +1), so "
+             "they are not isolated orbits to continue.  Use a small load > 0, or "
+             "continue_orbit() from a double-sided impacting orbit (gear rattle) found with "
+             "periodic_orbit(..., guess=...)")
+
+
+def forcing_terms(model, omega):
+    """{parameter: size of its forcing term at Ω}: load F, te[r] ε_r (rΩ)²,
+    external_force[r] |Fa_r| (to name the parameter behind a start state out of range)."""
+    out = {"load": abs(model.load)}
+    for r, e in enumerate(model.te):
+        out[f"te[{r}]"] = abs(e) * ((r + 1) * omega) ** 2
+    for r, f in enumerate(model.external_force):
+        out[f"external_force[{r}]"] = abs(f)
+    return out
+
+
+def _check_start(model, omega, s, what):
+    """The derived start state ``s`` (``what`` says how it was made) must be finite and
+    within STATE_MAX; otherwise a ValueError naming the largest forcing parameter."""
+    if np.all(np.isfinite(s)) and np.all(np.abs(s) <= check.STATE_MAX):
+        return s
+    terms = forcing_terms(model, omega)
+    name = max(terms, key=terms.get)
+    value = (model.load if name == "load" else
+             getattr(model, name.split("[")[0])[int(name[name.index("[") + 1:-1])])
+    raise ValueError(
+        f"{name} = {value:g} is too large for this model at Ω = {omega:g}: {what} is "
+        f"{s} (beyond |u|, |u'| ≤ {check.STATE_MAX:g} half backlashes, where the "
+        f"integration would overflow); the forcing terms are "
+        + ", ".join(f"{k} {v:.3g}" for k, v in terms.items())
+        + f" (coast_ratio {model.coast_ratio:g})")
+
+
 def _settled_guess(model, omega, N, phase, settle):
     """Initial guess: integrate ``settle`` periods from the static equilibrium 1 + F."""
-    s = default_start(model)
+    s = _check_start(model, omega, default_start(model), "the static equilibrium (1 + F, 0)")
     if settle == 0:
         return s
     fl = flow(model, omega, s, periods=settle, phase=phase, steps_per_period=N)
-    return fl.state
+    return _check_start(model, omega, fl.state, f"the state after settle = {settle} periods "
+                        "from the static equilibrium")
 
 
 def periodic_orbit(model, omega, period=1, guess=None, tol=1e-10, max_iter=30,
@@ -157,11 +193,17 @@ def periodic_orbit(model, omega, period=1, guess=None, tol=1e-10, max_iter=30,
         except np.linalg.LinAlgError:
             raise ShootingError(
                 f"Newton shooting at Ω = {omega:.8g} (period {period}): M − I is singular "
-                "(a multiplier equals +1: fold, or a continuum of orbits, e.g. F = 0 in the "
-                "gap)", omega, period, residuals) from None
+                f"at the iterate s = {s} (residual {r:.3e}, iteration {it}): a multiplier "
+                "of the iterate, not necessarily of an orbit, equals +1 (near a fold, at a "
+                "continuum of orbits such as F = 0 in the gap, or a poor guess: try another "
+                "guess)", omega, period, residuals) from None
         lam = 1.0
         for _ in range(12):  # step halving: accept the first step that reduces ‖H‖
             s_new = s + lam * ds
+            if not (np.all(np.isfinite(s_new))
+                    and np.all(np.abs(s_new) <= check.STATE_MAX)):
+                lam *= 0.5  # a step beyond the integrable states does not reduce ‖H‖
+                continue
             fl_new = flow(model, omega, s_new, periods=period, phase=phase,
                           variational=True, steps_per_period=N)
             H_new = fl_new.state - s_new
@@ -177,7 +219,14 @@ def periodic_orbit(model, omega, period=1, guess=None, tol=1e-10, max_iter=30,
         residuals.append(r)
     ext = flow(model, omega, s, periods=period, phase=phase, steps_per_period=N,
                record_from=0)
+    mu = multipliers_of(fl.monodromy)
+    if regime_of(ext.u_min, ext.u_max) == "floating" and abs(mu[0] - 1.0) < 1e-6:
+        raise ShootingError(
+            f"periodic_orbit at Ω = {omega:.8g} (period {period}) found a motion that touches "
+            f"neither flank (u in [{ext.u_min:.6g}, {ext.u_max:.6g}]) with a multiplier "
+            f"μ = {mu[0].real:.9g} ≈ +1 at load = {model.load:g}: not an isolated orbit.  "
+            f"{ZERO_LOAD}", omega, period, residuals)
     return Orbit(model=model, omega=omega, period=period, state0=s.copy(),
-                 monodromy=fl.monodromy, multipliers=multipliers_of(fl.monodromy),
+                 monodromy=fl.monodromy, multipliers=mu,
                  u_max=ext.u_max, u_min=ext.u_min, residuals=residuals,
                  steps_per_period=N, phase=float(phase))

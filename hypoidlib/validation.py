@@ -32,6 +32,10 @@ MIN_STEPS_PER_PERIOD = 16
 MAX_STEPS_PER_PERIOD = 100_000
 H_LIMIT = 0.5         # largest step in τ that keeps RK6 within 1e-6 per period (notebook 02)
 MAX_PERIODS = 10_000_000  # periods in one call (bounded work)
+# coast/drive stiffness ratio κ_c: above 1e3 the coast-flank frequency √κ_c times the sweep
+# step (0.1) exceeds ≈ 3, where the explicit RK6 step is no longer stable (the run
+# overflows); below 1e-3 the back flank is 1000× softer than the drive flank (no real pair)
+COAST_MIN, COAST_MAX = 1e-3, 1e3
 
 
 class ImplausibleInputWarning(UserWarning):
@@ -217,6 +221,23 @@ def model(value, name="model"):
         hint = " (a GearPair gives one with .model())" if hasattr(value, "teeth_pinion") else ""
         raise TypeError(f"{name} must be a hypoidlib.Model{hint}, got "
                         f"{type(value).__name__}")
+    return value
+
+
+def gear_pair(value, model=None, name="gear_pair"):
+    """None, or a ``GearPair`` (TypeError otherwise) whose nondimensional model is ``model``
+    (ValueError otherwise: its units would convert another pair's results)."""
+    if value is None:
+        return None
+    if not (hasattr(value, "teeth_pinion") and hasattr(value, "force_scale")
+            and callable(getattr(value, "model", None))):
+        raise TypeError(f"{name} must be a hypoidlib.GearPair (for rpm, µm and N) or None, "
+                        f"got {type(value).__name__}")
+    if model is not None and value.model() != model:
+        raise ValueError(f"{name} {value.name!r} does not belong to these results: its model "
+                         f"{value.model()} differs from theirs, {model}; its units would "
+                         "convert another pair's response (compute with "
+                         "response_diagram(gear_pair) or pass that pair)")
     return value
 
 

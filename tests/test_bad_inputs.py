@@ -23,6 +23,17 @@ def orbit():
     return ORB
 
 
+DIAGRAM = None
+
+
+def diagram():
+    """A small diagram of M (no search), made once."""
+    global DIAGRAM
+    if DIAGRAM is None:
+        DIAGRAM = hl.response_diagram(M, omega=(0.6, 0.9), search=False, progress=False)
+    return DIAGRAM
+
+
 def hill_pd():
     br = hl.frequency_response(hl.Model(zeta=0.05, load=1.0, stiffness=[0.4], te=[0.02]),
                                omega=(1.5, 2.5), guess=[2.0, 0.0])
@@ -91,6 +102,54 @@ CASES = [
     ("HB amplitudes negative", lambda: hl.harmonic_balance_response(
         hl.Model(0.05, 0.1, te=[0.1]), amplitudes=[-1, 0.5]), V, "amplitudes"),
     ("HB model GearPair", lambda: hl.harmonic_balance_response(_gp()), T, "model"),
+    # -- derived start states: the parameter is named, not "state" ----------------------
+    ("orbit load 1e300", lambda: hl.periodic_orbit(M.replace(load=1e300), 0.75), V,
+     "load = 1e+300 is too large"),
+    ("orbit load 1e15", lambda: hl.periodic_orbit(M.replace(load=1e15), 0.75), V,
+     "load = 1e+15 is too large"),
+    ("orbit te 1e8", lambda: hl.periodic_orbit(M.replace(te=[1e8]), 0.75), V,
+     "te[0] = 1e+08 is too large"),
+    ("orbit te 1e200", lambda: hl.periodic_orbit(M.replace(te=[1e200]), 0.75), V,
+     "te[0] = 1e+200 is too large"),
+    ("orbit external_force 1e300", lambda: hl.periodic_orbit(
+        M.replace(external_force=[1e300]), 0.75), V, "external_force[0] = 1e+300"),
+    ("response te 1e8", lambda: hl.frequency_response(M.replace(te=[1e8])), V, "te[0]"),
+    ("sweep load 1e300", lambda: hl.sweep(M.replace(load=1e300), GRID), V, "load = 1e+300"),
+    ("flow default start load 1e300", lambda: hl.time_response(M.replace(load=1e300), 0.9),
+     V, "load = 1e+300"),
+    ("Model coast_ratio 1e300", lambda: M.replace(coast_ratio=1e300), V, "coast_ratio"),
+    ("Model coast_ratio 1e-300", lambda: M.replace(coast_ratio=1e-300), V, "coast_ratio"),
+    # -- zero load: floating motions are a continuum, not orbits --------------------------
+    ("orbit load 0 floats", lambda: hl.periodic_orbit(M.replace(load=0.0), 0.75),
+     hl.ShootingError, "touches neither flank"),
+    ("orbit load 1e-300 floats", lambda: hl.periodic_orbit(M.replace(load=1e-300), 0.75),
+     hl.ShootingError, "no mean load"),
+    ("load_response from load 0", lambda: hl.load_response(M, 1.0, load=(0, 3)), V,
+     "low > 0"),
+    # -- response diagram options -----------------------------------------------------
+    ("diagram max_period 64 vs record", lambda: hl.response_diagram(M, max_period=64), V,
+     "max_period = 64 and record = 48 conflict"),
+    ("diagram probes 10000×1000", lambda: hl.response_diagram(
+        M, probe_frequencies=10000, probe_states=1000), V, "probe_frequencies × probe_states"),
+    ("diagram sweep_step 1e-9", lambda: hl.response_diagram(M, sweep_step=1e-9), V,
+     "sweep_step"),
+    ("envelope(Model)", lambda: diagram().envelope(M), T, "gear_pair must be"),
+    ("envelope('gp')", lambda: diagram().envelope("gp"), T, "gear_pair must be"),
+    ("envelope(pair of another model)", lambda: diagram().envelope(_gp()), V,
+     "does not belong"),
+    ("envelope n 2.5", lambda: diagram().envelope(n=2.5), V, "n (points"),
+    ("envelope n -5", lambda: diagram().envelope(n=-5), V, "n (points"),
+    ("envelope n 1e9", lambda: diagram().envelope(n=10 ** 9), V, "n (points"),
+    ("to_csv gear_pair=Model", lambda: diagram().to_csv("/nonexistent/x.csv", gear_pair=M), T,
+     "gear_pair"),
+    ("to_csv without branches", lambda: dataclasses.replace(diagram(), branches=[]).to_csv(
+        "/nonexistent/x.csv"), V, "no branch points"),
+    ("summary gear_pair='x'", lambda: diagram().summary(gear_pair="x"), T, "gear_pair"),
+    ("plot quantity nonsense", lambda: diagram().plot(quantity="nonsense"), V, "quantity"),
+    ("envelope plot quantity", lambda: diagram().envelope().plot(quantity="nonsense"), V,
+     "quantity"),
+    ("attractor_of NaN", lambda: diagram().attractor_of(nan, 1, 1.0, 1.0), V, "omega"),
+    ("attractor_of u_max NaN", lambda: diagram().attractor_of(0.7, 1, nan, 1.0), V, "u_max"),
     # -- flow ---------------------------------------------------------------------------
     ("flow omega 0", lambda: hl.flow(M, 0, [1.1, 0]), V, "omega"),
     ("flow omega NaN", lambda: hl.flow(M, nan, [1.1, 0]), V, "omega"),
@@ -246,7 +305,7 @@ CASES = [
 
 @pytest.mark.parametrize("name, call, exc, needle", CASES, ids=[c[0] for c in CASES])
 def test_bad_input_is_refused_with_a_message_naming_it(name, call, exc, needle):
-    orbit()  # made once, outside the timing
+    orbit(), diagram()  # made once, outside the timing
     t0 = time.perf_counter()
     with pytest.raises(exc) as info:
         call()
@@ -309,3 +368,54 @@ def test_unusual_pairs_warn_with_the_range(changes, needle):
     assert any(needle in str(w.message) for w in rec), [str(w.message) for w in rec]
     assert all(getattr(gp, k) == (tuple(v) if isinstance(v, list) else v)
                for k, v in changes.items())
+
+
+def test_search_false_ignores_sweep_step():
+    d = hl.response_diagram(M, omega=(0.6, 0.9), search=False, sweep_step=5, progress=False)
+    assert len(d.branches) == 1 and not d.sweeps
+
+
+def test_envelope_of_the_pair_the_diagram_was_computed_for():
+    gp = hl.presets.seed_hypoid()
+    d = hl.response_diagram(gp, omega=(0.6, 0.9), search=False, progress=False)
+    env = d.envelope(gp)
+    np.testing.assert_array_equal(env.rpm, gp.pinion_rpm(env.omega))
+    assert "rpm" in d.summary(gp)
+
+
+@pytest.mark.parametrize("name, text, needle", [
+    ("empty.toml", "", "is empty"),
+    ("list.json", "[1, 2]", "got a list"),
+    ("bad.toml", "inertia_pinion = [1,", "not valid TOML"),
+    ("bad.json", "{", "not valid JSON"),
+    ("pair.yaml", "inertia_pinion: 1", "must be .toml or .json"),
+    ("missing.json", '{"inertia_pinion": 5e-4}', "missing GearPair field(s)"),
+    ("inf.json", None, "teeth_pinion"),
+    ("abc.json", None, "teeth_gear"),
+    ("unit.json", None, "backlash is the total backlash 2b in metres"),
+])
+def test_read_pair_names_the_file(tmp_path, name, text, needle):
+    from hypoidlib import cli
+    gp = {k: v for k, v in hl.presets.seed_hypoid().__dict__.items() if k != "notes"}
+    gp = {k: (list(v) if isinstance(v, tuple) else v) for k, v in gp.items()
+          if not k.startswith("_")}
+    if text is None:
+        import json
+        change = {"inf.json": {"teeth_pinion": inf}, "abc.json": {"teeth_gear": "abc"},
+                  "unit.json": {"backlash": 20}}[name]
+        text = json.dumps({**gp, **change})
+    f = tmp_path / name
+    f.write_text(text)
+    with pytest.raises(ValueError) as info:
+        cli.read_pair(f)
+    assert str(f) in str(info.value) and needle in str(info.value), str(info.value)
+    with pytest.raises(ValueError, match="cannot read"):
+        cli.read_pair(tmp_path / "absent.toml")
+
+
+def test_cli_names_the_parameter_behind_a_bad_start(tmp_path, capsys):
+    from hypoidlib import cli
+    assert cli.main(["response", "--te", "1e6", "--no-search", "--max-period", "1",
+                     "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "te[0]" in err and "state must be" not in err
