@@ -510,6 +510,12 @@ def operating_map(model_or_gear_pair, omega=(0.3, 2.5), load=None, torque=None,
                           desc="impact regions")
     unbounded = [(value, *_unbounded_row(model, parameter, value, (w_lo, w_hi), br, subs))
                   for value, (br, subs) in zip(values, probed)]
+    if not curves:
+        seen = sorted({str(r) for br, _ in probed for r in np.atleast_1d(br.regime)})
+        notes.append(f"empty map: the {len(values)} probe responses over {parameter} "
+                     f"{lo:.6g}–{hi:.6g} show no fold, period doubling or grazing in Ω "
+                     f"{w_lo:g}–{w_hi:g}, so no boundary was traced (regimes seen: "
+                     f"{', '.join(seen) or 'none'}); widen the ranges to find one")
     return OperatingMap(model=model, omega=(w_lo, w_hi), bounds=(lo, hi), curves=curves,
                         regimes=rows, unbounded=unbounded,
                         probes=[br for br, _ in probed],

@@ -419,3 +419,11 @@ def test_cli_names_the_parameter_behind_a_bad_start(tmp_path, capsys):
                      "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "te[0]" in err and "state must be" not in err
+
+
+def test_an_empty_operating_map_says_so():
+    om = hl.operating_map(M, load=(999, 1000), probes=2, regions=0, progress=False)
+    assert not om.curves and any(n.startswith("empty map") for n in om.notes)
+    full = hl.operating_map(hl.presets.seed_hypoid(), torque=(30, 60), probes=2, regions=0,
+                            progress=False)
+    assert full.curves and not any(n.startswith("empty map") for n in full.notes)
