@@ -1,7 +1,9 @@
 """Every public call either returns a correct answer or says why: a table of bad inputs
 across the public API, each expected to raise the stated exception naming the parameter
 (and, where there is one, its allowed range) before any computation starts."""
+import dataclasses
 import math
+import warnings
 import time
 
 import numpy as np
@@ -21,10 +23,26 @@ def orbit():
     return ORB
 
 
+DIAGRAM = None
+
+
+def diagram():
+    """A small diagram of M (no search), made once."""
+    global DIAGRAM
+    if DIAGRAM is None:
+        DIAGRAM = hl.response_diagram(M, omega=(0.6, 0.9), search=False, progress=False)
+    return DIAGRAM
+
+
 def hill_pd():
     br = hl.frequency_response(hl.Model(zeta=0.05, load=1.0, stiffness=[0.4], te=[0.02]),
                                omega=(1.5, 2.5), guess=[2.0, 0.0])
     return br.period_doublings()[0]
+
+
+def _gp(**changes):
+    """The seed pair with some fields changed (validated again)."""
+    return dataclasses.replace(hl.presets.seed_hypoid(), **changes)
 
 
 nan, inf = float("nan"), float("inf")
@@ -48,6 +66,90 @@ CASES = [
         **{**hl.presets.seed_hypoid().__dict__, "teeth_pinion": 2.5}), V, "teeth_pinion"),
     ("GearPair backlash 0", lambda: hl.presets.seed_hypoid().__class__(
         **{**hl.presets.seed_hypoid().__dict__, "backlash": 0.0}), V, "backlash"),
+    # -- GearPair magnitudes (SI units, range and hint in the message) -----------------
+    ("GearPair backlash 20 (µm as m)", lambda: _gp(backlash=20), V, "backlash is the total"),
+    ("GearPair backlash 1e-9", lambda: _gp(backlash=1e-9), V, "backlash = 1e-09 m"),
+    ("GearPair inertia 1e6", lambda: _gp(inertia_gear=1e6), V, "inertia_gear = 1e+06 kg m²"),
+    ("GearPair radius 16 (mm as m)", lambda: _gp(radius_pinion=16), V, "16 mm is 0.016"),
+    ("GearPair radius 1e-6", lambda: _gp(radius_gear=1e-6), V, "radius_gear"),
+    ("GearPair stiffness 250 (N/µm as N/m)", lambda: _gp(mesh_stiffness=250), V,
+     "mesh_stiffness is in N/m"),
+    ("GearPair stiffness 1e15", lambda: _gp(mesh_stiffness=1e15), V, "mesh_stiffness"),
+    ("GearPair te 1 (µm as m)", lambda: _gp(te=[1.0]), V, "te[0] = 1 m"),
+    ("GearPair torque 1e12", lambda: _gp(torque_pinion=1e12), V, "torque_pinion"),
+    ("GearPair teeth 1e30", lambda: _gp(teeth_pinion=1e30), V, "teeth_pinion"),
+    ("GearPair teeth inf", lambda: _gp(teeth_pinion=inf), V, "teeth_pinion"),
+    ("GearPair teeth NaN", lambda: _gp(teeth_gear=nan), V, "teeth_gear"),
+    ("GearPair teeth 'abc'", lambda: _gp(teeth_gear="abc"), V, "teeth_gear"),
+    ("GearPair name 5", lambda: _gp(name=5), T, "name must be a str"),
+    ("GearPair mesh_force_n NaN", lambda: _gp().mesh_force_n(nan), V, "u must be finite"),
+    ("GearPair pinion_rpm -1", lambda: _gp().pinion_rpm(-1), V, "omega must be ≥ 0"),
+    ("GearPair omega_from_rpm -5", lambda: _gp().omega_from_rpm(-5), V, "rpm must be ≥ 0"),
+    # -- no silent coercion -------------------------------------------------------------
+    ("Model te dict", lambda: hl.Model(0.05, 0.1, te={0.1: 1}), T, "te must be a sequence"),
+    ("Model te 2-D array", lambda: hl.Model(0.05, 0.1, te=np.array([[0.1, 0.2]])), V,
+     "te must be a 1-D"),
+    ("sweep omega 2-D grid", lambda: hl.sweep(M, GRID.reshape(2, 2)), V, "not flattened"),
+    ("fit harmonics 2.7", lambda: hl.fit_mesh_series(np.linspace(0, 1, 50), np.ones(50),
+                                                     harmonics=2.7), V, "harmonics"),
+    ("fit positions 0…1e-9", lambda: hl.fit_mesh_series(
+        np.linspace(0, 1e-9, 50), np.cos(np.arange(50.0))), V, "whole mesh cycle"),
+    ("fit positions in degrees", lambda: hl.fit_mesh_series(
+        np.linspace(0, 360, 50), np.ones(50)), V, "in [0, 1]"),
+    ("fit relative of zero mean", lambda: hl.fit_mesh_series(
+        np.arange(50) / 50, np.cos(2 * np.pi * np.arange(50) / 50)).relative(), V,
+     "not positive"),
+    ("HB amplitudes negative", lambda: hl.harmonic_balance_response(
+        hl.Model(0.05, 0.1, te=[0.1]), amplitudes=[-1, 0.5]), V, "amplitudes"),
+    ("HB model GearPair", lambda: hl.harmonic_balance_response(_gp()), T, "model"),
+    # -- derived start states: the parameter is named, not "state" ----------------------
+    ("orbit load 1e300", lambda: hl.periodic_orbit(M.replace(load=1e300), 0.75), V,
+     "load = 1e+300 is too large"),
+    ("orbit load 1e15", lambda: hl.periodic_orbit(M.replace(load=1e15), 0.75), V,
+     "load = 1e+15 is too large"),
+    ("orbit te 1e8", lambda: hl.periodic_orbit(M.replace(te=[1e8]), 0.75), V,
+     "te[0] = 1e+08 is too large"),
+    ("orbit te 1e200", lambda: hl.periodic_orbit(M.replace(te=[1e200]), 0.75), V,
+     "te[0] = 1e+200 is too large"),
+    ("orbit external_force 1e300", lambda: hl.periodic_orbit(
+        M.replace(external_force=[1e300]), 0.75), V, "external_force[0] = 1e+300"),
+    ("response te 1e8", lambda: hl.frequency_response(M.replace(te=[1e8])), V, "te[0]"),
+    ("sweep load 1e300", lambda: hl.sweep(M.replace(load=1e300), GRID), V, "load = 1e+300"),
+    ("flow default start load 1e300", lambda: hl.time_response(M.replace(load=1e300), 0.9),
+     V, "load = 1e+300"),
+    ("Model coast_ratio 1e300", lambda: M.replace(coast_ratio=1e300), V, "coast_ratio"),
+    ("Model coast_ratio 1e-300", lambda: M.replace(coast_ratio=1e-300), V, "coast_ratio"),
+    # -- zero load: floating motions are a continuum, not orbits --------------------------
+    ("orbit load 0 floats", lambda: hl.periodic_orbit(M.replace(load=0.0), 0.75),
+     hl.ShootingError, "touches neither flank"),
+    ("orbit load 1e-300 floats", lambda: hl.periodic_orbit(M.replace(load=1e-300), 0.75),
+     hl.ShootingError, "no mean load"),
+    ("load_response from load 0", lambda: hl.load_response(M, 1.0, load=(0, 3)), V,
+     "low > 0"),
+    # -- response diagram options -----------------------------------------------------
+    ("diagram max_period 64 vs record", lambda: hl.response_diagram(M, max_period=64), V,
+     "max_period = 64 and record = 48 conflict"),
+    ("diagram probes 10000×1000", lambda: hl.response_diagram(
+        M, probe_frequencies=10000, probe_states=1000), V, "probe_frequencies × probe_states"),
+    ("diagram sweep_step 1e-9", lambda: hl.response_diagram(M, sweep_step=1e-9), V,
+     "sweep_step"),
+    ("envelope(Model)", lambda: diagram().envelope(M), T, "gear_pair must be"),
+    ("envelope('gp')", lambda: diagram().envelope("gp"), T, "gear_pair must be"),
+    ("envelope(pair of another model)", lambda: diagram().envelope(_gp()), V,
+     "does not belong"),
+    ("envelope n 2.5", lambda: diagram().envelope(n=2.5), V, "n (points"),
+    ("envelope n -5", lambda: diagram().envelope(n=-5), V, "n (points"),
+    ("envelope n 1e9", lambda: diagram().envelope(n=10 ** 9), V, "n (points"),
+    ("to_csv gear_pair=Model", lambda: diagram().to_csv("/nonexistent/x.csv", gear_pair=M), T,
+     "gear_pair"),
+    ("to_csv without branches", lambda: dataclasses.replace(diagram(), branches=[]).to_csv(
+        "/nonexistent/x.csv"), V, "no branch points"),
+    ("summary gear_pair='x'", lambda: diagram().summary(gear_pair="x"), T, "gear_pair"),
+    ("plot quantity nonsense", lambda: diagram().plot(quantity="nonsense"), V, "quantity"),
+    ("envelope plot quantity", lambda: diagram().envelope().plot(quantity="nonsense"), V,
+     "quantity"),
+    ("attractor_of NaN", lambda: diagram().attractor_of(nan, 1, 1.0, 1.0), V, "omega"),
+    ("attractor_of u_max NaN", lambda: diagram().attractor_of(0.7, 1, nan, 1.0), V, "u_max"),
     # -- flow ---------------------------------------------------------------------------
     ("flow omega 0", lambda: hl.flow(M, 0, [1.1, 0]), V, "omega"),
     ("flow omega NaN", lambda: hl.flow(M, nan, [1.1, 0]), V, "omega"),
@@ -203,7 +305,7 @@ CASES = [
 
 @pytest.mark.parametrize("name, call, exc, needle", CASES, ids=[c[0] for c in CASES])
 def test_bad_input_is_refused_with_a_message_naming_it(name, call, exc, needle):
-    orbit()  # made once, outside the timing
+    orbit(), diagram()  # made once, outside the timing
     t0 = time.perf_counter()
     with pytest.raises(exc) as info:
         call()
@@ -238,3 +340,90 @@ def test_overflow_is_never_a_converged_orbit():
 def test_zero_load_says_why():
     with pytest.raises((hl.ShootingError, hl.ContinuationError), match="no mean load"):
         hl.frequency_response(hl.Model(zeta=0.05, load=0.0, stiffness=[0.3], te=[0.1]))
+
+
+def test_plausible_pairs_are_accepted_silently():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for gp in (hl.presets.seed_hypoid(), hl.presets.kahraman_singh_1991(),
+                   _gp(backlash=3e-6), _gp(backlash=40e-6, torque_pinion=5.0),
+                   _gp(inertia_gear=50.0, radius_gear=0.5, teeth_gear=200)):
+            assert gp.model().load > 0
+        assert _gp(backlash=2e-4).backlash == 2e-4
+
+
+@pytest.mark.parametrize("changes, needle", [
+    (dict(backlash=5e-3), "backlash = 0.005 m is unusual"),
+    (dict(inertia_gear=1e3), "inertia_gear = 1000 kg m² is unusual"),
+    (dict(radius_pinion=5e-4), "radius_pinion"),
+    (dict(mesh_stiffness=5e10), "mesh_stiffness"),
+    (dict(te=[3e-4], backlash=1e-3), "te[0] = 0.0003 m is unusual"),
+    (dict(te=[3e-5]), "exceed the total backlash"),
+    (dict(torque_pinion=5e5), "torque_pinion"),
+    (dict(teeth_gear=2000), "teeth_gear = 2000 is unusual"),
+])
+def test_unusual_pairs_warn_with_the_range(changes, needle):
+    with pytest.warns(hl.ImplausibleInputWarning, match="") as rec:
+        gp = _gp(**changes)
+    assert any(needle in str(w.message) for w in rec), [str(w.message) for w in rec]
+    assert all(getattr(gp, k) == (tuple(v) if isinstance(v, list) else v)
+               for k, v in changes.items())
+
+
+def test_search_false_ignores_sweep_step():
+    d = hl.response_diagram(M, omega=(0.6, 0.9), search=False, sweep_step=5, progress=False)
+    assert len(d.branches) == 1 and not d.sweeps
+
+
+def test_envelope_of_the_pair_the_diagram_was_computed_for():
+    gp = hl.presets.seed_hypoid()
+    d = hl.response_diagram(gp, omega=(0.6, 0.9), search=False, progress=False)
+    env = d.envelope(gp)
+    np.testing.assert_array_equal(env.rpm, gp.pinion_rpm(env.omega))
+    assert "rpm" in d.summary(gp)
+
+
+@pytest.mark.parametrize("name, text, needle", [
+    ("empty.toml", "", "is empty"),
+    ("list.json", "[1, 2]", "got a list"),
+    ("bad.toml", "inertia_pinion = [1,", "not valid TOML"),
+    ("bad.json", "{", "not valid JSON"),
+    ("pair.yaml", "inertia_pinion: 1", "must be .toml or .json"),
+    ("missing.json", '{"inertia_pinion": 5e-4}', "missing GearPair field(s)"),
+    ("inf.json", None, "teeth_pinion"),
+    ("abc.json", None, "teeth_gear"),
+    ("unit.json", None, "backlash is the total backlash 2b in metres"),
+])
+def test_read_pair_names_the_file(tmp_path, name, text, needle):
+    from hypoidlib import cli
+    gp = {k: v for k, v in hl.presets.seed_hypoid().__dict__.items() if k != "notes"}
+    gp = {k: (list(v) if isinstance(v, tuple) else v) for k, v in gp.items()
+          if not k.startswith("_")}
+    if text is None:
+        import json
+        change = {"inf.json": {"teeth_pinion": inf}, "abc.json": {"teeth_gear": "abc"},
+                  "unit.json": {"backlash": 20}}[name]
+        text = json.dumps({**gp, **change})
+    f = tmp_path / name
+    f.write_text(text)
+    with pytest.raises(ValueError) as info:
+        cli.read_pair(f)
+    assert str(f) in str(info.value) and needle in str(info.value), str(info.value)
+    with pytest.raises(ValueError, match="cannot read"):
+        cli.read_pair(tmp_path / "absent.toml")
+
+
+def test_cli_names_the_parameter_behind_a_bad_start(tmp_path, capsys):
+    from hypoidlib import cli
+    assert cli.main(["response", "--te", "1e6", "--no-search", "--max-period", "1",
+                     "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "te[0]" in err and "state must be" not in err
+
+
+def test_an_empty_operating_map_says_so():
+    om = hl.operating_map(M, load=(999, 1000), probes=2, regions=0, progress=False)
+    assert not om.curves and any(n.startswith("empty map") for n in om.notes)
+    full = hl.operating_map(hl.presets.seed_hypoid(), torque=(30, 60), probes=2, regions=0,
+                            progress=False)
+    assert full.curves and not any(n.startswith("empty map") for n in full.notes)
