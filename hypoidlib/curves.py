@@ -246,14 +246,14 @@ def _parameter(model, parameter):
 
 def parameter_domain(model, parameter):
     """(low, high) of the values ``parameter`` may take in ``model`` (open at an end where
-    the model refuses the end value itself): load ≥ 0, 0 ≤ ζ < 1, κ_c > 0, any TE
+    the model refuses the end value itself): load ≥ 0, 0 ≤ ζ < 1, 1e-3 ≤ κ_c ≤ 1e3, any TE
     amplitude, |α_r| < 1 − Σ of the other |α|."""
     if parameter == "load":
         return 0.0, math.inf
     if parameter == "zeta":
         return 0.0, 1.0
     if parameter == "coast_ratio":
-        return 0.0, math.inf
+        return check.COAST_MIN, check.COAST_MAX
     if parameter.startswith("stiffness["):
         r = int(parameter[len("stiffness["):-1])
         rest = 1.0 - sum(abs(a) for i, a in enumerate(model.stiffness) if i != r)

@@ -115,7 +115,7 @@ def test_no_stiffness_variation_gives_an_empty_band_and_bad_input_is_named():
     band = hl.unbounded_band(hl.Model(Z, 0.1, te=[0.1]))
     assert len(band) == 0 and not band and band.edges.size == 0
     assert "none" in band.summary()
-    with pytest.raises(ValueError, match="coast_ratio.*> 0"):
+    with pytest.raises(ValueError, match=r"coast_ratio .*must be in \[0.001, 1000\]"):
         hl.Model(Z, 0.1, stiffness=[A], coast_ratio=0.0)
     with pytest.raises(TypeError, match="model must be a hypoidlib.Model"):
         hl.unbounded_band("seed")
