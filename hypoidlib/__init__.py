@@ -4,7 +4,8 @@ Single-DOF torsional mesh model with time-varying mesh stiffness, static transmi
 error and backlash (notebook 01); event-located integration (02); periodic orbits by
 shooting with Floquet stability (03); pseudo-arclength continuation with folds and
 period doubling (04); two-parameter curves of folds, period doublings and grazing, operating
-maps over speed and torque, tolerance studies, optionally on a Dask cluster (10).
+maps over speed and torque, tolerance studies, optionally on a Dask cluster (10); where the
+response has no bound, the unbounded band of the engaged mesh (05 §7).
 
     import hypoidlib as hl
     m  = hl.Model(zeta=0.05, load=0.1, stiffness=[0.3], te=[0.1])
@@ -15,7 +16,7 @@ maps over speed and torque, tolerance studies, optionally on a Dask cluster (10)
 """
 from . import _runtime  # noqa: F401  (first: numba cache per source version, threading)
 from . import plotting, presets, widgets
-from .branch import Branch, SpecialPoint
+from .branch import Branch, Divergence, SpecialPoint
 from .branch import orbit_mesh_force as mesh_force_of_orbit
 from .continuation import (DEFAULT_SETTINGS, FINE_SETTINGS, ContinuationError,
                            ContinuationPoint, ContinuationResult, ContinuationSettings,
@@ -35,7 +36,8 @@ from .lyapunov import LyapunovExponents, lyapunov_exponents, lyapunov_spectrum
 from .sweep import (RegimeMap, Sweep, SweepPair, bifurcation_diagram, detect_period,
                     regime_map, sweep)
 from .timeresponse import TimeResponse, time_response
-from .diagram import Diagram, Envelope, NonPeriodic, response_diagram
+from .diagram import Diagram, Envelope, Escape, NonPeriodic, response_diagram
+from .attractors import Attractor, AttractorEnd
 from .curves import (Curve, CurvePoint, fold_curve, grazing_curve, parameter_in_units,
                      period_doubling_curve)
 from .maps import OperatingMap, operating_map
@@ -57,7 +59,8 @@ __all__ = [
     "fold_curve", "period_doubling_curve", "grazing_curve", "Curve", "CurvePoint",
     "parameter_in_units", "unbounded_band", "UnboundedBand", "limit_growth", "LimitGrowth",
     "operating_map", "OperatingMap", "tolerance_study", "ToleranceStudy",
-    "Branch", "SpecialPoint", "mesh_force_of_orbit",
+    "Branch", "SpecialPoint", "Divergence", "Escape", "Attractor", "AttractorEnd",
+    "mesh_force_of_orbit",
     "sweep", "Sweep", "SweepPair", "detect_period", "time_response", "TimeResponse",
     "bifurcation_diagram", "regime_map", "RegimeMap",
     "lyapunov_exponents", "lyapunov_spectrum", "LyapunovExponents",
