@@ -832,7 +832,7 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
 
     add(frequency_response(model, omega=(lo, hi), max_amplitude=max_amplitude))
     if not search:
-        _note_amplitude_bounds(d)
+        _note_divergences(d)
         bar(None)
         return d
     grid = np.linspace(lo, hi, int(round((hi - lo) / sweep_step)) + 1)
@@ -902,7 +902,7 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
     if settled:
         bar(f"checking {len(settled)} attractors that settled on a longer run")
         _adopt_periodic(d, model, settled, add, max_amplitude)
-    _note_amplitude_bounds(d)
+    _note_divergences(d)
     if d.escapes:
         w = np.array([e.omega for e in d.escapes])
         d.notes.append(f"{len(d.escapes)} runs grow without bound (Ω {w.min():.5f}–"
@@ -911,7 +911,7 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
     return d
 
 
-def _note_amplitude_bounds(d):
+def _note_divergences(d):
     for k, b in enumerate(d.branches):
         for dv in b.divergences:
             d.notes.append(f"branch {k} (period {b.period}) grows without bound towards "

@@ -165,7 +165,7 @@ def lyapunov_spectrum(model, omega, states=None, transient=200, periods=500,
 
 
 def _escape(model):
-    from .unbounded import escape_threshold  # builds on the engine only
+    from .unbounded import escape_threshold  # here, not at the top: no kernel cache key
     return escape_threshold(model)
 
 

@@ -31,6 +31,7 @@ from .curves import (_grazing_boundary, _parameter, fold_curve, grazing_curve,
                      period_doubling_curve)
 from .model import GearPair, Model
 from .plotting import REGIME_COLOURS
+from .unbounded import UNBOUNDED_LABEL, unbounded_band
 from .sweep import RegimeMap
 from .response import frequency_response
 
@@ -189,7 +190,6 @@ class OperatingMap:
     def _draw_unbounded(self, ax, x, gp):
         """Hatch the band (strips between the probe values) and cross-hatch where no
         bounded attractor was found."""
-        from .unbounded import UNBOUNDED_LABEL
         common = dict(facecolors="none", edgecolors="firebrick", lw=0, zorder=3)
         self._row_strips(ax, self.unbounded, x, gp, [
             (1, dict(hatch="///", label=UNBOUNDED_LABEL, **common)),
@@ -377,7 +377,6 @@ def _unbounded_row(model, parameter, value, omega, br, subs):
     where none of the probe's branches (period 1, and the period-2 branches born at its
     period doublings) has a stable point: intervals between consecutive stable points of a
     branch count as covered, a branch's diverging end does not (it is unbounded)."""
-    from .unbounded import unbounded_band  # builds on the engine only
     band = list(unbounded_band(_parameter(model, parameter)[1](value), omega).intervals)
     covered = []
     for b in [br, *subs]:

@@ -22,6 +22,7 @@ from . import validation as check
 from .shooting import MAX_PERIOD, Orbit, ShootingError, multipliers_of, periodic_orbit
 from .shooting import ZERO_LOAD as _ZERO_LOAD
 from .sweep import sweep
+from .unbounded import unbounded_band
 
 __all__ = ["frequency_response", "load_response", "period_doubling_branch",
            "switch_at_period_doubling", "shooting_problem", "continue_orbit", "rattle_response"]
@@ -189,7 +190,7 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
         return rattle_response(model, (lo, hi), steps_per_period=steps_per_period,
                                settings=cfg)
     problem = shooting_problem(model, period, "omega", steps_per_period=steps_per_period)
-    too_large = _amplitude_stop(max_amplitude, model)
+    too_large = _AmplitudeStop(max_amplitude, model)
 
     def trace(end, guess):
         orb = periodic_orbit(model, end, period=period, guess=guess, tol=cfg.tol,
@@ -210,7 +211,7 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
             # amplitude bound, or diverges: trace the branch through the other end too
             br = _join(br, _to_branch(model, period, "omega", None, trace(other, None),
                                       origin))
-        br.divergences, br.amplitude_cuts = tuple(too_large.divergences), tuple(too_large.cuts)
+        too_large.mark(br)
     except (ShootingError, ContinuationError) as e:
         if model.load == 0.0 and ZERO_LOAD not in str(e):
             raise type(e)(f"{e}.  {ZERO_LOAD}") from e
@@ -396,7 +397,7 @@ def switch_at_period_doubling(point: SpecialPoint, omega=(0.3, 2.5), steps_per_p
             f"steps {cfg.ds:g} down to {cfg.ds / 1024:g})", point.omega)
     # continue in the direction of increasing distance from the period-n orbit
     t = tangent(ev.jacobian, ev.parameter_derivative, previous=t0)
-    too_large = _amplitude_stop(max_amplitude, model)
+    too_large = _AmplitudeStop(max_amplitude, model)
     crossed = _branch_point_watch()
 
     def merged(q):
@@ -426,9 +427,7 @@ def switch_at_period_doubling(point: SpecialPoint, omega=(0.3, 2.5), steps_per_p
     res.special = [LocatedPoint(k, sp, i + 1) for k, sp, i in res.special]
     if origin is None:
         origin = f"period doubling of the period-{n} branch at Ω = {point.omega:.6f}"
-    br = _to_branch(model, n2, "omega", None, res, origin)
-    br.divergences, br.amplitude_cuts = tuple(too_large.divergences), tuple(too_large.cuts)
-    return br
+    return too_large.mark(_to_branch(model, n2, "omega", None, res, origin))
 
 
 FALL_TOL = 1e-7  # ‖φ(nT; s) − s‖ below this (relative): a period-n orbit, not period 2n
@@ -455,7 +454,7 @@ DIVERGENCE_CHECK = 20.0  # (u_max − u_min)/2 from which a growing branch is te
 ASYMPTOTE_RTOL = 0.15    # extrapolated Ω(1/A → 0) within this fraction of the edge distance
 
 
-def _amplitude_stop(max_amplitude, model=None):
+class _AmplitudeStop:
     """stop(point) for a branch whose half peak-to-peak A = (u_max − u_min)/2 grows large.
 
     From A > ``max_amplitude`` (default ``DIVERGENCE_CHECK`` when None) a branch of
@@ -463,43 +462,50 @@ def _amplitude_stop(max_amplitude, model=None):
     large orbits follow Ω ≈ Ω* + c/A (the limit system has a neutral direction there), so
     the straight line through the points with A > threshold/2 in (1/A, Ω) must meet
     1/A = 0 within ``ASYMPTOTE_RTOL`` of the distance to Ω*.  Then the branch ends with
-    status UNBOUNDED and a ``Divergence`` is kept in ``stop.divergences``; otherwise it ends at
-    ``max_amplitude`` ("amplitude bound") or, without one, goes on."""
-    bound = None if max_amplitude is None else check.real(
-        "max_amplitude", max_amplitude, 0.0, None, lo_open=True, what="half peak-to-peak bound")
-    threshold = DIVERGENCE_CHECK if bound is None else bound
-    seen = []
+    status UNBOUNDED and a ``Divergence`` is kept in ``divergences``; otherwise it ends at
+    ``max_amplitude`` (status AMPLITUDE_BOUND, its Ω kept in ``cuts``) or, without one,
+    goes on."""
 
-    def too_large(q):
+    def __init__(self, max_amplitude, model=None):
+        self.bound = None if max_amplitude is None else check.real(
+            "max_amplitude", max_amplitude, 0.0, None, lo_open=True,
+            what="half peak-to-peak bound")
+        self.threshold = DIVERGENCE_CHECK if self.bound is None else self.bound
+        self.model = model
+        self.seen, self.divergences, self.cuts = [], [], []
+
+    def __call__(self, q):
         half = 0.5 * (q.data.u_max - q.data.u_min)
-        if half <= 0.5 * threshold:
-            seen.clear()
+        if half <= 0.5 * self.threshold:
+            self.seen.clear()
             return None
-        seen.append((q.lam, half))
-        if half <= threshold:
+        self.seen.append((q.lam, half))
+        if half <= self.threshold:
             return None
-        star = _asymptote(model, seen) if model is not None else None
+        star = _asymptote(self.model, self.seen) if self.model is not None else None
         if star is not None:
-            too_large.divergences.append(Divergence(star, float(q.lam), float(half)))
+            self.divergences.append(Divergence(star, float(q.lam), float(half)))
             return Status.UNBOUNDED, (
                 f"unbounded: (u_max − u_min)/2 = {half:.4g} at Ω = {q.lam:.8g} and growing "
                 f"towards the edge Ω* = {star:.8g} of the unbounded band (parametric "
                 f"instability of the engaged mesh)")
-        if bound is None:
+        if self.bound is None:
             return None
-        too_large.cuts.append(float(q.lam))
+        self.cuts.append(float(q.lam))
         return Status.AMPLITUDE_BOUND, (
-            f"amplitude bound: (u_max − u_min)/2 = {half:.4g} > max_amplitude = {bound:g} "
-            f"at Ω = {q.lam:.8g}")
-    too_large.divergences, too_large.cuts = [], []
-    return too_large
+            f"amplitude bound: (u_max − u_min)/2 = {half:.4g} > max_amplitude = "
+            f"{self.bound:g} at Ω = {q.lam:.8g}")
+
+    def mark(self, branch):
+        """``branch`` with the divergences and cuts seen by this stop, returned."""
+        branch.divergences, branch.amplitude_cuts = tuple(self.divergences), tuple(self.cuts)
+        return branch
 
 
 def _asymptote(model, seen):
     """The band edge Ω* that the points ``seen`` = [(Ω, A), …] approach as A → ∞, or None."""
     if len(seen) < 3:
         return None
-    from .unbounded import unbounded_band  # the band builds on the engine only
     band = unbounded_band(model)
     w, A = np.array(seen).T
     if band.edges.size == 0 or np.ptp(1.0 / A) == 0.0:
@@ -583,7 +589,7 @@ def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, set
     cfg = ContinuationSettings.resolve(settings or FINE_SETTINGS, **options)
     model, n = orbit.model, orbit.period
     problem = shooting_problem(model, n, "omega", phase=orbit.phase)
-    too_large = _amplitude_stop(max_amplitude, model)
+    too_large = _AmplitudeStop(max_amplitude, model)
     z_start = np.append(orbit.state0, orbit.omega)
     closed_at = []  # σ of the start along the closing step of a closed loop
 
@@ -624,9 +630,7 @@ def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, set
         res.special = [s for s in res.special if s.index != last
                        or float(p.tangent @ (_joined(s.point) - zp)) <= sigma]
         res.points[last] = res.points[0]
-        br = _to_branch(model, n, "omega", None, res, origin)
-        br.divergences, br.amplitude_cuts = tuple(too_large.divergences), tuple(too_large.cuts)
-        return br
+        return too_large.mark(_to_branch(model, n, "omega", None, res, origin))
 
     fwd = trace(1.0)
     if closed_at:
@@ -642,6 +646,4 @@ def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, set
         fwd.status if not fwd.ok else bwd.status,
         f"decreasing Ω: {bwd.message}; increasing Ω: {fwd.message}",
         ends=(bwd.status, fwd.status), notes=bwd.notes + fwd.notes)
-    br = _to_branch(model, n, "omega", None, both, origin)
-    br.divergences, br.amplitude_cuts = tuple(too_large.divergences), tuple(too_large.cuts)
-    return br
+    return too_large.mark(_to_branch(model, n, "omega", None, both, origin))

@@ -272,7 +272,7 @@ def _regime_rows(loads, model, om, Ns, periods, record):
     run in parallel (one chunk of ``regime_map``; a Dask task with a client).  A run that
     ends beyond ``escape_threshold``, or that is not periodic inside the unbounded band and
     escapes when continued (``runs_escape``), is coded unbounded."""
-    from .unbounded import escape_threshold, runs_escape  # builds on the engine only
+    from .unbounded import escape_threshold, runs_escape  # here, not at the top: no kernel cache key
     s0 = np.array([default_start(model.replace(load=F)) for F in loads])
     n = len(loads)
     limits = np.array([escape_threshold(model.replace(load=F)) for F in loads])

@@ -135,10 +135,10 @@ def _maps(lm, omega, directions, periods):
 
 
 def _one(lm, omega, x, periods):
-    """(Φ^periods(x̂), Φ(x̂)) of one unit direction."""
+    """(Φ^periods(x̂), its Jacobian M) of one unit direction x̂."""
     pm = period_map(lm, kernel_params(lm, omega), SCALE * np.asarray(x, float), periods,
                     steps_for(lm, omega))
-    return pm.state / SCALE, pm.poincare[1] / SCALE, pm.monodromy
+    return pm.state / SCALE, pm.monodromy
 
 
 def _unit(theta):
@@ -153,7 +153,7 @@ def _cross(a, b):
 def _growth_cached(lm, omega, directions=DIRECTIONS) -> LimitGrowth:
     if lm.coast_ratio == 1.0:
         # linear: Φ is the monodromy of Hill's equation, ρ its largest |μ|
-        _, _, M = _one(lm, omega, (1.0, 0.0), 1)
+        _, M = _one(lm, omega, (1.0, 0.0), 1)
         mu, vec = np.linalg.eig(M)
         i = int(np.argmax(np.abs(mu)))
         real = abs(mu[i].imag) <= 1e-12 * max(1.0, abs(mu[i]))
@@ -196,7 +196,7 @@ def _fixed_direction(lm, omega, q, t, a, b, ca):
     monodromy at x̂), kept in the bracket (bisection where a step leaves it)."""
     for _ in range(60):
         x = _unit(t)
-        y, _first, M = _one(lm, omega, x, q)
+        y, M = _one(lm, omega, x, q)
         c = _cross(x, y)
         xp = np.array([-x[1], x[0]])
         dc = _cross(xp, y) + _cross(x, M @ xp)
