@@ -26,6 +26,7 @@ from .solvers.continuation import (DEFAULT_SETTINGS, FINE_SETTINGS, Continuation
 from .engine.integrator import (Flow, FlowBatch, PeriodMap, PeriodMapBatch, default_steps, flow,
                      flow_many, period_map_many)
 from .model.mesh import GearPair, Model, regime_of
+from .engine.uncoupled import UncoupledMeshes
 from .model.validation import ImplausibleInputWarning
 from .analysis.response import (continue_orbit, frequency_response, load_response,
                        period_doubling_branch, rattle_response, switch)
@@ -49,7 +50,7 @@ from .studies.tolerance import ToleranceStudy, tolerance_study
 from .ui.widgets import Explorer, explore
 
 __all__ = [
-    "Model", "GearPair", "ImplausibleInputWarning", "presets", "plotting", "widgets",
+    "Model", "GearPair", "UncoupledMeshes", "ImplausibleInputWarning", "presets", "plotting", "widgets",
     "flow", "flow_many", "Flow", "FlowBatch", "PeriodMap", "PeriodMapBatch", "period_map_many",
     "default_steps",
     "periodic_orbit", "Orbit", "ShootingError", "ShootingProblem", "multipliers_of",

@@ -166,11 +166,13 @@ def engineering_columns(gp, p, mesh_hz=False) -> str:
 
 def orbit_mesh_force(model, omega, state, period):
     """(max, min) over a periodic orbit of the dynamic mesh force w = k(τ) f(u) + 2ζ u'
-    (units of k_mean b), sampled on the integration grid of the default step policy."""
+    (units of k_mean b), sampled on the integration grid of the default step policy; of
+    a system of several states, the force of its response mesh (``response_mesh``)."""
     fl = flow(model, omega, state, periods=period, history=True,
               steps_per_period=steps_for(model, omega))
     tau, u, du = fl.history.T
-    w = model.mesh_force(u, du, model.stiffness_at(tau, omega))
+    mesh = getattr(model, "response_mesh", model)
+    w = mesh.mesh_force(u, du, mesh.stiffness_at(tau, omega))
     return float(w.max()), float(w.min())
 
 

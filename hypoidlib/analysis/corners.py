@@ -67,29 +67,36 @@ class Setup:
         self.model, self.parameter, self.model_at = model, parameter, model_at
         self.period, self.steps_per_period = period, steps_per_period
         self.pm, self.g, self.kind, self.boundary = pm, g, kind, boundary
+        # the mesh whose deflection u grazes, and its states (u, u') within the state: a
+        # system of several states names them (its response mesh is uncoupled from the
+        # rest, so the mesh kernel alone gives u's history); the mesh model is its own
+        self.mesh_states = getattr(model, "response_states", slice(None))
 
     def evaluate(self, z):
         """The PeriodMap at z = (s0, s1, Ω, p), or None."""
-        if not (z[2] > 0 and np.all(np.isfinite(z))):
+        if not (z[-2] > 0 and np.all(np.isfinite(z))):
             return None
-        return self.pm(z[:2], float(z[2]), float(z[3]))
+        return self.pm(z[:-2], float(z[-2]), float(z[-1]))
 
     def history(self, z):
         """(model at p, kernel record, grid steps, history (τ, u, u') over the period) or
         None outside the parameter's domain."""
-        om, p = float(z[2]), float(z[3])
+        om, p = float(z[-2]), float(z[-1])
         if not (om > 0 and np.all(np.isfinite(z))):
             return None
         if self.parameter == "load":
-            m, P = self.model, kernel_params(self.model, om, load=p)
+            m = getattr(self.model, "response_mesh", self.model)
+            P = kernel_params(m, om, load=p)
         else:
             try:
                 m = self.model_at(p)
             except ValueError:
                 return None
+            m = getattr(m, "response_mesh", m)
             P = kernel_params(m, om)
         N = steps_for(m, om, self.steps_per_period)
-        hist = integrate(m, P, z[:2], self.period, N, NV_STATE, history=True)[5]
+        hist = integrate(m, P, z[:-2][self.mesh_states], self.period, N, NV_STATE,
+                         history=True)[5]
         return m, P, N, hist
 
 
@@ -195,7 +202,7 @@ def _must(setup, z):
     """The PeriodMap at z, raising Outside where there is none."""
     out = setup.evaluate(z)
     if out is None:
-        raise Outside(f"{setup.parameter} = {z[3]:.8g} lies outside its domain")
+        raise Outside(f"{setup.parameter} = {z[-1]:.8g} lies outside its domain")
     return out
 
 
@@ -205,8 +212,8 @@ def _step(x, rel):
 
 def gap_gradient(setup, graze, z, rel=1e-7):
     """∂γ/∂z by central differences (γ is smooth across the corner)."""
-    out = np.empty(4)
-    for j in range(4):
+    out = np.empty(z.size)
+    for j in range(z.size):
         d = _step(z[j], rel)
         zp, zm = z.copy(), z.copy()
         zp[j] += d
@@ -218,30 +225,31 @@ def gap_gradient(setup, graze, z, rel=1e-7):
 def phi_rows(setup, z, base, rel=1e-7, side=0.0):
     """The rows [M − I, ∂φ/∂Ω, ∂φ/∂p] of the Jacobian of φ − s at z (∂φ/∂p by central
     differences, or one-sided towards ``side`` = ±1)."""
-    J = np.empty((2, 4))
-    J[:, :2] = base.monodromy - np.eye(2)
-    J[:, 2] = base.sensitivity
-    d = _step(z[3], rel)
+    n = z.size - 2
+    J = np.empty((n, n + 2))
+    J[:, :n] = base.monodromy - np.eye(n)
+    J[:, n] = base.sensitivity
+    d = _step(z[-1], rel)
     zp = z.copy()
     if side:  # second order, both points on one side: (−3 f0 + 4 f1 − f2) / 2h
-        zp[3] += side * d
+        zp[-1] += side * d
         zq = z.copy()
-        zq[3] += 2 * side * d
-        J[:, 3] = (4 * _must(setup, zp).state - _must(setup, zq).state - 3 * base.state) / \
+        zq[-1] += 2 * side * d
+        J[:, -1] = (4 * _must(setup, zp).state - _must(setup, zq).state - 3 * base.state) / \
             (2 * side * d)
     else:
         zm = z.copy()
-        zp[3] += d
-        zm[3] -= d
+        zp[-1] += d
+        zm[-1] -= d
         plus, minus = setup.evaluate(zp), setup.evaluate(zm)
         if plus is None or minus is None:  # at the edge of the domain: one-sided
             other = minus if plus is None else plus
             if other is None:
-                raise Outside(f"{setup.parameter} = {z[3]:.8g}: both differences outside "
+                raise Outside(f"{setup.parameter} = {z[-1]:.8g}: both differences outside "
                               f"its domain")
-            J[:, 3] = (other.state - base.state) / (d if plus is not None else -d)
+            J[:, -1] = (other.state - base.state) / (d if plus is not None else -d)
         else:
-            J[:, 3] = (plus.state - minus.state) / (2 * d)
+            J[:, -1] = (plus.state - minus.state) / (2 * d)
     return J
 
 
@@ -288,15 +296,15 @@ def _free_rows(setup, z, base, grad):
     """[φ − s; g] rows of the Jacobian at z, by differences of second order with both
     points on the free side (the direction in which γ grows)."""
     side = np.where(grad >= 0.0, 1.0, -1.0)
-    rows = np.empty((3, 4))
-    rows[:2] = phi_rows(setup, z, base, CORNER_FD, side[3])
+    rows = np.empty((z.size - 1, z.size))
+    rows[:-1] = phi_rows(setup, z, base, CORNER_FD, side[-1])
     g0 = setup.g(base)
-    for j in range(4):
+    for j in range(z.size):
         d = side[j] * _step(z[j], CORNER_FD)
         z1, z2 = z.copy(), z.copy()
         z1[j] += d
         z2[j] += 2 * d
-        rows[2, j] = (4 * setup.g(_must(setup, z1)) - setup.g(_must(setup, z2)) - 3 * g0) / \
+        rows[-1, j] = (4 * setup.g(_must(setup, z1)) - setup.g(_must(setup, z2)) - 3 * g0) / \
             (2 * d)
     return rows
 
@@ -307,13 +315,13 @@ def _free_point(setup, graze, z0, target):
         base = setup.evaluate(z)
         gam = graze.gap(setup, z)[0]
         if base is None or not math.isfinite(gam):
-            return f"the orbit was lost at Ω = {z[2]:.8g}, {setup.parameter} = {z[3]:.8g}"
+            return f"the orbit was lost at Ω = {z[-2]:.8g}, {setup.parameter} = {z[-1]:.8g}"
         grad = gap_gradient(setup, graze, z)
         if gam < 0.5 * target:  # back onto the free side first
             z = z + (target - gam) * grad / float(grad @ grad)
             continue
         rows = _free_rows(setup, z, base, grad)
-        F = np.concatenate((base.state - z[:2], [setup.g(base), gam - target]))
+        F = np.concatenate((base.state - z[:-2], [setup.g(base), gam - target]))
         if np.max(np.abs(F)) <= 0.1 * CORNER_RESIDUAL or \
                 (it == CORNER_ITER and np.max(np.abs(F)) <= CORNER_RESIDUAL):
             t = null_vector(rows)
@@ -323,17 +331,17 @@ def _free_point(setup, graze, z0, target):
         try:
             z = z + np.linalg.solve(np.vstack([rows, grad]), -F)
         except np.linalg.LinAlgError:
-            return (f"singular corner system at Ω = {z[2]:.8g}, {setup.parameter} = "
-                    f"{z[3]:.8g}")
-    return (f"Newton did not converge on the corner near Ω = {z0[2]:.8g}, "
-            f"{setup.parameter} = {z0[3]:.8g}")
+            return (f"singular corner system at Ω = {z[-2]:.8g}, {setup.parameter} = "
+                    f"{z[-1]:.8g}")
+    return (f"Newton did not converge on the corner near Ω = {z0[-2]:.8g}, "
+            f"{setup.parameter} = {z0[-1]:.8g}")
 
 
 def gamma_rows(setup, graze, z, base, grad=None):
     """The Jacobian (3×4) of Γ = [φ − s; γ] at z on the free side: M − I and ∂φ/∂Ω exact,
     ∂φ/∂p one-sided towards the free side, ∂γ/∂z central (or ``grad``)."""
     grad = gap_gradient(setup, graze, z) if grad is None else grad
-    return np.vstack([phi_rows(setup, z, base, side=1.0 if grad[3] >= 0 else -1.0), grad])
+    return np.vstack([phi_rows(setup, z, base, side=1.0 if grad[-1] >= 0 else -1.0), grad])
 
 
 def _to_free_side(setup, graze, z, grad, target):
@@ -359,8 +367,8 @@ def gamma_point(setup, graze, z_pred, ell, value, grad, max_iter=10, tol=1e-11):
 
 def _gamma_point(setup, graze, z_pred, ell, value, grad, max_iter, tol):
     z = np.asarray(z_pred, float).copy()
-    A = np.empty((4, 4))
-    A[2], A[3] = ell, grad
+    A = np.empty((z.size, z.size))
+    A[-2], A[-1] = ell, grad
     for it in range(max_iter + 1):
         z, gam = _to_free_side(setup, graze, z, grad, FREE_SIDE)
         if z is None:
@@ -368,13 +376,13 @@ def _gamma_point(setup, graze, z_pred, ell, value, grad, max_iter, tol):
         base = setup.evaluate(z)
         if base is None:
             return None
-        R = np.concatenate((base.state - z[:2], [float(ell @ z) - value,
+        R = np.concatenate((base.state - z[:-2], [float(ell @ z) - value,
                                                  gam - FREE_SIDE]))
         if np.max(np.abs(R)) <= tol * max(1.0, float(np.max(np.abs(z)))):
             return z, base, it
         if it == max_iter:
             return None
-        A[:2] = phi_rows(setup, z, base, side=1.0 if grad[3] >= 0 else -1.0)
+        A[:-2] = phi_rows(setup, z, base, side=1.0 if grad[-1] >= 0 else -1.0)
         try:
             z = z - np.linalg.solve(A, R)
         except np.linalg.LinAlgError:
@@ -435,16 +443,16 @@ def follow_gamma(setup, graze, z0, t0, bounds, cfg, visit, ds_max=0.02):
                 return pts, "stalled"
             continue
         grad = grad_new
-        if not lo <= z[3] <= hi:  # land on the bound
-            bound = hi if z[3] > hi else lo
-            w = (bound - p.z[3]) / (z[3] - p.z[3])
+        if not lo <= z[-1] <= hi:  # land on the bound
+            bound = hi if z[-1] > hi else lo
+            w = (bound - p.z[-1]) / (z[-1] - p.z[-1])
             e_p = np.array([0.0, 0.0, 0.0, 1.0])
             hit = gamma_point(setup, graze, p.z + w * (z - p.z), e_p, bound, grad,
                               cfg.max_iter)
             if hit is None:
                 return pts, "stalled"
             z, data, its = hit
-            z[3] = bound  # (to round-off already)
+            z[-1] = bound  # (to round-off already)
             pts.append(GammaPoint(z, data, t_new, h, True))
             reason = visit(pts[-1])
             return pts, reason or "bound"
@@ -475,8 +483,8 @@ class Cut:
     def point(self, target, start=None):
         """(z, PeriodMap) with γ = target on the cut, or None."""
         z = (self.last if start is None else start).copy()
-        A = np.empty((4, 4))
-        A[2], A[3] = self.ell, self.grad
+        A = np.empty((z.size, z.size))
+        A[-2], A[-1] = self.ell, self.grad
         for it in range(CUT_ITER):
             if target > 0.0:
                 z, gam = _to_free_side(self.setup, self.graze, z, self.grad, target)
@@ -487,15 +495,15 @@ class Cut:
             base = self.setup.evaluate(z)
             if base is None or not math.isfinite(gam):
                 return None
-            R = np.concatenate((base.state - z[:2], [self.ell @ (z - self.z_ref),
+            R = np.concatenate((base.state - z[:-2], [self.ell @ (z - self.z_ref),
                                                      gam - target]))
             if np.max(np.abs(R)) <= CUT_TOL * max(1.0, float(np.max(np.abs(z)))):
                 self.last = z
                 return z, base
-            side = (1.0 if self.grad[3] >= 0 else -1.0) if target > 0.0 else \
-                (-1.0 if self.grad[3] >= 0 else 1.0)
+            side = (1.0 if self.grad[-1] >= 0 else -1.0) if target > 0.0 else \
+                (-1.0 if self.grad[-1] >= 0 else 1.0)
             try:
-                A[:2] = phi_rows(self.setup, z, base, side=side)
+                A[:-2] = phi_rows(self.setup, z, base, side=side)
             except Outside:
                 return None
             try:
@@ -582,18 +590,18 @@ def _solve_curve_at_gap(setup, graze, z0, target):
         if base is None or not math.isfinite(gam):
             return None
         g0 = setup.g(base)
-        F = np.concatenate((base.state - z[:2], [g0, gam - target]))
+        F = np.concatenate((base.state - z[:-2], [g0, gam - target]))
         if np.max(np.abs(F)) <= 1e-12 * max(1.0, float(np.max(np.abs(z)))):
             return z, base
-        J = np.empty((4, 4))
-        J[:2] = phi_rows(setup, z, base, FD_STEP)
-        for j in range(4):
+        J = np.empty((z.size, z.size))
+        J[:-2] = phi_rows(setup, z, base, FD_STEP)
+        for j in range(z.size):
             d = _step(z[j], FD_STEP)
             zp, zm = z.copy(), z.copy()
             zp[j] += d
             zm[j] -= d
-            J[2, j] = (setup.g(_must(setup, zp)) - setup.g(_must(setup, zm))) / (2 * d)
-        J[3] = gap_gradient(setup, graze, z, FD_STEP)
+            J[-2, j] = (setup.g(_must(setup, zp)) - setup.g(_must(setup, zm))) / (2 * d)
+        J[-1] = gap_gradient(setup, graze, z, FD_STEP)
         try:
             z = z + np.linalg.solve(J, -F)
         except np.linalg.LinAlgError:

@@ -25,6 +25,7 @@ any fold.
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -229,13 +230,15 @@ class CurveProblem:
     G_p: the monodromy and ∂φ/∂Ω of the period map, the rest by central differences
     (``FD_STEP``).  ``pm(s, Ω, p)``: the period map (``_evaluator``).  Notebook 10."""
 
-    def __init__(self, pm, g):
-        self.pm, self.g = pm, g
-        self._nan = Evaluation(np.full(3, np.nan), np.eye(3), np.zeros(3), None)
+    def __init__(self, pm, g, n_states=2):
+        self.pm, self.g, self.n = pm, g, int(n_states)
+        m = self.n + 1
+        self._nan = Evaluation(np.full(m, np.nan), np.eye(m), np.zeros(m), None)
+        self._eye = np.eye(self.n)
 
     def __call__(self, x, p) -> Evaluation:
-        pm, g = self.pm, self.g
-        s, om = x[:2], float(x[2])
+        pm, g, n = self.pm, self.g, self.n
+        s, om = x[:n], float(x[n])
         if not om > 0:
             return self._nan
         base = pm(s, om, p)
@@ -243,24 +246,21 @@ class CurveProblem:
         plus, minus = pm(s, om, p + h), pm(s, om, p - h)
         if base is None or plus is None or minus is None:
             return self._nan  # the corrector fails here and the step is shortened
-        grad = np.empty(3)  # ∂g/∂(s0, s1, Ω)
-        for j in range(3):
+        grad = np.empty(n + 1)  # ∂g/∂(s, Ω)
+        for j in range(n + 1):
             d = FD_STEP * max(1.0, abs(x[j]))
             xp, xm = x.copy(), x.copy()
             xp[j] += d
             xm[j] -= d
-            grad[j] = (g(pm(xp[:2], float(xp[2]), p)) - g(pm(xm[:2], float(xm[2]), p))) \
+            grad[j] = (g(pm(xp[:n], float(xp[n]), p)) - g(pm(xm[:n], float(xm[n]), p))) \
                 / (2 * d)
         G = np.append(base.state - s, g(base))
-        Gx = np.zeros((3, 3))
-        Gx[:2, :2] = base.monodromy - _I2
-        Gx[:2, 2] = base.sensitivity
-        Gx[2] = grad
+        Gx = np.zeros((n + 1, n + 1))
+        Gx[:n, :n] = base.monodromy - self._eye
+        Gx[:n, n] = base.sensitivity
+        Gx[n] = grad
         Glam = np.append((plus.state - minus.state) / (2 * h), (g(plus) - g(minus)) / (2 * h))
         return Evaluation(G, Gx, Glam, base)
-
-
-_I2 = np.eye(2)
 
 
 def grazing_boundary(point):
@@ -269,15 +269,32 @@ def grazing_boundary(point):
     return min(GRAZING_BOUNDARIES, key=lambda k: abs(GRAZING_BOUNDARIES[k](point)))
 
 
+def _start_value(model, point, parameter, p0):
+    """The parameter's value at ``point``: its own model's (a point of a load branch
+    carries its load), else its load for the load axis, else ``p0``; a ValueError if the
+    point's model differs from ``model`` in another field."""
+    own = getattr(point, "model", None)
+    if own is None:
+        return point.load if parameter == "load" else p0
+    differs = model_differs(model, own, parameter)
+    if differs:
+        value = (lambda m: type(m).__name__) if differs == "type" else \
+            operator.attrgetter(differs)
+        raise ValueError(f"the point belongs to another model: its {differs} is "
+                         f"{value(own)!r}, model's is {value(model)!r}")
+    return model_axis(own, parameter).get(own)
+
+
 def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, settings,
            options, corners="continue") -> Curve:
-    check.model(model)
+    check.model(model, systems=True)
     if getattr(point, "kind", None) != kind:
         raise ValueError(f"point must be a {kind} point (a SpecialPoint of kind {kind!r}), "
                          f"got {getattr(point, 'kind', type(point).__name__)!r}")
     period = check.count("point.period", getattr(point, "period", None), 1, MAX_PERIOD,
                          what="excitation periods")
-    state = check.state("point.state", getattr(point, "state", None))
+    state = check.state("point.state", getattr(point, "state", None),
+                        n=model.n_states)
     lo, hi = check.interval("bounds", bounds)
     w_lo, w_hi = check.omega_interval(omega)
     for w in (w_lo, w_hi):
@@ -293,16 +310,7 @@ def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, setti
     if not (d_lo <= lo and hi < d_hi):
         raise ValueError(f"bounds = {bounds!r} must lie in the domain of {parameter}: "
                          f"[{d_lo:g}, {d_hi:g})")
-    own = getattr(point, "model", None)
-    if own is not None:  # the point's own value (a point of a load branch carries its load)
-        p0 = model_axis(own, parameter).get(own)
-        differs = model_differs(model, own, parameter)
-        if differs:
-            raise ValueError(f"the point belongs to another model: its {differs} is "
-                             f"{getattr(own, differs)!r}, model's is "
-                             f"{getattr(model, differs)!r}")
-    elif parameter == "load":
-        p0 = point.load
+    p0 = _start_value(model, point, parameter, p0)
     if not lo <= p0 <= hi:
         raise ValueError(f"the point's {parameter} = {p0:g} lies outside bounds = {bounds!r}")
     if not w_lo <= point.omega <= w_hi:
@@ -315,7 +323,8 @@ def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, setti
     pm = _evaluator(model, parameter, model_at, period, steps_per_period)
     setup = Setup(model, parameter, model_at, period, steps_per_period, pm, g, kind,
                   boundary)
-    tracer = _Tracer(setup, CurveProblem(pm, g), (lo, hi), (w_lo, w_hi), cfg, corners)
+    tracer = _Tracer(setup, CurveProblem(pm, g, model.n_states), (lo, hi), (w_lo, w_hi),
+                     cfg, corners)
     z0 = np.append(np.append(state, point.omega), p0)
     chains = []
     for d in (-1.0, 1.0):
@@ -326,19 +335,19 @@ def _trace(model, point, kind, parameter, bounds, omega, steps_per_period, setti
                              f"{point.omega:g}, {parameter} = {p0:g}: {e}") from None
     pts = _inside(chains[0].points[::-1] + chains[1].points[1:], w_lo, w_hi)
     index = {id(p): i for i, p in enumerate(pts)}
-    special = [CurvePoint("cusp", float(sp.x[2]), float(sp.lam),
+    special = [CurvePoint("cusp", float(sp.x[-1]), float(sp.lam),
                           "two folds meet: hysteresis on one side only")
                for ch in chains for sp in ch.cusps]
     for ch in chains:  # the corners passed, along the curve
         for pt, note in (ch.passed[::-1] if ch is chains[0] else ch.passed):
             if id(pt) in index:
-                special.append(CurvePoint("corner", float(pt.x[2]), float(pt.lam), note))
+                special.append(CurvePoint("corner", float(pt.x[-1]), float(pt.lam), note))
     for ch, end in zip(chains, (pts[0], pts[-1])):
-        special.append(CurvePoint(ch.end_kind, float(end.x[2]), float(end.lam), ch.end))
+        special.append(CurvePoint(ch.end_kind, float(end.x[-1]), float(end.lam), ch.end))
     reasons = [ch.summary() for ch in chains]
     return Curve(model=model, kind=kind, parameter=parameter, period=period,
-                 omega=np.array([p.x[2] for p in pts]), values=np.array([p.lam for p in pts]),
-                 state=np.array([p.x[:2] for p in pts]),
+                 omega=np.array([p.x[-1] for p in pts]), values=np.array([p.lam for p in pts]),
+                 state=np.array([p.x[:-1] for p in pts]),
                  u_max=np.array([p.data.u_max for p in pts]),
                  u_min=np.array([p.data.u_min for p in pts]),
                  multipliers=np.array([multipliers_of(p.data.monodromy) for p in pts]),
@@ -364,7 +373,7 @@ class _Pt(NamedTuple):
 
 
 def _pt(z, data):
-    return _Pt(np.asarray(z[:3], dtype=float).copy(), float(z[3]), data)
+    return _Pt(np.asarray(z[:-1], dtype=float).copy(), float(z[-1]), data)
 
 
 def _z(p):
@@ -425,7 +434,7 @@ class _Tracer:
         def stop(q):
             zq = np.append(q.x, q.lam)
             last["z"] = zq
-            if not self.w_lo <= q.x[2] <= self.w_hi:
+            if not self.w_lo <= q.x[-1] <= self.w_hi:
                 why["window"] = True
                 return (f"Ω left omega = ({self.w_lo:g}, {self.w_hi:g}) at "
                         f"{self.parameter} = {q.lam:.8g}")
@@ -439,7 +448,7 @@ class _Tracer:
                     return "near grazing"
             if q.step < CORNER_STEP:  # creeping: at a grazing corner the steps shrink
                 why["creep"] = True
-                return (f"the steps shrink below {CORNER_STEP:g} at Ω = {q.x[2]:.8g}, "
+                return (f"the steps shrink below {CORNER_STEP:g} at Ω = {q.x[-1]:.8g}, "
                         f"{self.parameter} = {q.lam:.8g}")
             linear = self._linear(zq, q.data)
             if linear:
@@ -468,7 +477,7 @@ class _Tracer:
                 return math.isfinite(gam) and (gam > 0.0) != (wstate["gap"] > 0.0)
             return False
 
-        res = pseudo_arclength(problem, z[:3], z[3], (self.lo, self.hi), self.cfg,
+        res = pseudo_arclength(problem, z[:-1], z[-1], (self.lo, self.hi), self.cfg,
                                direction=direction, initial_tangent=tangent, tests=tests,
                                stop=stop, reject=reject, partial=True)
         return res, why
@@ -488,8 +497,8 @@ class _Tracer:
         if n < 2 or data is None or not (data.u_min > 1.0 or data.u_max < -1.0):
             return None
         flank = "drive" if data.u_min > 1.0 else "back-flank"
-        return (f"its period-{n} orbit stays in {flank} contact at Ω = {z[2]:.8g}, "
-                f"{self.parameter} = {z[3]:.8g}: the equation is linear there and has "
+        return (f"its period-{n} orbit stays in {flank} contact at Ω = {z[-2]:.8g}, "
+                f"{self.parameter} = {z[-1]:.8g}: the equation is linear there and has "
                 f"period-{n} orbits only at a transition frequency of Hill's equation, a "
                 f"family of them; the curve ends")
 
@@ -503,7 +512,7 @@ class _Tracer:
             return self._regular(chain, z, tangent=tangent, watch=graze)
         except ContinuationError as e:
             return None, (f"{after}, the curve could not be continued from Ω = "
-                          f"{z[2]:.8g}, {self.parameter} = {z[3]:.8g}: {e}")
+                          f"{z[-2]:.8g}, {self.parameter} = {z[-1]:.8g}: {e}")
 
     def _grazing(self, chain, graze, zG, tG):
         """Γ of ``graze`` from zG along tG, with the curve's offset at each of its points.
@@ -533,10 +542,10 @@ class _Tracer:
             state["rho"] = o.rho
             z = o.z.copy()
             if gp.on_bound:
-                z[3] = gp.z[3]  # the cut p = bound (to round-off already)
-            if self.lo <= z[3] <= self.hi:
+                z[-1] = gp.z[-1]  # the cut p = bound (to round-off already)
+            if self.lo <= z[-1] <= self.hi:
                 good.append(_pt(z, o.data))
-            if not self.w_lo <= z[2] <= self.w_hi:
+            if not self.w_lo <= z[-2] <= self.w_hi:
                 return "window"
             return None
 
@@ -572,8 +581,8 @@ class _Tracer:
     # -- corners -------------------------------------------------------------------------
     def _corner_note(self, corner, passed):
         z = corner.z
-        note = (f"meets the grazing boundary {corner.graze.label} at Ω = {z[2]:.8g}, "
-                f"{self.parameter} = {z[3]:.8g}: a corner of the non-smooth system (the "
+        note = (f"meets the grazing boundary {corner.graze.label} at Ω = {z[-2]:.8g}, "
+                f"{self.parameter} = {z[-1]:.8g}: a corner of the non-smooth system (the "
                 f"period map is not differentiable there)")
         if passed:
             return note + "; continued on the other side"
@@ -589,8 +598,8 @@ class _Tracer:
         for z in seen:
             if np.max(np.abs(z - corner.z)) < 1e-7:
                 return chain.finish(f"closes on itself at the corner at Ω = "
-                                    f"{corner.z[2]:.8g}, {self.parameter} = "
-                                    f"{corner.z[3]:.8g}", Status.STOPPED)
+                                    f"{corner.z[-2]:.8g}, {self.parameter} = "
+                                    f"{corner.z[-1]:.8g}", Status.STOPPED)
         seen.append(corner.z)
         chain.passed.append((chain.points[-1], self._corner_note(corner, True)))
         return None
@@ -599,7 +608,7 @@ class _Tracer:
         chain.passed.pop()  # recorded by _at_corner, not passed after all
         z = corner.z
         return chain.finish(f"meets the grazing boundary {corner.graze.label} at Ω = "
-                            f"{z[2]:.8g}, {self.parameter} = {z[3]:.8g} and cannot be "
+                            f"{z[-2]:.8g}, {self.parameter} = {z[-1]:.8g} and cannot be "
                             f"continued past this corner: {why}", Status.STALLED, "corner")
 
     def _leave_free_corner(self, corner):
@@ -690,8 +699,8 @@ class _Tracer:
         """Beyond this grazing boundary the period-n orbit would stay in contact, where the
         equation is linear and has no period-n orbits: the curve ends there."""
         return chain.finish(
-            f"meets the grazing boundary {graze.label} at Ω = {z_end[2]:.8g}, "
-            f"{self.parameter} = {z_end[3]:.8g}; beyond it the period-"
+            f"meets the grazing boundary {graze.label} at Ω = {z_end[-2]:.8g}, "
+            f"{self.parameter} = {z_end[-1]:.8g}; beyond it the period-"
             f"{self.setup.period} orbit would stay in "
             f"{'drive' if graze.flank > 0 else 'back-flank'} contact, where the "
             f"equation is linear and has period-{self.setup.period} orbits only at "
@@ -703,8 +712,8 @@ class _Tracer:
         an ordinary run past it, or ("along", zG, tG) to go on along the boundary Γ."""
         corner = locate_corner(self.setup, graze, z_end)
         ended = self._ended_at(chain, corner, seen, f"stops near the grazing boundary "
-                               f"{graze.label} at Ω = {z_end[2]:.8g}, {self.parameter} = "
-                               f"{z_end[3]:.8g}")
+                               f"{graze.label} at Ω = {z_end[-2]:.8g}, {self.parameter} = "
+                               f"{z_end[-1]:.8g}")
         if ended is not None:
             return "done", ended
         how = self._leave_free_corner(corner)
@@ -728,8 +737,8 @@ class _Tracer:
         """Back near Γ from the far side: ("along", zG, tG) on the boundary, or ("done",
         chain) where no grazing orbit lies on the cut."""
         hit = Cut(self.setup, graze, z_end, t_end, data).point(FREE_SIDE)
-        where = (f"stops near the grazing boundary {graze.label} at Ω = {z_end[2]:.8g}, "
-                 f"{self.parameter} = {z_end[3]:.8g}")
+        where = (f"stops near the grazing boundary {graze.label} at Ω = {z_end[-2]:.8g}, "
+                 f"{self.parameter} = {z_end[-1]:.8g}")
         if hit is None:
             return "done", chain.finish(f"{where}: no grazing orbit on the cut",
                                         Status.STALLED)
@@ -745,7 +754,7 @@ class _Tracer:
         reason, last_off, flip, gpts = self._grazing(chain, graze, zG, tG)
         if reason == "bound":
             return "done", chain.finish(f"reached the end of the range at {self.parameter} "
-                                        f"= {gpts[-1].z[3]:.10g}", Status.BOUND)
+                                        f"= {gpts[-1].z[-1]:.10g}", Status.BOUND)
         if reason == "window":
             return "done", chain.finish(f"Ω left omega = ({self.w_lo:g}, {self.w_hi:g}) at "
                                         f"{self.parameter} = {chain.points[-1].lam:.8g}",
@@ -755,8 +764,8 @@ class _Tracer:
             corner = self._flip_corner(graze, a, b) if a is not None else \
                 locate_corner(self.setup, graze, b.z)
             ended = self._ended_at(chain, corner, seen, f"meets the grazing boundary "
-                                   f"{graze.label} again near Ω = {b.z[2]:.8g}, "
-                                   f"{self.parameter} = {b.z[3]:.8g}")
+                                   f"{graze.label} again near Ω = {b.z[-2]:.8g}, "
+                                   f"{self.parameter} = {b.z[-1]:.8g}")
             if ended is not None:
                 return "done", ended
             nxt = self._leave_far_corner(corner)
@@ -776,8 +785,8 @@ class _Tracer:
                    "stalled": "the grazing curve itself stalls",
                    "max_points": f"max_points = {self.cfg.max_points} reached"}
         return "done", chain.finish(
-            f"meets the grazing boundary {graze.label} at Ω = {q[2]:.8g}, {self.parameter} "
-            f"= {q[3]:.8g} and cannot be continued along it: {why_not.get(reason, reason)}",
+            f"meets the grazing boundary {graze.label} at Ω = {q[-2]:.8g}, {self.parameter} "
+            f"= {q[-1]:.8g} and cannot be continued along it: {why_not.get(reason, reason)}",
             Status.MAX_POINTS if reason == "max_points" else Status.STALLED, "corner")
 
 
@@ -786,9 +795,9 @@ def _inside(pts, w_lo, w_hi):
     the ``omega`` window (the stop test sees it only after the step)."""
     out = [p for i, p in enumerate(pts) if i == 0 or np.any(p.x != pts[i - 1].x)
            or p.lam != pts[i - 1].lam]
-    while len(out) > 1 and not w_lo <= out[-1].x[2] <= w_hi:
+    while len(out) > 1 and not w_lo <= out[-1].x[-1] <= w_hi:
         out.pop()
-    while len(out) > 1 and not w_lo <= out[0].x[2] <= w_hi:
+    while len(out) > 1 and not w_lo <= out[0].x[-1] <= w_hi:
         out.pop(0)
     return out
 

@@ -302,64 +302,10 @@ class Diagram:
                                          self.tested_omega, *stable_pts, band.edges,
                                          asymptotes]))
         grid = grid[(grid >= lo) & (grid <= hi)]
-        best = np.full(len(grid), -np.inf)
-        umax = np.full(len(grid), np.nan)
-        fmax = np.full(len(grid), np.nan)
-        src = [""] * len(grid)
-
-        def offer(mask, pp, um, fm, name):
-            for j in np.flatnonzero(mask):
-                if pp[j] > best[j]:
-                    best[j], umax[j], fmax[j], src[j] = pp[j], um[j], fm[j], name
-
+        acc = _Largest(len(grid))
         for k, b in enumerate(self.branches):
-            if len(b) < 2:
-                continue
-            b_force = b.mesh_force_extremes()[:, 0] if force else np.full(len(b), np.nan)
-            st = b.stable
-            bounds = {p.index: p for p in b.special_points
-                      if p.kind in ("fold", "period-doubling")}
-            for i in range(len(b) - 1):
-                if b.segment[i] != b.segment[i + 1] or not (st[i] or st[i + 1]):
-                    continue
-                w0, w1 = b.omega[i], b.omega[i + 1]
-                if not (st[i] and st[i + 1]):  # stable up to the located stability boundary
-                    sp = bounds.get(i + 1)
-                    if sp is None:
-                        continue
-                    j = i if st[i] else i + 1
-                    _offer_part(grid, offer, b, j, sp, b_force[j], k)
-                    continue
-                a, c = min(w0, w1), max(w0, w1)
-                mask = (grid >= a) & (grid <= c)
-                if not mask.any():
-                    continue
-                t = np.zeros(len(grid)) if w1 == w0 else (grid - w0) / (w1 - w0)
-
-                def lerp(y):
-                    return y[i] + t * (y[i + 1] - y[i])
-                pp = lerp(b.u_max - b.u_min)
-                offer(mask, pp, lerp(b.u_max), lerp(b_force), f"branch {k} (period {b.period})")
-        npa = sorted(self.nonperiodic, key=lambda p: p.omega)
-        tested = np.sort(self.tested_omega)
-        by_omega = {}
-        for p in npa:
-            cur = by_omega.get(p.omega)
-            if cur is None or p.u_max - p.u_min > cur.u_max - cur.u_min:
-                by_omega[p.omega] = p
-        for w, p in by_omega.items():
-            mask = np.isclose(grid, w, rtol=0, atol=1e-12)
-            one = np.array([p.u_max - p.u_min])
-            offer(mask, np.broadcast_to(one, grid.shape), np.full(len(grid), p.u_max),
-                  np.full(len(grid), p.force_max), f"non-periodic ({p.verdict})")
-            k = int(np.searchsorted(tested, w))
-            if k + 1 < len(tested) and tested[k + 1] in by_omega:
-                q = by_omega[tested[k + 1]]
-                mask = (grid > w) & (grid < q.omega)
-                t = (grid - w) / (q.omega - w)
-                offer(mask, (p.u_max - p.u_min) + t * ((q.u_max - q.u_min) - (p.u_max - p.u_min)),
-                      p.u_max + t * (q.u_max - p.u_max), p.force_max + t * (q.force_max - p.force_max),
-                      f"non-periodic ({p.verdict})")
+            _offer_branch(acc, grid, k, b, force)
+        _offer_nonperiodic(acc, grid, self.nonperiodic, self.tested_omega)
         escape = band.contains(grid) | np.isin(grid, band.edges)
         diverging = np.zeros(len(grid), dtype=bool)
         for b in self.branches:
@@ -367,6 +313,7 @@ class Diagram:
                 if b.stable[b.divergence_point(dv)]:
                     a, c = sorted((dv.omega_cut, dv.omega_star))
                     diverging |= (grid >= a) & (grid <= c)
+        best, umax, fmax, src = acc.best, acc.umax, acc.fmax, acc.src
         found = np.isfinite(best) | escape | diverging
         best = np.where(np.isfinite(best), best, np.nan)
         if not force:
@@ -735,6 +682,81 @@ MAX_SWEEP_POINTS = 100_000  # sweep frequencies of one diagram
 MAX_ENVELOPE_POINTS = 1_000_000
 
 
+
+class _Largest:
+    """Per grid point the largest peak-to-peak offered so far, with its u_max, force and
+    source (the accumulator of ``Diagram.envelope``)."""
+
+    def __init__(self, n):
+        self.best = np.full(n, -np.inf)
+        self.umax = np.full(n, np.nan)
+        self.fmax = np.full(n, np.nan)
+        self.src = [""] * n
+
+    def offer(self, mask, pp, um, fm, name):
+        for j in np.flatnonzero(mask):
+            if pp[j] > self.best[j]:
+                self.best[j], self.umax[j], self.fmax[j], self.src[j] = pp[j], um[j], fm[j], name
+
+
+def _offer_branch(acc, grid, k, b, force):
+    """Offer the stable parts of branch ``k``: interpolated linearly between stable branch
+    points, and up to the located stability boundary where a segment loses stability."""
+    if len(b) < 2:
+        return
+    b_force = b.mesh_force_extremes()[:, 0] if force else np.full(len(b), np.nan)
+    st = b.stable
+    bounds = {p.index: p for p in b.special_points if p.kind in ("fold", "period-doubling")}
+    for i in range(len(b) - 1):
+        if b.segment[i] != b.segment[i + 1] or not (st[i] or st[i + 1]):
+            continue
+        w0, w1 = b.omega[i], b.omega[i + 1]
+        if not (st[i] and st[i + 1]):  # stable up to the located stability boundary
+            sp = bounds.get(i + 1)
+            if sp is None:
+                continue
+            j = i if st[i] else i + 1
+            _offer_part(grid, acc.offer, b, j, sp, b_force[j], k)
+            continue
+        a, c = min(w0, w1), max(w0, w1)
+        mask = (grid >= a) & (grid <= c)
+        if not mask.any():
+            continue
+        t = np.zeros(len(grid)) if w1 == w0 else (grid - w0) / (w1 - w0)
+
+        def lerp(y):
+            return y[i] + t * (y[i + 1] - y[i])
+        pp = lerp(b.u_max - b.u_min)
+        acc.offer(mask, pp, lerp(b.u_max), lerp(b_force), f"branch {k} (period {b.period})")
+
+
+def _offer_nonperiodic(acc, grid, nonperiodic, tested_omega):
+    """Offer the non-periodic attractors: the largest at each tested frequency where one
+    was found, and between two neighbouring tested frequencies that both have one, the
+    linear interpolation."""
+    tested = np.sort(tested_omega)
+    by_omega = {}
+    for p in sorted(nonperiodic, key=lambda p: p.omega):
+        cur = by_omega.get(p.omega)
+        if cur is None or p.u_max - p.u_min > cur.u_max - cur.u_min:
+            by_omega[p.omega] = p
+    for w, p in by_omega.items():
+        mask = np.isclose(grid, w, rtol=0, atol=1e-12)
+        one = np.array([p.u_max - p.u_min])
+        acc.offer(mask, np.broadcast_to(one, grid.shape), np.full(len(grid), p.u_max),
+                  np.full(len(grid), p.force_max), f"non-periodic ({p.verdict})")
+        k = int(np.searchsorted(tested, w))
+        if k + 1 < len(tested) and tested[k + 1] in by_omega:
+            q = by_omega[tested[k + 1]]
+            mask = (grid > w) & (grid < q.omega)
+            t = (grid - w) / (q.omega - w)
+            acc.offer(mask,
+                      (p.u_max - p.u_min) + t * ((q.u_max - q.u_min) - (p.u_max - p.u_min)),
+                      p.u_max + t * (q.u_max - p.u_max),
+                      p.force_max + t * (q.force_max - p.force_max),
+                      f"non-periodic ({p.verdict})")
+
+
 def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progress=True,
                      sweep_step=0.01, probe_frequencies=45, probe_states=8, periods=None,
                      record=48, max_amplitude=20.0, lyapunov_periods=None,
@@ -771,67 +793,117 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
     """
     if isinstance(model, GearPair):
         model = model.model()
-    if not isinstance(model, Model):
-        raise ValueError(f"model must be a Model or GearPair, got {type(model).__name__}")
-    lo, hi = check.omega_interval(omega)
-    max_period = check.count("max_period", max_period, 1, 64)
-    auto_periods = periods is None
-    periods = 400 if auto_periods else check.count("periods", periods, 20, 100000)
-    if periods <= 2 * max_period:
-        raise ValueError(f"periods must exceed 2·max_period = {2 * max_period}, got {periods}")
-    record = check.count("record", record, 2, periods - 1)
-    if record < 2 * max_period:
-        raise ValueError(f"max_period = {max_period} and record = {record} conflict: the "
-                         f"record must show two cycles of the longest period, record ≥ "
-                         f"2·max_period = {2 * max_period} (raise record or lower max_period)")
-    record = check.count("record", record, 2 * max_period, periods - 1)
-    probe_frequencies = check.count("probe_frequencies", probe_frequencies, 0, 10000)
-    probe_states = check.count("probe_states", probe_states, 1, 1000)
-    if probe_frequencies * probe_states > MAX_PROBES:
-        raise ValueError(f"probe_frequencies × probe_states = {probe_frequencies} × "
-                         f"{probe_states} = {probe_frequencies * probe_states} runs exceeds "
-                         f"the bound {MAX_PROBES} (bounded work and memory)")
-    auto_lyapunov = lyapunov_periods is None
-    lyapunov_periods = 800 if auto_lyapunov else check.count(
-        "lyapunov_periods", lyapunov_periods, 20, 10 ** 6)
-    check.flag("search", search)
-    if search:
-        sweep_step = check.real("sweep_step", sweep_step, 0.0, hi - lo, lo_open=True,
-                                what="Ω grid step of the sweeps, at most the omega range")
-        if (hi - lo) / sweep_step > MAX_SWEEP_POINTS:
-            raise ValueError(f"sweep_step = {sweep_step:g} gives {(hi - lo) / sweep_step:.3g} "
-                             f"sweep frequencies over Ω {lo:g}–{hi:g}, more than "
-                             f"{MAX_SWEEP_POINTS} (bounded work)")
-    max_amplitude = check.real("max_amplitude", max_amplitude, 0.0, None, lo_open=True)
-    check.flag("search", search)
-    check.flag("progress", progress)
-    level = settings_per_level(settings, max_period)
+    o = _SearchOptions.checked(model, omega, max_period, search, progress, sweep_step,
+                               probe_frequencies, probe_states, periods, record,
+                               max_amplitude, lyapunov_periods)
+    level = settings_per_level(settings, o.max_period)
     if on_stage is not None and not callable(on_stage):
         raise ValueError(f"on_stage must be callable (name, diagram), got "
                          f"{type(on_stage).__name__}")
     stage = on_stage or (lambda name, diagram: None)
     bar = _progress(progress)
-    d = Diagram(model=model, omega_range=(lo, hi), max_period=max_period, branches=[])
-    opts = dict(omega=(lo, hi), max_amplitude=max_amplitude, level=level)
+    d = Diagram(model=model, omega_range=(o.lo, o.hi), max_period=o.max_period, branches=[])
+    opts = dict(omega=(o.lo, o.hi), max_amplitude=o.max_amplitude, level=level)
 
     def add(branch):
         _append(d, branch)
         bar(f"branch {len(d.branches) - 1}: period {branch.period}")
         _follow_doublings(d, len(d.branches) - 1, opts, bar)
 
-    _append(d, frequency_response(model, omega=(lo, hi), max_amplitude=max_amplitude,
+    _append(d, frequency_response(model, omega=(o.lo, o.hi), max_amplitude=o.max_amplitude,
                                   settings=level(1)))
     bar("branch 0: period 1")
     stage("period 1", d)
     _follow_doublings(d, 0, opts, bar)
-    if not search:
-        _note_divergences(d)
-        bar(None)
-        stage("complete", d)
-        return d
-    stage("period doublings", d)
-    grid = np.linspace(lo, hi, int(round((hi - lo) / sweep_step)) + 1)
-    probe_grid = np.linspace(lo, hi, probe_frequencies) if probe_frequencies else np.empty(0)
+    if search:
+        stage("period doublings", d)
+        _search(d, model, o, add, bar, level)
+    _note_divergences(d)
+    if d.escapes:
+        w = np.array([e.omega for e in d.escapes])
+        d.notes.append(f"{len(d.escapes)} runs grow without bound (Ω {w.min():.5f}–"
+                       f"{w.max():.5f}): classified unbounded (d.escapes), not attractors")
+    bar(None)
+    stage("complete", d)
+    return d
+
+
+@dataclass
+class _SearchOptions:
+    """The checked options of ``response_diagram`` (its docstring says each)."""
+
+    lo: float
+    hi: float
+    max_period: int
+    sweep_step: float
+    probe_frequencies: int
+    probe_states: int
+    periods: int
+    auto_periods: bool
+    record: int
+    max_amplitude: float
+    lyapunov_periods: int
+    auto_lyapunov: bool
+
+    @classmethod
+    def checked(cls, model, omega, max_period, search, progress, sweep_step,
+                probe_frequencies, probe_states, periods, record, max_amplitude,
+                lyapunov_periods):
+        system = not isinstance(model, Model)
+        if system and not (hasattr(model, "shooting_map") and hasattr(model, "flow")):
+            raise ValueError(f"model must be a Model, GearPair or a system of several states "
+                             f"(e.g. UncoupledMeshes), got {type(model).__name__}")
+        if system and search:
+            raise ValueError(f"search=True (the sweeps, the multi-start probe and Lyapunov "
+                             f"exponents) runs the mesh model's compiled batch kernels; for a "
+                             f"{type(model).__name__} use search=False (the branches of period "
+                             f"1 and of its period doublings)")
+        lo, hi = check.omega_interval(omega)
+        max_period = check.count("max_period", max_period, 1, 64)
+        auto_periods = periods is None
+        periods = 400 if auto_periods else check.count("periods", periods, 20, 100000)
+        if periods <= 2 * max_period:
+            raise ValueError(f"periods must exceed 2·max_period = {2 * max_period}, got "
+                             f"{periods}")
+        record = check.count("record", record, 2, periods - 1)
+        if record < 2 * max_period:
+            raise ValueError(f"max_period = {max_period} and record = {record} conflict: the "
+                             f"record must show two cycles of the longest period, record ≥ "
+                             f"2·max_period = {2 * max_period} (raise record or lower "
+                             f"max_period)")
+        record = check.count("record", record, 2 * max_period, periods - 1)
+        probe_frequencies = check.count("probe_frequencies", probe_frequencies, 0, 10000)
+        probe_states = check.count("probe_states", probe_states, 1, 1000)
+        if probe_frequencies * probe_states > MAX_PROBES:
+            raise ValueError(f"probe_frequencies × probe_states = {probe_frequencies} × "
+                             f"{probe_states} = {probe_frequencies * probe_states} runs exceeds "
+                             f"the bound {MAX_PROBES} (bounded work and memory)")
+        auto_lyapunov = lyapunov_periods is None
+        lyapunov_periods = 800 if auto_lyapunov else check.count(
+            "lyapunov_periods", lyapunov_periods, 20, 10 ** 6)
+        check.flag("search", search)
+        if search:
+            sweep_step = check.real("sweep_step", sweep_step, 0.0, hi - lo, lo_open=True,
+                                    what="Ω grid step of the sweeps, at most the omega range")
+            if (hi - lo) / sweep_step > MAX_SWEEP_POINTS:
+                raise ValueError(f"sweep_step = {sweep_step:g} gives "
+                                 f"{(hi - lo) / sweep_step:.3g} sweep frequencies over Ω {lo:g}–{hi:g}, more than "
+                                 f"{MAX_SWEEP_POINTS} (bounded work)")
+        max_amplitude = check.real("max_amplitude", max_amplitude, 0.0, None, lo_open=True)
+        check.flag("progress", progress)
+        return cls(lo, hi, max_period, sweep_step if search else 0.0, probe_frequencies,
+                   probe_states, periods, auto_periods, record, max_amplitude,
+                   lyapunov_periods, auto_lyapunov)
+
+
+def _search(d, model, o, add, bar, level):
+    """The search stage of ``response_diagram``: the up and down sweeps, the multi-start
+    probe, the periodic attractors on no known branch (continued both ways, ``add``) and
+    the non-periodic ones (their Lyapunov exponents), written into ``d``."""
+    lo, hi, record, max_period = o.lo, o.hi, o.record, o.max_period
+    grid = np.linspace(lo, hi, int(round((hi - lo) / o.sweep_step)) + 1)
+    probe_grid = (np.linspace(lo, hi, o.probe_frequencies) if o.probe_frequencies
+                  else np.empty(0))
     d.tested_omega = np.unique(np.concatenate([grid, probe_grid]))
 
     def run_lengths(om, minimum, decay, extra, auto, what, consequence):
@@ -848,11 +920,11 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
         return n
 
     def settle(om, what):
-        return run_lengths(om, periods, SETTLE_DECAY, record, auto_periods, what,
+        return run_lengths(om, o.periods, SETTLE_DECAY, record, o.auto_periods, what,
                            "the attractors found may not have settled")
 
     def lyap(om):
-        return run_lengths(om, lyapunov_periods, LYAPUNOV_DECAY, 0, auto_lyapunov,
+        return run_lengths(om, o.lyapunov_periods, LYAPUNOV_DECAY, 0, o.auto_lyapunov,
                            "Lyapunov averages", "the error of λ₁ may exceed ζ and a verdict "
                            "(chaotic or not) may be wrong")
     bar("sweeps up and down")
@@ -872,9 +944,9 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
                 break
             cands.append((float(w), sw.poincare[i], float(sw.u_max[i]), float(sw.u_min[i]),
                           f"sweep {sw.direction}"))
-    if probe_frequencies:
+    if o.probe_frequencies:
         bar("multi-start probe")
-        cands += _probe(model, probe_grid, probe_states,
+        cands += _probe(model, probe_grid, o.probe_states,
                         settle(probe_grid, "settling of the probe"), record)
     periodic, other = [], []
     for c in cands:
@@ -889,22 +961,14 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
             other.append(c)
     other = _separate_escapes(d, model, other)
     bar(f"checking {len(periodic)} periodic attractors")
-    _adopt_periodic(d, model, periodic, add, max_amplitude, level)
+    _adopt_periodic(d, model, periodic, add, o.max_amplitude, level)
     bar(f"Lyapunov exponents of {len(other)} non-periodic attractors")
     n_lyap = lyap(np.array([c[0] for c in other])) if other else np.empty(0, dtype=np.int64)
     d.nonperiodic, settled, escaped = _classify(model, other, n_lyap, record, max_period)
     d.escapes += escaped
     if settled:
         bar(f"checking {len(settled)} attractors that settled on a longer run")
-        _adopt_periodic(d, model, settled, add, max_amplitude, level)
-    _note_divergences(d)
-    if d.escapes:
-        w = np.array([e.omega for e in d.escapes])
-        d.notes.append(f"{len(d.escapes)} runs grow without bound (Ω {w.min():.5f}–"
-                       f"{w.max():.5f}): classified unbounded (d.escapes), not attractors")
-    bar(None)
-    stage("complete", d)
-    return d
+        _adopt_periodic(d, model, settled, add, o.max_amplitude, level)
 
 
 def _note_divergences(d):

@@ -26,7 +26,9 @@ __all__ = ["frequency_response", "load_response", "period_doubling_branch",
 
 
 def det_shift(M, s):
-    """det(M + s I) of a 2x2 matrix."""
+    """det(M + s I) (for 2x2 in closed form)."""
+    if M.shape != (2, 2):
+        return float(np.linalg.det(M + s * np.eye(M.shape[0])))
     return float((M[0, 0] + s) * (M[1, 1] + s) - M[0, 1] * M[1, 0])
 
 
@@ -122,11 +124,11 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
     (rattle) orbits are traced instead (``rattle_response``).
     Raises ``ShootingError``/``ContinuationError`` saying where it failed.
     """
-    check.model(model)
+    check.model(model, systems=True)
     lo, hi = check.omega_interval(omega)
     period = check.count("period", period, 1, MAX_PERIOD, what="excitation periods")
     start = check.choice("start", start, ("low", "high"))
-    guess = None if guess is None else check.state("guess", guess)
+    guess = None if guess is None else check.state("guess", guess, n=model.n_states)
     for w in (lo, hi):
         check.steps(steps_per_period, w, model.harmonics)
     cfg = ContinuationSettings.resolve(settings, **options)
@@ -247,7 +249,7 @@ def load_response(model, omega, load=(0.05, 3.0), period=1, start="high", guess=
     """Branch of period-``period`` orbits against the mean load F at fixed Ω, traced from
     ``start`` ("high": heavy load, contact kept; or "low"); ``settings``/``options`` as in
     ``frequency_response``."""
-    check.model(model)
+    check.model(model, systems=True)
     lo, hi = check.interval("load", load, 0.0)
     if lo == 0.0:
         raise ValueError(f"load must be a (low, high) range with low > 0, got {load!r}: "
@@ -255,7 +257,7 @@ def load_response(model, omega, load=(0.05, 3.0), period=1, start="high", guess=
     omega = check.omega(omega)
     period = check.count("period", period, 1, MAX_PERIOD, what="excitation periods")
     start = check.choice("start", start, ("low", "high"))
-    guess = None if guess is None else check.state("guess", guess)
+    guess = None if guess is None else check.state("guess", guess, n=model.n_states)
     check.steps(steps_per_period, omega, model.harmonics)
     cfg = ContinuationSettings.resolve(settings, **options)
     F0 = hi if start == "high" else lo
@@ -282,7 +284,7 @@ def period_doubling_branch(model, point: SpecialPoint, omega=(0.3, 2.5), **optio
         raise ValueError("model differs from the model of the branch the point was found "
                          "on; use hl.switch(point, omega) (the point carries its model)")
     if point.model is None:
-        point.model = check.model(model).replace(load=point.load)
+        point.model = check.model(model, systems=True).replace(load=point.load)
     return switch(point, omega, **options)
 
 
@@ -344,7 +346,7 @@ def switch(point: SpecialPoint, omega=(0.3, 2.5), steps_per_period=None, max_amp
         onto it; refuse it so that a shorter step stays on the period-2n branch."""
         return closes_after_n(q.x, q.data, FALL_TOL * max(1.0, float(np.linalg.norm(q.x))))
 
-    res = pseudo_arclength(problem, z[:2].copy(), float(z[2]), (lo, hi), cfg,
+    res = pseudo_arclength(problem, z[:-1].copy(), float(z[-1]), (lo, hi), cfg,
                            direction=float(np.sign(t[-1]) or 1.0), tests=_TESTS,
                            maxima=_MAXIMA, initial_tangent=t, stop=merged, reject=fell_back,
                            partial=True, parameter="Ω")
@@ -368,7 +370,7 @@ def _first_doubled_point(problem, point, t0, z0, cfg, closes_after_n):
     n = point.period
     for h in cfg.ds * 0.25 ** np.arange(6):
         z, ev, its = correct(problem, z0 + h * t0, t0, cfg.tol, 12)
-        if z is not None and not closes_after_n(z[:2], ev.data, 0.1 * h):
+        if z is not None and not closes_after_n(z[:-1], ev.data, 0.1 * h):
             return z, ev, its, h
     raise ContinuationError(
         f"branch switching failed at the period-doubling point Ω = {point.omega:.8g}: no "
@@ -418,7 +420,8 @@ class _AmplitudeStop:
             "max_amplitude", max_amplitude, 0.0, None, lo_open=True,
             what="half peak-to-peak bound")
         self.threshold = DIVERGENCE_CHECK if self.bound is None else self.bound
-        self.model = model
+        # the mesh whose deflection u is watched (a system of several states names it)
+        self.model = getattr(model, "response_mesh", model)
         self.seen, self.divergences, self.cuts = [], [], []
 
     def __call__(self, q):

@@ -379,7 +379,12 @@ def unbounded_band(model, omega=(check.OMEGA_MIN, check.OMEGA_MAX)) -> Unbounded
     are searched around Ω = 2ω_b/(j r), ω_b = 2√κ_c/(1 + √κ_c), j ≤ 8, for each stiffness
     harmonic r; edges are located by root finding on ln ρ.  Computed once per limit model
     over the whole Ω domain and clipped to ``omega`` (so the edges do not depend on the
-    range asked for)."""
+    range asked for).  A system of several meshes (``model.meshes``, e.g.
+    ``UncoupledMeshes``) grows without bound where any of them does: its band is the union
+    of theirs."""
+    meshes = getattr(model, "meshes", None)
+    if meshes is not None:
+        return _union([unbounded_band(m, omega) for m in meshes])
     lm = limit_model(model)
     lo, hi = check.omega_interval(omega)
     full = _band(lm, check.OMEGA_MIN, check.OMEGA_MAX)
@@ -391,3 +396,23 @@ def unbounded_band(model, omega=(check.OMEGA_MIN, check.OMEGA_MAX)) -> Unbounded
                          peak_omega=tuple(full.peak_omega[k] for k in keep),
                          locked=tuple(full.locked[k] for k in keep),
                          omega_range=(float(lo), float(hi)))
+
+
+def _union(bands) -> UnboundedBand:
+    """The union of ``bands`` (of one Ω range): overlapping intervals joined, each with
+    the largest growth of the intervals it joins (and its Ω and locking); ``model`` the
+    first band's."""
+    parts = sorted((iv, g, w, k) for b in bands
+                   for iv, g, w, k in zip(b.intervals, b.peak_growth, b.peak_omega, b.locked))
+    joined = []
+    for (lo, hi), g, w, k in parts:
+        if joined and lo <= joined[-1][0][1]:
+            (a, b_), g0, w0, k0 = joined[-1]
+            joined[-1] = ((a, max(b_, hi)),) + ((g, w, k) if g > g0 else (g0, w0, k0))
+        else:
+            joined.append(((lo, hi), g, w, k))
+    return UnboundedBand(model=bands[0].model, intervals=tuple(j[0] for j in joined),
+                         peak_growth=tuple(j[1] for j in joined),
+                         peak_omega=tuple(j[2] for j in joined),
+                         locked=tuple(j[3] for j in joined),
+                         omega_range=bands[0].omega_range)

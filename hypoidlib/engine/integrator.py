@@ -42,7 +42,8 @@ from ._rk_stages import NODES, g2, region_of, rk2, rk8, rk8_switching
 
 __all__ = ["flow", "flow_many", "default_steps", "Flow", "FlowBatch", "region_of",
            "KernelParams", "kernel_params", "PeriodMap", "period_map", "PeriodMapBatch",
-           "period_map_many", "default_start", "steps_for", "phase_table",
+           "period_map_many", "default_start", "steps_for", "phase_table", "MeshMap",
+           "shooting_map",
            "STATE", "MONODROMY", "SENSITIVITY", "H_MAX", "SWEEP_H_MAX"]
 
 # ---------------------------------------------------------------------------------------
@@ -129,7 +130,11 @@ def steps_for(model, omega, steps_per_period=None, h_max=H_MAX) -> int:
 
 def default_start(model) -> np.ndarray:
     """The static equilibrium (u, u') = (1 + F, 0): the default initial state (a
-    ValueError naming ``load`` when 1 + F exceeds ``STATE_MAX``)."""
+    ValueError naming ``load`` when 1 + F exceeds ``STATE_MAX``); a system of several
+    states gives its own (``model.default_start()``)."""
+    own = getattr(model, "default_start", None)
+    if own is not None:
+        return own()
     if not 1.0 + model.load <= check.STATE_MAX:
         raise ValueError(f"load = {model.load:g} is too large: the static equilibrium "
                          f"u = 1 + F = {1.0 + model.load:g} is beyond |u| ≤ "
@@ -746,6 +751,68 @@ def period_map(model, P, state, periods, N, phase=0.0) -> PeriodMap:
     return unpack_period_map(out)
 
 
+_NO_TABLE = np.empty((1, 5, 3))
+
+
+class MeshMap:
+    """The period map of the mesh equation as the shooting problem evaluates it: at
+    (s, λ), λ = Ω (``in_load`` False; the steps by ``steps_per_period`` or the step policy
+    at each Ω) or the mean load F at the fixed frequency ``omega``.  ``n_states`` = 2.
+
+    ``map(s, λ, load=None)`` is the ``PeriodMap`` (None where λ or s is not admissible),
+    ``map.correct(...)`` the compiled bordered Newton corrector (``shooting_correct``).
+    A system other than the mesh ``Model`` brings its own map (``shooting_map``)."""
+
+    n_states = 2
+
+    def __init__(self, model, period, in_load, omega, steps_per_period, phase):
+        self.model, self.period, self.in_load = model, int(period), bool(in_load)
+        self.phase, self.steps_per_period = float(phase), steps_per_period
+        self.base = (kernel_params(model, omega, "load") if in_load
+                     else kernel_params(model))
+        self.N = steps_for(model, omega, steps_per_period) if in_load else None
+
+    def __call__(self, s, lam, load=None):
+        if not ((lam >= 0 if self.in_load else lam > 0) and math.isfinite(s[0])
+                and math.isfinite(s[1])):
+            return None
+        if self.in_load:
+            return period_map(self.model, self.base._replace(load=lam), s, self.period,
+                              self.N, self.phase)
+        P = self.base._replace(omega=float(lam)) if load is None else \
+            self.base._replace(omega=float(lam), load=float(load))
+        return period_map(self.model, P, s, self.period,
+                          steps_for(self.model, lam, self.steps_per_period), self.phase)
+
+    def correct(self, z, z_pred, t0, tol, max_iter):
+        """(z, PeriodMap, iterations) of the compiled corrector, or (None, None, its)."""
+        lam = float(z[2])
+        if self.in_load:
+            fixed = self.N
+        else:
+            fixed = 0 if self.steps_per_period is None else int(self.steps_per_period)
+        N0 = fixed if fixed else (default_steps(lam, self.model.harmonics) if lam > 0 else -1)
+        tab0 = phase_table(self.model, N0, self.phase) if N0 > 0 else _NO_TABLE
+        status, its, zz, out = shooting_correct(
+            z, z_pred, t0, tol, max_iter, self.period, self.phase, fixed,
+            self.model.harmonics, N0, tab0, self.model.harmonic_table(), self.base,
+            self.in_load)
+        if status != 1:
+            return None, None, its
+        return zz, unpack_period_map(out), its
+
+
+def shooting_map(model, period=1, in_load=False, omega=None, steps_per_period=None,
+                 phase=0.0):
+    """The period map of ``model`` for the shooting problem: a ``MeshMap`` for the mesh
+    equation, or the system's own (a system of several states, e.g.
+    ``UncoupledMeshes``, has a ``shooting_map`` method with these arguments)."""
+    own = getattr(model, "shooting_map", None)
+    if own is not None:
+        return own(period, in_load, omega, steps_per_period, phase)
+    return MeshMap(model, period, in_load, omega, steps_per_period, phase)
+
+
 class FlowBatch(NamedTuple):
     """Result of ``flow_many``: end states (n, 2), located (u_max, u_min) over the recorded
     periods (n, 2), stroboscopic samples (n, periods + 1, 2)."""
@@ -767,7 +834,13 @@ def flow(model, omega, state, periods=1, phase=0.0, variational=False, sensitivi
     without locating the kinks (only for the accuracy study of notebook 02: it loses the
     method's order).
     """
-    check.model(model)
+    check.model(model, systems=True)
+    own = getattr(model, "flow", None)
+    if own is not None:  # a system of several states integrates itself
+        return own(omega, state, periods=periods, phase=phase, variational=variational,
+                   sensitivity=sensitivity, steps_per_period=steps_per_period,
+                   record_from=record_from, history=history, sensitivity_to=sensitivity_to,
+                   locate_events=locate_events)
     omega = check.omega(omega)
     periods = check.count("periods", periods, 1, check.MAX_PERIODS)
     s0 = check.state("state", state)

@@ -130,6 +130,9 @@ def axis(name) -> Axis:
 def model_axis(model, name) -> Axis:
     """``axis(name)`` checked against ``model``: a harmonic index must exist in it."""
     a = axis(name)
+    if not isinstance(model, Model) and a.field not in (None, "load"):
+        raise ValueError(f"parameter {a.name!r} is not an axis of a "
+                         f"{type(model).__name__}: it moves only Ω and the common load")
     if a.index is not None:
         check.count(f"{a.field} harmonic index", a.index, 0, len(getattr(model, a.field)) - 1)
     return a
@@ -187,23 +190,34 @@ def pair_axis(name) -> PairAxis:
 # ---------------------------------------------------------------------------------------
 
 def model_fields(model) -> dict:
-    """{field: value} of every field of ``model`` (lists for the harmonic sequences), from
-    ``dataclasses.fields``: a JSON-ready record of the model."""
+    """{field: value} of every field of ``model`` (lists for the harmonic sequences; a
+    system's models as nested records), from ``dataclasses.fields``: a JSON-ready record
+    of the model."""
     out = {}
     for f in dataclasses.fields(model):
         v = getattr(model, f.name)
-        out[f.name] = list(v) if isinstance(v, (tuple, list, np.ndarray)) else v
+        out[f.name] = model_fields(v) if dataclasses.is_dataclass(v) else \
+            list(v) if isinstance(v, (tuple, list, np.ndarray)) else v
     return out
 
 
 def model_differs(a, b, except_axis=None):
     """The name of the first field (``dataclasses.fields``) in which models a and b differ
-    beyond round-off (1e-12 relative), ``except_axis``'s field excepted, or None."""
+    beyond round-off (1e-12 relative), ``except_axis``'s field excepted, or None; in a
+    system of models the dotted path to it (``"b.zeta"``)."""
+    if type(a) is not type(b):
+        return "type"
     skip = axis(except_axis).field if except_axis is not None else None
     for f in dataclasses.fields(a):
         if f.name == skip or not f.compare:
             continue
-        x, y = np.atleast_1d(getattr(a, f.name)), np.atleast_1d(getattr(b, f.name))
+        va, vb = getattr(a, f.name), getattr(b, f.name)
+        if dataclasses.is_dataclass(va):
+            inner = model_differs(va, vb, except_axis)
+            if inner:
+                return f"{f.name}.{inner}"
+            continue
+        x, y = np.atleast_1d(va), np.atleast_1d(vb)
         if x.shape != y.shape or not np.allclose(x, y, rtol=1e-12, atol=1e-15):
             return f.name
     return None

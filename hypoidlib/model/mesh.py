@@ -132,6 +132,7 @@ class Model:
     coast_ratio: float = 1.0
     external_force: Sequence[float] = ()
     external_force_phase: Sequence[float] | None = None
+    n_states = 2  # (u, u'): the engine's state; the layers above ask, never assume
 
     def __post_init__(self):
         zeta = _finite("zeta", self.zeta)

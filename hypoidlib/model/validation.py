@@ -148,11 +148,13 @@ def _array(name, value, what):
     return a
 
 
-def state(name, value, bound=STATE_MAX) -> np.ndarray:
-    """(u, u') as a float array of shape (2,), finite, each |·| ≤ ``bound``."""
-    what = f"two finite numbers (u, u') with |u|, |u'| ≤ {bound:g}"
+def state(name, value, bound=STATE_MAX, n=2) -> np.ndarray:
+    """A state as a float array of shape (n,) — (u, u') for the mesh model — finite, each
+    |·| ≤ ``bound``."""
+    what = (f"two finite numbers (u, u') with |u|, |u'| ≤ {bound:g}" if n == 2 else
+            f"{n} finite numbers (the system's state) each of size ≤ {bound:g}")
     a = _array(name, value, what).reshape(-1) if np.ndim(value) <= 2 else None
-    if a is None or a.shape != (2,) or not np.all(np.isfinite(a)) or np.any(np.abs(a) > bound):
+    if a is None or a.shape != (n,) or not np.all(np.isfinite(a)) or np.any(np.abs(a) > bound):
         raise ValueError(f"{name} must be {what}, got {value!r}")
     return a.copy()
 
@@ -214,14 +216,25 @@ def choice(name, value, options) -> str:
     return value
 
 
-def model(value, name="model"):
-    """A nondimensional ``Model`` (duck-typed: the kernels need its harmonic table)."""
-    if not (hasattr(value, "harmonic_table") and hasattr(value, "zeta")
-            and hasattr(value, "coast_ratio")):
-        hint = " (a GearPair gives one with .model())" if hasattr(value, "teeth_pinion") else ""
-        raise TypeError(f"{name} must be a hypoidlib.Model{hint}, got "
-                        f"{type(value).__name__}")
-    return value
+def model(value, name="model", systems=False):
+    """A nondimensional ``Model`` (duck-typed: the kernels need its harmonic table); with
+    ``systems=True`` also a system of several states that brings its own engine
+    (``shooting_map``, ``flow``: e.g. ``UncoupledMeshes``).  Elsewhere such a system is a
+    TypeError saying what it can be given to."""
+    if hasattr(value, "harmonic_table") and hasattr(value, "zeta") \
+            and hasattr(value, "coast_ratio"):
+        return value
+    if hasattr(value, "shooting_map") and hasattr(value, "flow"):
+        if systems:
+            return value
+        raise TypeError(
+            f"{name} is a {type(value).__name__} (a system of {value.n_states} states): this "
+            f"function runs the mesh model's compiled kernels and takes a hypoidlib.Model; "
+            f"a system goes through flow, periodic_orbit, frequency_response, "
+            f"load_response, switch, continue_orbit, the fold/period-doubling/grazing "
+            f"curves and response_diagram(search=False)")
+    hint = " (a GearPair gives one with .model())" if hasattr(value, "teeth_pinion") else ""
+    raise TypeError(f"{name} must be a hypoidlib.Model{hint}, got {type(value).__name__}")
 
 
 def gear_pair(value, model=None, name="gear_pair"):

@@ -14,10 +14,8 @@ import numpy as np
 
 from ..model import validation as check
 from ..model.axes import Axis
-from .continuation import Evaluation
-from ..engine.integrator import (default_start, default_steps, flow, kernel_params,
-                                 period_map, phase_table, shooting_correct, steps_for,
-                                 unpack_period_map)
+from .continuation import Evaluation, bordered_newton
+from ..engine.integrator import default_start, flow, shooting_map, steps_for
 from ..model.mesh import regime_of
 
 __all__ = ["Orbit", "ShootingError", "ShootingProblem", "periodic_orbit", "multipliers_of"]
@@ -53,54 +51,41 @@ class ShootingProblem:
         self.phase, self.steps_per_period = float(phase), steps_per_period
         self.in_load = parameter == "load"
         self.omega = float(omega) if self.in_load else None
-        self.base = (kernel_params(model, omega, "load") if self.in_load
-                     else kernel_params(model))
-        self.N = steps_for(model, omega, steps_per_period) if self.in_load else None
+        self.map = shooting_map(model, self.period, self.in_load, omega, steps_per_period,
+                                self.phase)
+        self.n_states = self.map.n_states
+        self._eye = _I2 if self.n_states == 2 else np.eye(self.n_states)
+        self._nan = _NAN_EVALUATION if self.n_states == 2 else Evaluation(
+            np.full(self.n_states, np.nan), self._eye, np.zeros(self.n_states), None)
 
     def period_map(self, s, lam, load=None):
         """The ``PeriodMap`` at (s, λ), or None where λ or s is not admissible (λ ≤ 0 for
         Ω, λ < 0 for F, a non-finite state).  ``load``: for λ = Ω, the mean load F to use
         instead of the model's (it enters only the kernel record; the curves of
         ``hypoidlib.curves`` move it as their second parameter)."""
-        if not ((lam >= 0 if self.in_load else lam > 0) and math.isfinite(s[0])
-                and math.isfinite(s[1])):
-            return None
-        if self.in_load:
-            return period_map(self.model, self.base._replace(load=lam), s, self.period,
-                              self.N, self.phase)
-        P = self.base._replace(omega=float(lam)) if load is None else \
-            self.base._replace(omega=float(lam), load=float(load))
-        return period_map(self.model, P, s, self.period,
-                          steps_for(self.model, lam, self.steps_per_period), self.phase)
+        return self.map(s, lam, load)
 
     def __call__(self, s, lam) -> Evaluation:
-        pm = self.period_map(s, lam)
+        pm = self.map(s, lam)
         if pm is None:
-            return _NAN_EVALUATION
-        return Evaluation(pm.state - s, pm.monodromy - _I2, pm.sensitivity, pm)
+            return self._nan
+        return Evaluation(pm.state - s, pm.monodromy - self._eye, pm.sensitivity, pm)
 
     def correct(self, z, z_pred, t0, tol, max_iter):
-        """Bordered Newton on [G(z); t0·(z − z_pred)] = 0 from z, compiled; returns
-        (z, Evaluation, iterations) or (None, None, iterations)."""
-        lam = float(z[2])
-        if self.in_load:
-            fixed = self.N
-        else:
-            fixed = 0 if self.steps_per_period is None else int(self.steps_per_period)
-        N0 = fixed if fixed else (default_steps(lam, self.model.harmonics) if lam > 0 else -1)
-        tab0 = phase_table(self.model, N0, self.phase) if N0 > 0 else _NO_TABLE
-        status, its, zz, out = shooting_correct(
-            z, z_pred, t0, tol, max_iter, self.period, self.phase, fixed,
-            self.model.harmonics, N0, tab0, self.model.harmonic_table(), self.base,
-            self.in_load)
-        if status != 1:
+        """Bordered Newton on [G(z); t0·(z − z_pred)] = 0 from z: the map's compiled
+        corrector, else ``continuation.bordered_newton``; returns (z, Evaluation,
+        iterations) or (None, None, iterations)."""
+        own = getattr(self.map, "correct", None)
+        if own is None:
+            return bordered_newton(self, z, z_pred, t0, tol, max_iter)
+        zz, pm, its = own(z, z_pred, t0, tol, max_iter)
+        if zz is None:
             return None, None, its
-        pm = unpack_period_map(out)
-        return zz, Evaluation(pm.state - zz[:2], pm.monodromy - _I2, pm.sensitivity, pm), its
+        return zz, Evaluation(pm.state - zz[:-1], pm.monodromy - self._eye, pm.sensitivity,
+                              pm), its
 
 
 _I2 = np.eye(2)
-_NO_TABLE = np.empty((1, 5, 3))
 # not admissible: a non-finite residual, so that a corrector fails and the step shortens
 _NAN_EVALUATION = Evaluation(np.full(2, np.nan), _I2, np.zeros(2), None)
 
@@ -116,9 +101,13 @@ class ShootingError(RuntimeError):
 
 
 def multipliers_of(M: np.ndarray) -> np.ndarray:
-    """Eigenvalues of a 2x2 monodromy, μ = tr/2 ± √((tr/2)² − det), sorted by decreasing
-    modulus (complex array)."""
-    (a, b), (c, d) = np.asarray(M, dtype=float).tolist()
+    """Eigenvalues of a monodromy matrix sorted by decreasing modulus (complex array); for
+    2x2 in closed form, μ = tr/2 ± √((tr/2)² − det)."""
+    M = np.asarray(M, dtype=float)
+    if M.shape != (2, 2):
+        mu = np.linalg.eigvals(M).astype(complex)
+        return mu[np.argsort(-np.abs(mu), kind="stable")]
+    (a, b), (c, d) = M.tolist()
     half = 0.5 * (a + d)
     disc = complex(half * half - (a * d - b * c)) ** 0.5
     mu = np.array([half + disc, half - disc])
@@ -183,7 +172,7 @@ class Orbit:
         fl = flow(self.model, self.omega, self.state0, periods=n, phase=self.phase,
                   steps_per_period=N, history=True)
         tau, u, du = fl.history.T
-        k = self.model.stiffness_at(tau, self.omega)
+        k = getattr(self.model, "response_mesh", self.model).stiffness_at(tau, self.omega)
         return tau, u, du, k
 
     def __repr__(self):
@@ -295,7 +284,7 @@ def periodic_orbit(model, omega, period=1, guess=None, tol=1e-10, max_iter=30,
     ``settle`` periods onward (``MAX_RESTARTS`` times).  Raises ``ShootingError`` (with
     the residual history) when Newton fails.
     """
-    check.model(model)
+    check.model(model, systems=True)
     omega = check.omega(omega)
     period = check.count("period", period, 1, MAX_PERIOD, what="excitation periods")
     tol = check.real("tol", tol, 1e-15, 1e-3, what="Newton tolerance (relative)")
@@ -306,7 +295,7 @@ def periodic_orbit(model, omega, period=1, guess=None, tol=1e-10, max_iter=30,
     N = steps_for(model, omega, steps_per_period)
     problem = ShootingProblem(model, period, phase=phase, steps_per_period=N)
     s = _settled_guess(model, omega, N, phase, settle) if guess is None else \
-        check.state("guess", guess)
+        check.state("guess", guess, n=model.n_states)
     ev = problem(s, omega)
     r = float(np.linalg.norm(ev.residual))
     residuals, restarts = [r], 0
