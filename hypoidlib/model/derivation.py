@@ -107,6 +107,22 @@ def dimensional_model():
 # ----------------------------------------------------------------------------------------
 # 3. Nondimensional form
 # ----------------------------------------------------------------------------------------
+def _backlash_function(b):
+    """(u, κ_c, f̄): the backlash (dead-zone) function of half-width b with coast/drive
+    stiffness ratio κ_c, f(x) = x − b (x > b), κ_c (x + b) (x < −b), 0 between, in its
+    nondimensional form f̄(u) = f(b u)/b."""
+    x, u = sp.symbols("x u", real=True)
+    kappa_c = sp.symbols("kappa_c", positive=True)
+    f_dim = sp.Piecewise((x - b, x > b), (kappa_c * (x + b), x < -b), (0, True))
+    folded = sp.piecewise_fold(f_dim.subs(x, b * u) / b)
+    # Divide each condition by b > 0 (a valid operation on a strict inequality).
+    f_bar = sp.Piecewise(*[
+        (sp.simplify(ex), cond if cond == True  # noqa: E712
+         else cond.func(sp.simplify(cond.lhs / b), sp.simplify(cond.rhs / b)))
+        for ex, cond in folded.args])
+    return u, kappa_c, f_bar
+
+
 def nondimensional_model():
     """Nondimensionalise the DTE equation: u = δ/b, τ = ω_n t, θ = Ωτ.
 
@@ -122,17 +138,7 @@ def nondimensional_model():
     Omega = sp.simplify(omega_mesh / omega_n)
     F_bar = F_dim / (k_mean * b)
 
-    # Backlash (dead-zone) function of half-width b, with coast/drive stiffness ratio κ_c,
-    # and its nondimensional form f̄(u) = f(b u)/b.
-    x, u = sp.symbols("x u", real=True)
-    kappa_c = sp.symbols("kappa_c", positive=True)
-    f_dim = sp.Piecewise((x - b, x > b), (kappa_c * (x + b), x < -b), (0, True))
-    folded = sp.piecewise_fold(f_dim.subs(x, b * u) / b)
-    # Divide each condition by b > 0 (a valid operation on a strict inequality).
-    f_bar = sp.Piecewise(*[
-        (sp.simplify(ex), cond if cond == True  # noqa: E712
-         else cond.func(sp.simplify(cond.lhs / b), sp.simplify(cond.rhs / b)))
-        for ex, cond in folded.args])
+    u, kappa_c, f_bar = _backlash_function(b)
 
     # One Fourier harmonic r of stiffness and TE, in the phase variable θ = Ωτ.
     tau, theta = sp.symbols("tau theta", real=True)

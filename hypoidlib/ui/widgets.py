@@ -73,6 +73,53 @@ def _clear(ax, keep=()):
     ax.autoscale(True)
 
 
+_STYLE = {"description_width": "150px"}  # the controls' label width
+_WIDTH = "420px"                         # and their width
+
+
+def _controls(W, m, gear_pair, lo, hi) -> dict:
+    """The explorer's sliders and toggles for model ``m`` (in SI units with a gear pair)
+    over the frequency range (lo, hi), by name."""
+    style, lay = dict(_STYLE), W.Layout(width=_WIDTH)
+    sl = dict(continuous_update=False, style=style, layout=lay)
+    c = {}
+    c["zeta"] = W.FloatSlider(value=m.zeta, min=0.005, max=0.3, step=0.005,
+                              description="damping ratio ζ", readout_format=".3f", **sl)
+    if gear_pair is not None:
+        g = gear_pair
+        c["torque"] = W.FloatSlider(value=g.torque_pinion, min=0.0, max=400.0, step=1.0,
+                                    description="pinion torque [N·m]", **sl)
+        c["backlash"] = W.FloatSlider(value=g.backlash * 1e6, min=2.0, max=200.0, step=1.0,
+                                      description="backlash 2b [µm]", **sl)
+        c["te"] = W.FloatSlider(value=(g.te[0] if g.te else 0.0) * 1e6, min=0.0, max=10.0,
+                                step=0.1, description="TE amplitude [µm]", **sl)
+    else:
+        c["load"] = W.FloatSlider(value=m.load, min=0.0, max=5.0, step=0.01,
+                                  description="mean load F", **sl)
+        c["te"] = W.FloatSlider(value=m.te[0] if m.te else 0.0, min=0.0, max=0.6,
+                                step=0.005, description="TE ε₁ = e₁/b", readout_format=".3f",
+                                **sl)
+    c["stiffness"] = W.FloatSlider(value=m.stiffness[0] if m.stiffness else 0.0, min=0.0,
+                                   max=0.9, step=0.01, description="stiffness variation α₁",
+                                   **sl)
+    c["coast_ratio"] = W.FloatSlider(value=m.coast_ratio, min=0.1, max=3.0, step=0.05,
+                                     description="coast/drive ratio κ_c", **sl)
+    c["omega"] = W.FloatRangeSlider(value=(lo, hi), min=0.1, max=4.0, step=0.05,
+                                    description="frequency range Ω", **sl)
+    c["units"] = W.ToggleButtons(options=["nondimensional", "engineering"],
+                                 value="engineering" if gear_pair else "nondimensional",
+                                 description="units", style=style)
+    if gear_pair is None:
+        c["units"].disabled = True
+    c["quantity"] = W.ToggleButtons(options=["DTE", "mesh force"], value="DTE",
+                                    description="plot", style=style)
+    c["pick"] = W.FloatSlider(value=0.5 * (lo + hi), min=lo, max=hi, step=0.005,
+                              description="orbit at Ω", readout_format=".3f", **sl)
+    c["orbit"] = W.Dropdown(options=[], description="orbit", style=style,
+                            layout=W.Layout(width="560px"))
+    return c
+
+
 class Explorer:
     """The explorer's state and widgets; ``.widget`` is the layout (displayed by Jupyter)."""
 
@@ -87,45 +134,8 @@ class Explorer:
         self._base = system
         m = self.model_for(system)
         lo, hi = omega
-        style = {"description_width": "150px"}
-        lay = W.Layout(width="420px")
-        sl = dict(continuous_update=False, style=style, layout=lay)
-        c = {}
-        c["zeta"] = W.FloatSlider(value=m.zeta, min=0.005, max=0.3, step=0.005,
-                                  description="damping ratio ζ", readout_format=".3f", **sl)
-        if self.gear_pair is not None:
-            g = self.gear_pair
-            c["torque"] = W.FloatSlider(value=g.torque_pinion, min=0.0, max=400.0, step=1.0,
-                                        description="pinion torque [N·m]", **sl)
-            c["backlash"] = W.FloatSlider(value=g.backlash * 1e6, min=2.0, max=200.0, step=1.0,
-                                          description="backlash 2b [µm]", **sl)
-            c["te"] = W.FloatSlider(value=(g.te[0] if g.te else 0.0) * 1e6, min=0.0, max=10.0,
-                                    step=0.1, description="TE amplitude [µm]", **sl)
-        else:
-            c["load"] = W.FloatSlider(value=m.load, min=0.0, max=5.0, step=0.01,
-                                      description="mean load F", **sl)
-            c["te"] = W.FloatSlider(value=m.te[0] if m.te else 0.0, min=0.0, max=0.6,
-                                    step=0.005, description="TE ε₁ = e₁/b", readout_format=".3f",
-                                    **sl)
-        c["stiffness"] = W.FloatSlider(value=m.stiffness[0] if m.stiffness else 0.0, min=0.0,
-                                       max=0.9, step=0.01, description="stiffness variation α₁",
-                                       **sl)
-        c["coast_ratio"] = W.FloatSlider(value=m.coast_ratio, min=0.1, max=3.0, step=0.05,
-                                         description="coast/drive ratio κ_c", **sl)
-        c["omega"] = W.FloatRangeSlider(value=(lo, hi), min=0.1, max=4.0, step=0.05,
-                                        description="frequency range Ω", **sl)
-        c["units"] = W.ToggleButtons(options=["nondimensional", "engineering"],
-                                     value="engineering" if self.gear_pair else "nondimensional",
-                                     description="units", style=style)
-        if self.gear_pair is None:
-            c["units"].disabled = True
-        c["quantity"] = W.ToggleButtons(options=["DTE", "mesh force"], value="DTE",
-                                        description="plot", style=style)
-        c["pick"] = W.FloatSlider(value=0.5 * (lo + hi), min=lo, max=hi, step=0.005,
-                                  description="orbit at Ω", readout_format=".3f", **sl)
-        c["orbit"] = W.Dropdown(options=[], description="orbit", style=style,
-                                layout=W.Layout(width="560px"))
-        self.controls = c
+        c = self.controls = _controls(W, m, self.gear_pair, lo, hi)
+        style, lay = dict(_STYLE), W.Layout(width=_WIDTH)
         self._start = {k: w.value for k, w in c.items() if k in ("backlash", "te")}
         self.sweep_button = W.Button(description="up/down sweep", icon="line-chart",
                                      tooltip="overlay the swept response (run-up, run-down)")
@@ -148,6 +158,18 @@ class Explorer:
         self._stage_shown = None  # the stage of response_diagram drawn last
         self._quiet = False  # set while an update moves the frequency slider
         self.model = m
+        # seconds from a change until each stage was shown: "period 1" (the response),
+        # "orbit", "period doublings", "complete" (the whole diagram and its envelope)
+        self.last_update_seconds = {}
+        self._wire()
+        self._previous = None  # the last curve before the current one (drawn faint)
+        self._build_response_figure()
+        self.widget = self._layout(W)
+        self.update()
+
+    def _wire(self):
+        """Every control's observer and the buttons' handlers."""
+        c = self.controls
         for k in ("zeta", "torque", "backlash", "load", "te", "stiffness", "coast_ratio",
                   "omega"):
             if k in c:
@@ -157,24 +179,22 @@ class Explorer:
         c["quantity"].observe(lambda ch: self.redraw(), names="value")
         c["pick"].observe(lambda ch: self._quiet or self.show_orbit(), names="value")
         c["orbit"].observe(self._on_orbit_choice, names="value")
-        # seconds from a change until each stage was shown: "period 1" (the response),
-        # "orbit", "period doublings", "complete" (the whole diagram and its envelope)
-        self.last_update_seconds = {}
         self.sweep_button.on_click(lambda b: self.overlay_sweep())
         self.export_button.on_click(lambda b: self._export_clicked())
-        self._previous = None  # the last curve before the current one (drawn faint)
+
+    def _layout(self, W):
+        """The explorer's layout: the controls beside the response, the orbit below."""
+        c = self.controls
         left = W.VBox([c[k] for k in ("zeta", "torque", "load", "backlash", "te", "stiffness",
                                       "coast_ratio", "omega") if k in c]
                       + [c["units"], c["quantity"],
                          W.HBox([self.sweep_button, self.export_button]), self.export_dir,
                          self.message,
                          self.timing])
-        self._build_response_figure()
         response = self._canvas if self._canvas is not None else self.response_image
-        self.widget = W.VBox([W.HBox([left, response]),
-                              W.HBox([c["pick"], self.rpm_readout, c["orbit"]]),
-                              self.orbit_image, self.code])
-        self.update()
+        return W.VBox([W.HBox([left, response]),
+                       W.HBox([c["pick"], self.rpm_readout, c["orbit"]]),
+                       self.orbit_image, self.code])
 
     # -- model from controls ---------------------------------------------------------------
     @staticmethod
