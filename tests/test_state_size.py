@@ -196,6 +196,11 @@ def test_mesh_kernels_refuse_a_system(system, call):
      ValueError, "4 finite numbers"),
     (lambda: hl.flow(hl.UncoupledMeshes(A, B), 1.2, (1.0, 0.0)), ValueError,
      "4 finite numbers"),
+    (lambda: hl.frequency_response(hl.UncoupledMeshes(A.replace(load=0.0),
+                                                      B.replace(load=0.0)), (0.5, 1.0)),
+     ValueError, "load = 0"),
+    (lambda: hl.periodic_orbit(hl.UncoupledMeshes(A, B), 1.2, guess=(1, 0, 1e7, 0)),
+     ValueError, "guess must be 4 finite numbers"),
 ])
 def test_bad_system_inputs(make, error, match):
     with pytest.raises(error, match=match):

@@ -15,6 +15,7 @@ from ..solvers.continuation import (FINE_SETTINGS, START_RESIDUAL_FACTOR, Contin
                            LocatedPoint, Status, correct, joined, point_at,
                            pseudo_arclength, tangent)
 from ..model import validation as check
+from ..model.mesh import Model
 from ..solvers.shooting import (MAX_PERIOD, Orbit, ShootingError, ShootingProblem, multipliers_of,
                        periodic_orbit)
 from ..solvers.shooting import ZERO_LOAD as _ZERO_LOAD
@@ -133,6 +134,12 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
         check.steps(steps_per_period, w, model.harmonics)
     cfg = ContinuationSettings.resolve(settings, **options)
     if model.load == 0.0 and period == 1 and guess is None:
+        if not isinstance(model, Model):
+            raise ValueError(f"load = 0 (no mean load): the motions of a "
+                             f"{type(model).__name__} that touch neither flank form a "
+                             f"continuum, and the search for its rattle orbits runs the mesh "
+                             f"model's sweeps; give a load > 0, or a guess of an impacting "
+                             f"orbit (periodic_orbit(..., guess=...))")
         return rattle_response(model, (lo, hi), steps_per_period=steps_per_period,
                                settings=cfg)
     problem = ShootingProblem(model, period, "omega", steps_per_period=steps_per_period)

@@ -6,7 +6,7 @@ import math
 import numba
 import numpy as np
 
-from .integrator import _locate_extremum, _substep
+from .integrator import locate_extremum, rk_substep
 
 
 @numba.njit(cache=True)
@@ -19,10 +19,10 @@ def free_extremum(tau, u, v, reg, h, nmax, H, P):
     W[0, 1] = v
     tab = np.empty((1, 5, 3))
     for i in range(nmax):
-        _substep(tau, h, reg, 2, W, tab, -1, H, P)
+        rk_substep(tau, h, reg, 2, W, tab, -1, H, P)
         v0, v1 = W[0, 1], W[1, 1]
         if v0 != 0.0 and (v0 > 0.0) != (v1 > 0.0):
-            s, ue = _locate_extremum(tau, h, reg, W, tab, H, P)
+            s, ue = locate_extremum(tau, h, reg, W, tab, H, P)
             return tau + s, ue
         W[0, 0] = W[1, 0]
         W[0, 1] = W[1, 1]

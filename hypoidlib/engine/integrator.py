@@ -261,7 +261,7 @@ def _step(h, reg, nv, W, tab, j, P):
 
 
 @numba.njit(cache=True)
-def _substep(tau, h, reg, nv, W, tab, jrow, H, P):
+def rk_substep(tau, h, reg, nv, W, tab, jrow, H, P):
     """One RK6 step of length h from τ: W[_Y] -> W[_YN]; excitation from the phase table
     row ``jrow`` (a full grid step) or, for jrow < 0, evaluated directly (event-shortened
     sub-steps).  A called function: event sub-steps, locating and propagators are rare
@@ -291,7 +291,7 @@ def _propagator(tau, h, reg, tab, j, H, P, Wp, R, have):
     for col in range(3):  # c from y = 0, then the columns R e_i = step(e_i) − c
         Wp[_Y, 0] = 1.0 if col == 1 else 0.0
         Wp[_Y, 1] = 1.0 if col == 2 else 0.0
-        _substep(tau, h, reg, 2, Wp, tab, j, H, P)
+        rk_substep(tau, h, reg, 2, Wp, tab, j, H, P)
         if col == 0:
             R[j, r, 4] = Wp[_YN, 0]
             R[j, r, 5] = Wp[_YN, 1]
@@ -335,7 +335,7 @@ def _locate(tau, h, reg, nv, W, tab, H, P, comp, target, f0, f1, d0, d1):
     flo = f0
     s = _hermite_root(f0, d0, f1, d1, h)
     for it in range(LOCATE_MAX_ITER):
-        _substep(tau, s, reg, NV_STATE, W, tab, -1, H, P)
+        rk_substep(tau, s, reg, NV_STATE, W, tab, -1, H, P)
         fs = W[_YN, comp] - target
         if fs == 0.0:
             break
@@ -354,7 +354,7 @@ def _locate(tau, h, reg, nv, W, tab, H, P, comp, target, f0, f1, d0, d1):
             break  # converged: the state at s (in W[_YN]) is within round-off of the root
         s = snew
     if nv > NV_STATE:  # Φ and S at the located point
-        _substep(tau, s, reg, nv, W, tab, -1, H, P)
+        rk_substep(tau, s, reg, nv, W, tab, -1, H, P)
     return s
 
 
@@ -390,7 +390,7 @@ def _hermite_root(f0, d0, f1, d1, h):
 
 
 @numba.njit(cache=True)
-def _locate_extremum(tau, h, reg, W, tab, H, P):
+def locate_extremum(tau, h, reg, W, tab, H, P):
     """For a step W[_Y] -> W[_YN] over which u' changes sign: (sub-step length, u) at
     u' = 0.  W[_YN] is left as it was."""
     for i in range(8):
@@ -413,7 +413,7 @@ def _extremum(tau, h, reg, W, tab, H, P, umax, umin):
     v0, v1 = W[_Y, 1], W[_YN, 1]
     if v0 == 0.0 or (v0 > 0.0) == (v1 > 0.0):
         return umax, umin
-    s_e, u = _locate_extremum(tau, h, reg, W, tab, H, P)
+    s_e, u = locate_extremum(tau, h, reg, W, tab, H, P)
     return max(umax, u), min(umin, u)
 
 
@@ -498,7 +498,7 @@ def _integrate(theta0, nper, N, y0, nv, rec_from, want_hist, tab, H, P, R, have)
                 if nloc == 0:
                     _grid_step(t, hs, reg, nv, W, tab, j, H, P, R, have, Wp, use_prop)
                 else:
-                    _substep(t, hs, reg, nv, W, tab, -1, H, P)
+                    rk_substep(t, hs, reg, nv, W, tab, -1, H, P)
                 u1 = W[_YN, 0]
                 r1 = 1 if u1 > 1.0 else (-1 if u1 < -1.0 else 0)
                 if not locate:
@@ -517,7 +517,7 @@ def _integrate(theta0, nper, N, y0, nv, rec_from, want_hist, tab, H, P, R, have)
                         and (record or not _far_from_boundaries(W, hs)):
                     # u' changes sign: locate the extremum; if it lies in another region the
                     # step hides a crossing and return (grazing excursion), else record it
-                    s_e, ue = _locate_extremum(t, hs, reg, W, tab, H, P)
+                    s_e, ue = locate_extremum(t, hs, reg, W, tab, H, P)
                     re = 1 if ue > 1.0 else (-1 if ue < -1.0 else 0)
                     if re != reg and nloc < MAX_EVENTS_PER_STEP:
                         c = 1.0 if (reg == 1 or (reg == 0 and ue > 1.0)) else -1.0
@@ -540,8 +540,8 @@ def _integrate(theta0, nper, N, y0, nv, rec_from, want_hist, tab, H, P, R, have)
                         # a short excursion into this region that returns within the step
                         # (a near-grazing dip): advance to its extremum, then the return
                         # crossing is located from there like any other
-                        s_e, ue = _locate_extremum(t, hs, reg, W, tab, H, P)
-                        _substep(t, s_e, reg, nv, W, tab, -1, H, P)
+                        s_e, ue = locate_extremum(t, hs, reg, W, tab, H, P)
+                        rk_substep(t, s_e, reg, nv, W, tab, -1, H, P)
                         if record:
                             umax = max(umax, W[_YN, 0])
                             umin = min(umin, W[_YN, 0])

@@ -205,6 +205,10 @@ def _check_start(model, omega, s, what):
     within STATE_MAX; otherwise a ValueError naming the largest forcing parameter."""
     if np.all(np.isfinite(s)) and np.all(np.abs(s) <= check.STATE_MAX):
         return s
+    if not hasattr(model, "te"):  # a system of several states: its meshes' terms differ
+        raise ValueError(f"the {type(model).__name__} is forced too hard at Ω = {omega:g}: "
+                         f"{what} is {s} (beyond {check.STATE_MAX:g} half backlashes, where "
+                         f"the integration would overflow)")
     terms = forcing_terms(model, omega)
     name = max(terms, key=terms.get)
     value = (model.load if name == "load" else
