@@ -14,8 +14,8 @@ import numpy as np
 
 from ..model.axes import model_fields
 from ..solvers.continuation import Status
-from ..engine.integrator import flow, steps_for
-from ..model.mesh import regime_of
+from ..engine.integrator import NV_STATE, flow, integrate, kernel_params, steps_for
+from ..model.mesh import Model, regime_of
 from .plotting import plot_branch
 from ..solvers.shooting import NEUTRAL
 
@@ -168,9 +168,13 @@ def orbit_mesh_force(model, omega, state, period):
     """(max, min) over a periodic orbit of the dynamic mesh force w = k(τ) f(u) + 2ζ u'
     (units of k_mean b), sampled on the integration grid of the default step policy; of
     a system of several states, the force of its response mesh (``response_mesh``)."""
-    fl = flow(model, omega, state, periods=period, history=True,
-              steps_per_period=steps_for(model, omega))
-    tau, u, du = fl.history.T
+    if isinstance(model, Model):  # the kernel itself: flow's argument checks cost 2.6×
+        hist = integrate(model, kernel_params(model, omega), np.asarray(state, dtype=float),
+                         period, steps_for(model, omega), NV_STATE, history=True)[5]
+    else:
+        hist = flow(model, omega, state, periods=period, history=True,
+                    steps_per_period=steps_for(model, omega)).history
+    tau, u, du = hist.T
     mesh = getattr(model, "response_mesh", model)
     w = mesh.mesh_force(u, du, mesh.stiffness_at(tau, omega))
     return float(w.max()), float(w.min())

@@ -151,10 +151,16 @@ def _array(name, value, what):
 def state(name, value, bound=STATE_MAX, n=2) -> np.ndarray:
     """A state as a float array of shape (n,) — (u, u') for the mesh model — finite, each
     |·| ≤ ``bound``."""
-    what = (f"two finite numbers (u, u') with |u|, |u'| ≤ {bound:g}" if n == 2 else
-            f"{n} finite numbers (the system's state) each of size ≤ {bound:g}")
-    a = _array(name, value, what).reshape(-1) if np.ndim(value) <= 2 else None
-    if a is None or a.shape != (n,) or not np.all(np.isfinite(a)) or np.any(np.abs(a) > bound):
+    a = None
+    if not (isinstance(value, (str, bytes)) or value is None) and np.ndim(value) <= 2:
+        try:
+            a = np.asarray(value, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            a = None
+    if a is None or a.shape != (n,) or not all(math.isfinite(x) and abs(x) <= bound
+                                               for x in a.tolist()):
+        what = (f"two finite numbers (u, u') with |u|, |u'| ≤ {bound:g}" if n == 2 else
+                f"{n} finite numbers (the system's state) each of size ≤ {bound:g}")
         raise ValueError(f"{name} must be {what}, got {value!r}")
     return a.copy()
 

@@ -1,0 +1,259 @@
+"""Readings of a frequency response at given speeds: what the stable attractors show, and
+what a run-up shows.
+
+From the branches of one model in Ω (period 1 and the period-2n branches of its period
+doublings, or every branch of a ``Diagram``) at each Ω_j of a grid:
+
+* **any stable attractor**: the largest peak-to-peak DTE u_max − u_min and dynamic mesh
+  force w = k(τ) f(u) + 2ζu' over the stable orbits there, and the lowest u_min (contact
+  loss where < 1, back-flank contact where < −1); ``attractors`` counts the stable orbits
+  (2 or more: a jump is possible);
+* **run-up**: the attractor that a slow up-sweep follows.  It starts on the stable orbit
+  at the lowest Ω (when several coexist there, the one that the motion from the static
+  equilibrium settles on), stays on its stable run while the run lasts, and where the run
+  ends (a fold or a period doubling: the orbit loses stability) moves to the stable run
+  that covers the next Ω — when several do, the one that the motion started from the lost
+  orbit settles on (an integration of ζτ ≥ 25 periods, compared by its extremes).  Where
+  no stable orbit is known the run-up is not known either (NaN) until one is.
+
+A stable run is interpolated linearly in Ω between its branch points and extended to its
+located stability boundaries (the fold or period doubling where it ends).  Notebook 10
+uses the readings for the tolerance study.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .branch import orbit_mesh_force
+from ..engine.integrator import default_start, flow
+from ..solvers.continuation import newton_at
+from ..solvers.shooting import ShootingProblem
+
+__all__ = ["Readings", "speed_readings", "stable_forces"]
+
+REFINE_TOL, REFINE_ITER = 1e-10, 8  # Newton at a grid speed from the interpolated state
+SETTLE_DECAY = 25.0  # ζτ of the settling runs that resolve a jump (the transient decays e^-25)
+MIN_SETTLE, MAX_SETTLE = 200, 20_000  # periods
+
+
+@dataclass
+class Readings:
+    """Per Ω of ``omega``: the largest peak-to-peak DTE ``dte_pp``, u_max ``u_max``, the
+    lowest u_min ``u_min`` and the largest dynamic mesh force ``force_max`` over the stable
+    attractors (units of b and k_mean b; NaN where none is known), the number of stable
+    orbits ``attractors``, and the same for the run-up (``runup_*``; NaN where not
+    known).  ``diverging``: Ω between the amplitude cut of a stable branch that grows
+    without bound and its asymptote Ω* (its orbits exceed any amplitude there; the
+    bounded attractors that coexist are still read); ``runup_diverging``: the run-up is on
+    such a stretch (its readings NaN there: unbounded, not a value).  ``refined``: every
+    reading at that Ω is a corrected orbit (False where Newton did not converge and the
+    run's linear interpolation stands in, good to about 1 % at a sharp peak)."""
+
+    omega: np.ndarray
+    dte_pp: np.ndarray
+    u_max: np.ndarray
+    u_min: np.ndarray
+    force_max: np.ndarray
+    attractors: np.ndarray
+    runup_dte_pp: np.ndarray
+    runup_u_min: np.ndarray
+    runup_force_max: np.ndarray
+    diverging: np.ndarray
+    runup_diverging: np.ndarray
+    refined: np.ndarray
+
+
+@dataclass(eq=False)  # runs are compared by identity
+class _Run:
+    """One stable run of a branch, as functions of Ω (ascending): extremes, force, states."""
+
+    branch: int
+    omega: np.ndarray
+    u_max: np.ndarray
+    u_min: np.ndarray
+    force: np.ndarray
+    state: np.ndarray
+    model: object
+    period: int
+    diverges_to: float = math.nan  # Ω* beyond ``hi`` if the run ends at a divergence cut
+
+    @property
+    def lo(self):
+        return self.omega[0]
+
+    @property
+    def hi(self):
+        return self.omega[-1]
+
+    def at(self, w):
+        """(dte_pp, u_max, u_min, force) at Ω = w (lo ≤ w ≤ hi), linear in Ω."""
+        um = float(np.interp(w, self.omega, self.u_max))
+        un = float(np.interp(w, self.omega, self.u_min))
+        return um - un, um, un, float(np.interp(w, self.omega, self.force))
+
+    def orbit_at(self, w, problem, force):
+        """(dte_pp, u_max, u_min, force, refined) at Ω = w: the orbit corrected by Newton
+        at this Ω from the state interpolated linearly in Ω (its extremes located, its
+        force integrated), or — where Newton does not converge — the linear
+        interpolation of the run (``refined`` False)."""
+        s = np.array([np.interp(w, self.omega, self.state[:, i])
+                      for i in range(self.state.shape[1])])
+        x, ev, _ = newton_at(problem, s, w, REFINE_TOL, REFINE_ITER)
+        if x is None:
+            return (*self.at(w), False)
+        pm = ev.data
+        f = orbit_mesh_force(self.model, w, x, self.period)[0] if force else math.nan
+        return pm.u_max - pm.u_min, pm.u_max, pm.u_min, f, True
+
+
+def _runs_of(k, b, force):
+    """The stable runs of branch ``k`` (``force``: its points' largest mesh force, or None),
+    each extended to the located fold or period doubling at its ends, split where Ω turns
+    (each run single-valued in Ω)."""
+    bounds = {p.index: p for p in b.special_points if p.kind in ("fold", "period-doubling")}
+    out = []
+    for first, last in b.stable_runs():
+        idx = list(range(first, last + 1))
+        w = [float(b.omega[i]) for i in idx]
+        um = [float(b.u_max[i]) for i in idx]
+        un = [float(b.u_min[i]) for i in idx]
+        fo = [float(force[i]) if force is not None else math.nan for i in idx]
+        st = [b.state[i] for i in idx]
+        for sp, at_end in ((bounds.get(first), False), (bounds.get(last + 1), True)):
+            if sp is None or (not at_end and first == 0):
+                continue
+            f = sp.mesh_force(b.model)[0] if force is not None else math.nan
+            pos = len(w) if at_end else 0
+            w.insert(pos, sp.omega)
+            um.insert(pos, sp.u_max)
+            un.insert(pos, sp.u_min)
+            fo.insert(pos, f)
+            st.insert(pos, sp.state)
+        pieces = _monotone_pieces(k, b, np.array(w), np.array(um), np.array(un),
+                                  np.array(fo), np.array(st))
+        for dv in b.divergences:  # a run ending where its branch was cut, growing on
+            if first <= b.divergence_point(dv) <= last and dv.omega_star > dv.omega_cut:
+                for r in pieces:
+                    if r.hi == dv.omega_cut:
+                        r.diverges_to = dv.omega_star
+        out += pieces
+    return out
+
+
+def _monotone_pieces(k, b, w, um, un, fo, st):
+    """The run split where Ω turns, each piece in ascending Ω."""
+    if len(w) < 2:
+        return [_Run(k, w, um, un, fo, st, b.model, b.period)] if len(w) else []
+    turns = np.flatnonzero(np.sign(np.diff(w[1:])) * np.sign(np.diff(w[:-1])) < 0) + 1
+    pieces = []
+    for sel in np.split(np.arange(len(w)), turns):
+        if len(sel) == 1 and pieces:  # a turning point shared by two pieces
+            continue
+        if len(sel) > 1 and w[sel[-1]] < w[sel[0]]:
+            sel = sel[::-1]
+        pieces.append(_Run(k, w[sel], um[sel], un[sel], fo[sel], st[sel], b.model,
+                           b.period))
+    return pieces
+
+
+def _settled_extremes(model, omega, state):
+    """(u_max, u_min) over the last periods of the motion from ``state`` at Ω after
+    ζτ ≥ SETTLE_DECAY (at least MIN_SETTLE, at most MAX_SETTLE periods)."""
+    z = float(getattr(model, "zeta", 0.0))
+    n = MAX_SETTLE if z == 0.0 else int(np.clip(math.ceil(SETTLE_DECAY * omega /
+                                                          (2 * math.pi * z)),
+                                                MIN_SETTLE, MAX_SETTLE))
+    fl = flow(model, omega, state, periods=n, record_from=n - 8)
+    return fl.u_max, fl.u_min
+
+
+def _nearest(runs, w, extremes):
+    """The run whose orbit at Ω = w has the extremes nearest to ``extremes``."""
+    return min(runs, key=lambda r: abs(r.at(w)[1] - extremes[0]) + abs(r.at(w)[2]
+                                                                       - extremes[1]))
+
+
+def _runup(runs, omega, model):
+    """Index per Ω of the run the run-up follows (−1: not known, −2: on a diverging
+    stretch, unbounded)."""
+    out = np.full(len(omega), -1)
+    current, last_state, diverging_to = None, None, -math.inf
+    for j, w in enumerate(omega):
+        here = [r for r in runs if r.lo <= w <= r.hi]
+        if current is not None and any(r is current for r in here):
+            out[j] = runs.index(current)
+            continue
+        if current is not None:  # its run ended: where the motion from its last orbit goes
+            last_state, diverging_to = current.state[-1], current.diverges_to
+        if w <= diverging_to:  # the orbit it followed grows without bound up to Ω*
+            out[j], current = -2, None
+            continue
+        if not here:
+            current = None
+            continue
+        if len(here) == 1:
+            current = here[0]
+        else:
+            start = default_start(model) if last_state is None else last_state
+            current = _nearest(here, w, _settled_extremes(model, w, start))
+        out[j] = runs.index(current)
+    return out
+
+
+def stable_forces(branch) -> np.ndarray:
+    """The largest dynamic mesh force over each stable orbit of ``branch`` (NaN at the
+    unstable points; units of k_mean b): one integration per stable point."""
+    f = np.full(len(branch), math.nan)
+    for i in np.flatnonzero(branch.stable):
+        f[i] = orbit_mesh_force(branch.model_at(i), branch.omega[i], branch.state[i],
+                                branch.period)[0]
+    return f
+
+
+def speed_readings(branches, omega, force=True) -> Readings:
+    """The ``Readings`` of ``branches`` (of one model, in Ω) at the frequencies ``omega``
+    (ascending): at each Ω every stable run there gives its orbit, corrected by Newton
+    from the run's interpolated state (``_Run.orbit_at``: the readings are those of the
+    periodic orbits at the grid speeds, to the shooting tolerance).  ``force=False``
+    leaves the mesh forces NaN (no integration of the orbits)."""
+    omega = np.asarray(omega, dtype=float)
+    runs = []
+    for k, b in enumerate(branches):
+        if b.parameter != "omega" or not b.stable.any():
+            continue
+        runs += _runs_of(k, b, None)
+    n = len(omega)
+    dte, umax, umin, fmax = (np.full(n, np.nan) for _ in range(4))
+    count = np.zeros(n, dtype=int)
+    refined = np.ones(n, dtype=bool)
+    orbit = {}  # (run, j) -> its reading
+    problems = {}
+    for r in runs:
+        key = (id(r.model), r.period)
+        if key not in problems:
+            problems[key] = ShootingProblem(r.model, r.period)
+        for j in np.flatnonzero((omega >= r.lo) & (omega <= r.hi)):
+            pp, um, un, fo, ok = orbit[id(r), j] = r.orbit_at(omega[j], problems[key],
+                                                               force)
+            refined[j] &= ok
+            count[j] += 1
+            if not pp <= dte[j]:  # NaN (none yet) or larger
+                dte[j], umax[j] = pp, um
+            umin[j] = un if not un >= umin[j] else umin[j]
+            fmax[j] = fo if not fo <= fmax[j] else fmax[j]
+    up = _runup(runs, omega, branches[0].model) if runs else np.full(n, -1)
+    r_dte, r_umin, r_force = (np.full(n, np.nan) for _ in range(3))
+    for j in np.flatnonzero(up >= 0):
+        pp, _, un, fo, _ = orbit[id(runs[up[j]]), j]
+        r_dte[j], r_umin[j], r_force[j] = pp, un, fo
+    diverging = np.zeros(n, dtype=bool)
+    for b in branches:
+        for dv in b.divergences:
+            if b.stable[b.divergence_point(dv)]:
+                a, c = sorted((dv.omega_cut, dv.omega_star))
+                diverging |= (omega >= a) & (omega <= c)
+    return Readings(omega, dte, umax, umin, fmax, count, r_dte, r_umin, r_force, diverging,
+                    up == -2, refined)
