@@ -34,7 +34,7 @@ def ensure_env() -> None:
         print(f"creating virtual environment in {VENV}", flush=True)
         venv.create(VENV, with_pip=True)
     run([PY, "-m", "pip", "install", "--upgrade", "pip"])
-    run([PY, "-m", "pip", "install", "-e", f"{ROOT}[test,lab,cluster]"])
+    run([PY, "-m", "pip", "install", "-e", f"{ROOT}[test,lab,cluster,parquet]"])
     STAMP.write_text(_requirements_hash())
 
 

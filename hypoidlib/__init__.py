@@ -47,6 +47,8 @@ from .analysis.curves import (Curve, CurvePoint, fold_curve, grazing_curve,
 from .studies.maps import OperatingMap, operating_map
 from .analysis.unbounded import LimitGrowth, UnboundedBand, limit_growth, unbounded_band
 from .studies.tolerance import ToleranceStudy, tolerance_study
+from .studies.population import Exceedance, Sensitivity
+from .analysis.readings import Readings, speed_readings
 from .ui.widgets import Explorer, explore
 
 __all__ = [
@@ -64,7 +66,8 @@ __all__ = [
     "fold_curve", "period_doubling_curve", "grazing_curve", "Curve", "CurvePoint",
     "Axis", "PairAxis", "axis", "pair_axis", "OMEGA",
     "unbounded_band", "UnboundedBand", "limit_growth", "LimitGrowth",
-    "operating_map", "OperatingMap", "tolerance_study", "ToleranceStudy",
+    "operating_map", "OperatingMap", "tolerance_study", "ToleranceStudy", "Exceedance",
+    "Sensitivity", "speed_readings", "Readings",
     "Branch", "SpecialPoint", "PointKind", "Divergence", "Escape", "Attractor", "AttractorEnd",
     "mesh_force_of_orbit",
     "sweep", "Sweep", "SweepPair", "detect_period", "time_response", "TimeResponse",

@@ -14,14 +14,17 @@ VARY = {"te": ("normal", 1.0e-6, 0.15e-6), "torque_pinion": ("uniform", 20.0, 80
 
 @pytest.fixture(scope="module")
 def study():
-    return hl.tolerance_study(GP, samples=4, vary=VARY, seed=7, progress=False, speeds=120)
+    return hl.tolerance_study(GP, samples=4, vary=VARY, seed=7, progress=False, speeds=120,
+                              diagram=False)
 
 
 def test_the_study_is_reproducible_and_the_seed_matters(study):
-    again = hl.tolerance_study(GP, samples=4, vary=VARY, seed=7, progress=False, speeds=120)
+    again = hl.tolerance_study(GP, samples=4, vary=VARY, seed=7, progress=False, speeds=120,
+                               diagram=False)
     assert np.array_equal(again.peak_dte_um, study.peak_dte_um)
     assert np.array_equal(again.contact_loss, study.contact_loss)
-    other = hl.tolerance_study(GP, samples=2, vary=VARY, seed=8, progress=False, speeds=10)
+    other = hl.tolerance_study(GP, samples=2, vary=VARY, seed=8, progress=False, speeds=10,
+                               diagram=False)
     assert not np.array_equal(other.values["te"], study.values["te"][:2])
     # the draws follow numpy's default_rng(seed) in the order of vary
     rng = np.random.default_rng(7)
@@ -79,8 +82,8 @@ def test_with_the_response_diagram_the_peaks_can_only_grow():
     # the envelope over every attractor of the diagram (period 1 and the period-2 branches)
     # contains the period-1 branch: its peaks are at least those of the period-1 study
     kw = dict(samples=2, vary=VARY, seed=7, progress=False, speeds=120)
-    p1 = hl.tolerance_study(GP, **kw)
-    full = hl.tolerance_study(GP, diagram=True, **kw)
+    p1 = hl.tolerance_study(GP, diagram=False, **kw)
+    full = hl.tolerance_study(GP, **kw)
     assert not full.failed
     assert np.all(full.peak_dte_um >= p1.peak_dte_um * (1 - 1e-12))
     assert np.all(full.peak_force_n >= p1.peak_force_n * (1 - 1e-12))
@@ -90,7 +93,7 @@ def test_responses_beyond_the_amplitude_bound_are_flagged_not_capped():
     # TE of 25–35 µm on 20 µm of backlash: the resonance exceeds max_amplitude; its peak is
     # unbounded (+inf), not the bound, and the speeds it skipped are not counted
     st = hl.tolerance_study(GP, samples=3, vary={"te": ("uniform", 2.5e-5, 3.5e-5)},
-                            speeds=23, progress=False)
+                            speeds=23, progress=False, diagram=False)
     assert np.all(np.isinf(st.peak_dte_um)) and len(st.notes) == 3
     assert all("exceeds max_amplitude" in n for n in st.notes)
     assert not st.covered.all() and np.isnan(st.probability("contact_loss")).any()
@@ -100,7 +103,7 @@ def test_responses_beyond_the_amplitude_bound_are_flagged_not_capped():
 
 def test_samples_without_an_answer_are_failed_with_the_reason():
     st = hl.tolerance_study(GP, samples=2, vary={"damping_ratio": ("normal", 0.0, 0.0)},
-                            speeds=10, progress=False)
+                            speeds=10, progress=False, diagram=False)
     assert st.failed == [0, 1] and "no stable orbit" in st.notes[0]
     assert np.all(np.isnan(st.probability("jump"))) and "no sample computed" in st.summary()
     assert st.rows()[0]["jump_anywhere"] is None

@@ -1,17 +1,25 @@
 """Tolerance studies (notebook 10): Monte Carlo over manufacturing and operating scatter.
 
 Each sample draws the varied parameters of a ``GearPair`` (TE amplitude, backlash, mesh
-stiffness variation, torque, damping) from the given distributions, computes its period-1
-frequency response (or, with ``diagram=True``, the response diagram up to period 2) and
-records:
+stiffness variation, torque, damping) from the given distributions and computes its
+response over the speed range: by default the response diagram up to period 2 (period 1
+and the period-2 branches of its period doublings, ``diagram=True``; ``search=True`` adds
+every attractor the sweeps and the probe find), or the period-1 branch alone
+(``diagram=False``).  It records
 
 * the peak peak-to-peak DTE [µm] and the peak dynamic mesh force [N] over its stable orbits;
-* per speed of a common rpm grid: a jump (two stable orbits coexist: run-up and run-down
-  differ), contact loss (a stable orbit with u_min < 1) and back-flank impact (u_min < −1).
+* per speed of a common rpm grid, two readings (``analysis.readings``): over **any stable
+  attractor** (the largest DTE and force, the lowest u_min) and on the **run-up attractor**
+  (what a slow up-sweep follows): DTE, mesh force, the dynamic factor (peak mesh force /
+  mean mesh force), contact loss (u_min < 1), back-flank contact (u_min < −1); a jump
+  (two stable orbits coexist), and an unbounded response (the unbounded band, where a run
+  started large enough grows without bound, or a stable response that diverges).
 
-Averaged over the samples these give the probabilities per rpm.  All draws are made up
-front from ``numpy.random.default_rng(seed)``, so a study is reproducible and identical
-in-process or on a Dask cluster (``client=``).
+Over the samples these give per speed the probabilities, the exceedance of a DTE or force
+target with its confidence interval, quantile curves and the sensitivities
+(``studies.population``).  All draws are made up front from
+``numpy.random.default_rng(seed)``, so a study is reproducible and identical in-process or
+on a Dask cluster (``client=``).
 """
 from __future__ import annotations
 
@@ -23,10 +31,13 @@ import numpy as np
 from ..model import validation as check
 from ..model.axes import PAIR_AXES, pair_axis
 from ..solvers.continuation import Status, settings_per_level
-from ..analysis.branch import orbit_mesh_force, write_rows_csv
+from ..analysis.branch import write_rows_csv
+from ..analysis.readings import speed_readings, stable_forces
+from ..analysis.unbounded import unbounded_band
 from ..engine.cluster import check_client, run_chunks
 from ..model.mesh import GearPair
 from ..analysis.response import frequency_response
+from . import population
 
 __all__ = ["ToleranceStudy", "tolerance_study", "VARIABLE_PARAMETERS"]
 
@@ -34,6 +45,12 @@ VARIABLE_PARAMETERS = PAIR_AXES  # what can vary: a GearPair axis (SI units)
 DISTRIBUTIONS = ("normal", "uniform", "lognormal")
 SAMPLES_PER_TASK = 8
 MAX_SAMPLES = 100_000
+MAX_BYTES = 1 << 30  # the per-speed arrays of one study in memory
+READINGS = ("any", "run-up")
+# the per-speed rows of a sample's result (one float array, samples × rows × speeds)
+_ROWS = ("dte_pp_um", "force_max_n", "u_min", "attractors", "runup_dte_pp_um",
+         "runup_force_max_n", "runup_u_min", "diverging", "runup_diverging", "escape",
+         "covered")
 
 
 def _draw(name, spec, n, rng):
@@ -80,10 +97,14 @@ class ToleranceStudy:
     """Results of ``tolerance_study``; arrays have one row per sample.
 
     ``values`` {parameter: (n,) drawn values}; ``peak_dte_um``, ``peak_force_n`` (n,);
-    ``jump``, ``contact_loss``, ``back_flank`` (n, len(rpm)) booleans, ``covered`` where
-    the sample's response is known (not in a gap cut by the amplitude bound); a peak is
-    +inf where the response exceeded ``max_amplitude``; ``failed``: sample indices whose
-    response could not be computed (NaN rows); the reasons in ``notes``."""
+    ``jump``, ``contact_loss``, ``back_flank`` (n, len(rpm)) booleans on any stable
+    attractor, ``covered`` where the sample's response is known (not in a gap cut by the
+    amplitude bound); a peak is +inf where the response exceeded ``max_amplitude``;
+    ``failed``: sample indices whose response could not be computed (NaN rows); the
+    reasons in ``notes``.  ``per_speed`` (n, rows, len(rpm)): the readings of each sample
+    at each speed, read by the properties ``dte_pp_um``, ``force_max_n``,
+    ``dynamic_factor``, ``unbounded`` and their ``runup_`` forms; ``mean_force_n`` (n,)
+    the samples' mean mesh force; ``nominal`` the readings of the nominal pair."""
 
     gear_pair: GearPair
     omega: np.ndarray
@@ -98,6 +119,36 @@ class ToleranceStudy:
     seed: int
     failed: list = field(default_factory=list)
     notes: list = field(default_factory=list)
+    per_speed: np.ndarray = None
+    mean_force_n: np.ndarray = None
+    nominal: object = None
+    # (sample, period, Ω, its note) of each sample whose response exceeds max_amplitude
+    beyond_bound: list = field(default_factory=list)
+
+    def _row(self, name):
+        return self.per_speed[:, _ROWS.index(name), :]
+
+    def reading(self, quantity, reading="any"):
+        """(samples, speeds) of ``quantity`` ("dte_pp_um", "force_max_n",
+        "dynamic_factor" or "u_min") on ``reading`` ("any" stable attractor or "run-up");
+        NaN where not known or unbounded."""
+        reading = check.choice("reading", reading, READINGS)
+        quantity = check.choice("quantity", quantity, ("dte_pp_um", "force_max_n",
+                                                       "dynamic_factor", "u_min"))
+        pre = "runup_" if reading == "run-up" else ""
+        if quantity == "dynamic_factor":
+            return self._row(pre + "force_max_n") / self.mean_force_n[:, None]
+        return self._row(pre + quantity).copy()
+
+    def unbounded_at(self, reading="any"):
+        """(samples, speeds) True where the response is unbounded: on any attractor, Ω in
+        the sample's unbounded band (a run started large enough grows without bound) or
+        on a stable branch that diverges; on the run-up, where the attractor it follows
+        diverges."""
+        reading = check.choice("reading", reading, READINGS)
+        if reading == "run-up":
+            return self._row("runup_diverging") > 0
+        return (self._row("escape") > 0) | (self._row("diverging") > 0)
 
     def __len__(self):
         return len(self.peak_dte_um)
@@ -107,16 +158,65 @@ class ToleranceStudy:
         mask[self.failed] = False
         return mask
 
-    def probability(self, event):
+    def probability(self, event, reading="any"):
         """Per rpm, the share of the computed samples with ``event`` ("jump",
-        "contact_loss" or "back_flank"); NaN when no sample was computed."""
-        if event not in ("jump", "contact_loss", "back_flank"):
-            raise ValueError(f"event must be 'jump', 'contact_loss' or 'back_flank', got "
+        "contact_loss", "back_flank" or "unbounded") on ``reading`` ("any" stable
+        attractor or "run-up"); NaN when no sample was computed."""
+        events = ("jump", "contact_loss", "back_flank", "unbounded")
+        if event not in events:
+            raise ValueError(f"event must be one of {', '.join(map(repr, events))}, got "
                              f"{event!r}")
+        reading = check.choice("reading", reading, READINGS)
         known = self.covered & self._ok()[:, None]
+        if event == "unbounded":
+            hit = self.unbounded_at(reading)
+        elif reading == "any" or event == "jump":
+            hit = getattr(self, event)
+        else:
+            u = self._row("runup_u_min")
+            hit = (u < 1.0) if event == "contact_loss" else (u < -1.0)
         n = known.sum(axis=0)
-        hits = (getattr(self, event) & known).sum(axis=0)
+        hits = (hit & known).sum(axis=0)
         return np.where(n > 0, hits / np.maximum(n, 1), np.nan)
+
+    def exceedance(self, target_dte_um=None, target_force_n=None, reading="any",
+                   confidence=0.95, limit=None) -> population.Exceedance:
+        """Per speed the fraction of the samples whose peak-to-peak DTE (``target_dte_um``
+        [µm]) or largest dynamic mesh force (``target_force_n`` [N]) exceeds the target on
+        ``reading``, with its ``confidence`` interval (Wilson score, SciPy) and the speeds
+        where it exceeds ``limit`` (a fraction); an unbounded response exceeds any
+        target.  Give exactly one target."""
+        if (target_dte_um is None) == (target_force_n is None):
+            raise ValueError("give exactly one of target_dte_um [µm] and target_force_n [N]")
+        q, unit, target, name = (
+            ("dte_pp_um", "µm", target_dte_um, "target_dte_um") if target_force_n is None
+            else ("force_max_n", "N", target_force_n, "target_force_n"))
+        ok = self._ok()[:, None] & self.covered
+        v = np.where(ok, self.reading(q, reading), np.nan)
+        return population.exceedance(v, self.unbounded_at(reading) & ok, target,
+                                     "peak-to-peak DTE" if unit == "µm" else
+                                     "mesh force", unit, reading, self.rpm, confidence,
+                                     limit, name)
+
+    def quantile_curves(self, q=(0.05, 0.5, 0.95), reading="any") -> dict:
+        """{"dte_pp_um", "dynamic_factor"}: (len(q), speeds) per speed the quantiles ``q``
+        over the samples known there (an unbounded response is +∞)."""
+        ok = self._ok()[:, None] & self.covered
+        unb = self.unbounded_at(reading) & ok
+        return {k: population.quantile_curves(np.where(ok, self.reading(k, reading),
+                                                       np.nan), unb, q)
+                for k in ("dte_pp_um", "dynamic_factor")}
+
+    def sensitivity(self, bands=4, quantity="dte_pp_um", reading="any"
+                    ) -> population.Sensitivity:
+        """Spearman's ρ of each varied parameter with the sample's peak ``quantity`` per
+        speed band (``bands``: a count of equal bands, or the edges in rpm)."""
+        ok = self._ok()[:, None] & self.covered
+        return population.sensitivity(self.values, np.where(ok, self.reading(quantity,
+                                                                             reading),
+                                                            np.nan),
+                                      self.unbounded_at(reading) & ok, self.rpm, bands,
+                                      quantity, reading)
 
     def quantiles(self, q=(0.05, 0.5, 0.95)):
         """{"peak_dte_um": …, "peak_force_n": …} at the quantiles ``q`` (each in [0, 1]);
@@ -150,8 +250,53 @@ class ToleranceStudy:
             out.append(d)
         return out
 
-    def to_csv(self, path):
-        return write_rows_csv(path, self.rows())
+    def speed_rows(self):
+        """One row per sample and speed: the sample's parameters, the speed [rpm] and its
+        readings on any stable attractor and on the run-up (NaN: not known or unbounded),
+        the dynamic factors, the events and ``unbounded`` (each reading's)."""
+        out = []
+        dyn, rdyn = self.reading("dynamic_factor"), self.reading("dynamic_factor", "run-up")
+        unb, runb = self.unbounded_at("any"), self.unbounded_at("run-up")
+        ok = self._ok()
+        for i in range(len(self)):
+            base = {k: float(v[i]) for k, v in self.values.items()}
+            for j, rpm in enumerate(self.rpm):
+                row = dict(base, sample=i, rpm=float(rpm), covered=bool(self.covered[i, j]))
+                for k in ("dte_pp_um", "force_max_n", "u_min", "runup_dte_pp_um",
+                          "runup_force_max_n", "runup_u_min"):
+                    row[k] = float(self._row(k)[i, j])
+                row.update(dynamic_factor=float(dyn[i, j]),
+                           runup_dynamic_factor=float(rdyn[i, j]),
+                           jump=bool(self.jump[i, j]), unbounded=bool(unb[i, j]),
+                           runup_unbounded=bool(runb[i, j]), failed=not ok[i])
+                out.append(row)
+        return out
+
+    def to_csv(self, path, per="sample"):
+        """One row per sample (``per="sample"``: its peaks and whether each event occurs
+        at any speed) or per sample and speed (``per="speed"``: ``speed_rows``)."""
+        per = check.choice("per", per, ("sample", "speed"))
+        return write_rows_csv(path, self.rows() if per == "sample" else self.speed_rows())
+
+    def to_parquet(self, path):
+        """``speed_rows`` as a Parquet file (needs pyarrow: ``pip install
+        hypoidlib[parquet]``); returns the path."""
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError:
+            raise ImportError("to_parquet needs pyarrow: pip install 'hypoidlib[parquet]' "
+                              "(or pyarrow); to_csv(path, per='speed') writes the same "
+                              "rows without it") from None
+        from pathlib import Path
+        path = Path(path)
+        rows = self.speed_rows()
+        table = pa.table({k: [r[k] for r in rows] for k in rows[0]})
+        try:
+            pq.write_table(table, path)
+        except OSError as exc:
+            raise OSError(f"cannot write {path}: {exc}") from exc
+        return path
 
     def summary(self) -> str:
         qs = self.quantiles()
@@ -163,16 +308,29 @@ class ToleranceStudy:
                      f"{v:.3g}" for v in qs["peak_dte_um"]),
                  "  peak mesh force [N]    5/50/95 %: " + " / ".join(
                      f"{v:.4g}" for v in qs["peak_force_n"])]
-        for ev in ("jump", "contact_loss", "back_flank"):
-            p = self.probability(ev)
-            if np.all(np.isnan(p)):
-                lines.append(f"  P({ev.replace('_', ' ')}): no sample computed")
-                continue
-            i = int(np.nanargmax(p))
-            lines.append(f"  P({ev.replace('_', ' ')}) = 0 at every speed" if p[i] == 0 else
-                         f"  P({ev.replace('_', ' ')}) max {p[i]:.3f} at {self.rpm[i]:.0f} rpm")
-        more = [f"  … and {len(self.notes) - 5} more notes"] if len(self.notes) > 5 else []
-        return "\n".join(lines + [f"  note: {n}" for n in self.notes[:5]] + more)
+        for ev in ("jump", "contact_loss", "back_flank", "unbounded"):
+            parts = []
+            for reading in (READINGS[:1] if ev == "jump" else READINGS):
+                p = self.probability(ev, reading)
+                if np.all(np.isnan(p)):
+                    parts.append(f"{reading}: no sample computed")
+                    continue
+                i = int(np.nanargmax(p))
+                parts.append(f"{reading}: 0 at every speed" if p[i] == 0 else
+                             f"{reading}: max {p[i]:.3f} at {self.rpm[i]:.0f} rpm")
+            lines.append(f"  P({ev.replace('_', ' ')}) " + "; ".join(parts))
+        cut = self.beyond_bound
+        if cut:
+            w = np.array([c[2] for c in cut])
+            periods = sorted({c[1] for c in cut})
+            lines.append(f"  {len(cut)} samples: a period-{'/'.join(map(str, periods))} branch "
+                         f"exceeds max_amplitude (cut at Ω {w.min():.4g}–{w.max():.4g}): their "
+                         "peaks count as unbounded (+inf), the speeds between cut segments "
+                         "are left out")
+        said = {c[3] for c in cut}
+        other = [n for n in self.notes if n not in said]
+        more = [f"  … and {len(other) - 5} more notes"] if len(other) > 5 else []
+        return "\n".join(lines + [f"  note: {n}" for n in other[:5]] + more)
 
     def plot(self, axes=None):
         """Histograms of the peak DTE and mesh force; the probabilities against rpm."""
@@ -194,72 +352,128 @@ class ToleranceStudy:
         axes[2].legend(fontsize=8)
         return axes
 
+    def plot_population(self, target_dte_um, limit=None, reading="run-up",
+                        q=(0.05, 0.5, 0.95), axes=None):
+        """The sign-off figure on ``reading``: the fraction of samples above
+        ``target_dte_um`` with its 95 % interval (and ``limit``), and the quantile bands
+        ``q`` (outer two shaded, the middle one drawn) of the peak-to-peak DTE and of the
+        dynamic factor with the nominal pair's curve; speeds where a share of the samples
+        can grow without bound (on any attractor) shaded grey."""
+        import matplotlib.pyplot as plt
+        if axes is None:
+            _, axes = plt.subplots(3, 1, figsize=(8, 8.4), sharex=True)
+        ex = self.exceedance(target_dte_um=target_dte_um, reading=reading, limit=limit)
+        ex.plot(axes[0])
+        qc = self.quantile_curves(q, reading)
+        pre = "runup_" if reading == "run-up" else ""
+        nominal = {"dte_pp_um": self.nominal[_ROWS.index(pre + "dte_pp_um")],
+                   "dynamic_factor": self.nominal[_ROWS.index(pre + "force_max_n")]
+                   / self.gear_pair.mean_force}
+        labels = {"dte_pp_um": "peak-to-peak DTE [µm]", "dynamic_factor":
+                  "dynamic factor [-]\n(peak / mean mesh force)"}
+        # where a share of the samples can grow without bound (on any attractor: the
+        # unbounded band, or a diverging stable response), whatever the run-up follows
+        unb = self.probability("unbounded", "any")
+        for ax, k in zip(axes[1:], ("dte_pp_um", "dynamic_factor")):
+            lo, mid, hi = qc[k][0], qc[k][len(q) // 2], qc[k][-1]
+            ax.fill_between(self.rpm, lo, np.where(np.isfinite(hi), hi, np.nan),
+                            color="tab:blue", alpha=0.25, lw=0,
+                            label=f"{100 * q[0]:g}–{100 * q[-1]:g} % of the samples")
+            ax.plot(self.rpm, mid, color="tab:blue", label=f"{100 * q[len(q) // 2]:g} %")
+            ax.plot(self.rpm, nominal[k], color="k", lw=1, ls="--", label="nominal pair")
+            ax.set_ylabel(labels[k])
+        axes[1].axhline(target_dte_um, color="tab:red", lw=1, ls=":", label="target")
+        for ax in axes:
+            ymin, ymax = ax.get_ylim()
+            if np.any(unb > 0):
+                ax.fill_between(self.rpm, ymin, ymax, where=unb > 0, color="0.88", lw=0,
+                                zorder=0, label="a run started large enough can grow "
+                                "without bound\n(in a share of the samples)"
+                                if ax is axes[1] else None)
+            ax.set_ylim(ymin, ymax)
+        axes[0].set_xlabel("")
+        for ax in axes[1:]:
+            ax.legend(fontsize=8, loc="upper right")
+        axes[-1].set_xlabel("pinion speed [rpm]")
+        axes[0].set_title(f"{len(self)} samples, {reading} attractor", fontsize=10)
+        return axes
+
     def __repr__(self):
         return (f"ToleranceStudy({len(self)} samples, {len(self.failed)} failed, varied "
                 f"{list(self.values)}, {len(self.rpm)} speeds)")
 
 
-def _events(branches, omega):
-    """Per Ω of the grid: (jump, contact loss, back flank, covered) from the stable parts
-    of the branches (linear interpolation between neighbouring stable points); ``covered``
-    is False in a gap between the segments of a branch cut by the amplitude bound (there
-    the response is not known)."""
-    count = np.zeros(len(omega), int)
-    umin_low = np.full(len(omega), np.inf)
+def _covered(branches, omega):
+    """Per Ω of the grid: False in a gap between the segments of a branch cut by the
+    amplitude bound (there the response is not known)."""
     covered = np.zeros(len(omega), bool)
     for b in branches:
         seg = b.segment if b.segment is not None else np.zeros(len(b), int)
         for k in np.unique(seg):
             w = b.omega[seg == k]
             covered |= (omega >= w.min()) & (omega <= w.max())
-        for i in (i for first, last in b.stable_runs() for i in range(first, last)):
-            w0, w1 = b.omega[i], b.omega[i + 1]
-            lo, hi = min(w0, w1), max(w0, w1)
-            sel = (omega >= lo) & (omega < hi)
-            if not sel.any():
-                continue
-            t = (omega[sel] - w0) / (w1 - w0)
-            count[sel] += 1
-            umin_low[sel] = np.minimum(umin_low[sel], b.u_min[i] + t * (b.u_min[i + 1]
-                                                                        - b.u_min[i]))
-    return count >= 2, umin_low < 1.0, umin_low < -1.0, covered
+    return covered
+
+
+def _per_speed(pair, branches, omega_grid, band):
+    """The rows ``_ROWS`` (len(_ROWS), speeds) of one sample: its readings in engineering
+    units (µm, N), the unbounded band and the coverage."""
+    r = speed_readings(branches, omega_grid)
+    out = np.empty((len(_ROWS), len(omega_grid)))
+    scale = pair.force_scale
+    out[0], out[1], out[2] = pair.dte_um(r.dte_pp), scale * r.force_max, r.u_min
+    out[3] = r.attractors
+    out[4], out[5], out[6] = pair.dte_um(r.runup_dte_pp), scale * r.runup_force_max, \
+        r.runup_u_min
+    out[7], out[8] = r.diverging, r.runup_diverging
+    out[9] = band.contains(omega_grid) | np.isin(omega_grid, band.edges)
+    out[10] = _covered(branches, omega_grid)
+    return out, r
 
 
 class _NotComputed(Exception):
     """A sample whose response cannot be reported (the reason is the message)."""
 
 
-def _run_samples(index, gp, names, table, omega, omega_grid, diagram, max_amplitude,
-                 settings=None):
-    """The results of samples ``index`` (one chunk; a Dask task with a client): (peak
-    DTE, peak force, events, note) each; a peak is +inf where a branch exceeded
-    ``max_amplitude`` (the response is larger than the bound: unbounded as computed)."""
+def _branches(m, omega, diagram, search, max_amplitude, settings):
+    """The branches of one sample's response (see ``tolerance_study``)."""
     from ..analysis.diagram import response_diagram
+    if diagram or search:
+        return response_diagram(m, omega, max_period=2, search=search, progress=False,
+                                max_amplitude=max_amplitude, settings=settings).branches
+    return [frequency_response(m, omega=omega, max_amplitude=max_amplitude,
+                               settings=settings_per_level(settings, 1)(1))]
+
+
+def _peaks(branches, forces):
+    """(DTE, force) peaks over the stable orbits of ``branches`` (units of b, k_mean b);
+    ``forces``: their ``stable_forces``."""
+    dte, force = 0.0, 0.0
+    for b, f in zip(branches, forces):
+        st = b.stable
+        if st.any():
+            dte = max(dte, float(np.max(b.u_max[st] - b.u_min[st])))
+            force = max(force, float(np.max(f[st])))
+    return dte, force
+
+
+def _run_samples(index, gp, names, table, omega, omega_grid, diagram, max_amplitude,
+                 settings=None, search=False):
+    """The results of samples ``index`` (one chunk; a Dask task with a client): (peak
+    DTE, peak force, per-speed rows, note) each; a peak is +inf where a branch exceeded
+    ``max_amplitude`` (the response is larger than the bound: unbounded as computed)."""
     out = []
     for i in index:
         pair = _sample_pair(gp, dict(zip(names, table[i])))
         try:
             m = pair.model()
-            if diagram:
-                branches = response_diagram(m, omega, max_period=2, search=False,
-                                            progress=False, max_amplitude=max_amplitude,
-                                            settings=settings).branches
-            else:
-                branches = [frequency_response(m, omega=omega, max_amplitude=max_amplitude,
-                                               settings=settings_per_level(settings, 1)(1))]
+            branches = _branches(m, omega, diagram, search, max_amplitude, settings)
             if not any(b.stable.any() for b in branches):
                 raise _NotComputed("no stable orbit on the computed branches (e.g. ζ = 0 "
                                    "in a parametric instability): nothing to report")
-            dte, force = 0.0, 0.0
-            for b in branches:
-                st = b.stable
-                if st.any():
-                    dte = max(dte, float(np.max(b.u_max[st] - b.u_min[st])))
-                    # the mesh force of the stable orbits only (one integration each)
-                    force = max(force, max(orbit_mesh_force(b.model_at(k), b.omega[k],
-                                                            b.state[k], b.period)[0]
-                                           for k in np.flatnonzero(st)))
-            note = None
+            forces = [stable_forces(b) for b in branches]
+            dte, force = _peaks(branches, forces)
+            note = cut = None
             capped = [b for b in branches if {Status.AMPLITUDE_BOUND, Status.UNBOUNDED} &
                       set(b.ends)]
             if capped:
@@ -268,39 +482,83 @@ def _run_samples(index, gp, names, table, omega, omega_grid, diagram, max_amplit
                         f"max_amplitude = {max_amplitude:g} (half peak-to-peak in units of b) "
                         f"near Ω = {capped[0].omega[-1]:.4g}: peaks counted as unbounded; "
                         "speeds between the cut segments are left out of the probabilities")
+                cut = (i, capped[0].period, float(capped[0].omega[-1]), note)
+            rows = _per_speed(pair, branches, omega_grid, unbounded_band(m, omega))[0]
             out.append((float(pair.dte_um(dte)) if math.isfinite(dte) else math.inf,
                         float(pair.force_scale * force) if math.isfinite(force) else math.inf,
-                        _events(branches, omega_grid), note))
+                        rows, note, cut))
         except _NotComputed as exc:
-            out.append((math.nan, math.nan, None, f"sample {i}: {exc}"))
+            out.append((math.nan, math.nan, None, f"sample {i}: {exc}", None))
         except (ValueError, ArithmeticError, RuntimeError) as exc:
-            out.append((math.nan, math.nan, None, f"sample {i}: {type(exc).__name__}: {exc}"))
+            out.append((math.nan, math.nan, None, f"sample {i}: {type(exc).__name__}: {exc}",
+                        None))
     return out
 
 
 def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
-                    client=None, progress=True, speeds=200, diagram=False,
+                    client=None, progress=True, speeds=200, diagram=True, search=False,
                     max_amplitude=10.0, settings=None) -> ToleranceStudy:
     """Monte Carlo over the scatter ``vary`` = {parameter: distribution} of ``gear_pair``
     (parameters: ``VARIABLE_PARAMETERS``; distributions ("normal", mean, sd), ("uniform",
     low, high), ("lognormal", median, sigma) or a scipy.stats frozen distribution), in
     SI units.  ``samples`` responses over ``omega``, reproducible with ``seed``; the
-    probabilities on ``speeds`` pinion speeds; a progress bar; ``client`` runs chunks of
-    samples on a Dask cluster (identical result).  ``settings``: the
-    ``ContinuationSettings`` of each sample's branches (as ``response_diagram`` takes them:
-    one for all, or {period: settings})."""
+    readings on ``speeds`` pinion speeds; a progress bar; ``client`` runs chunks of
+    samples on a Dask cluster (identical result).  Each sample's response: period 1 and
+    the period-2 branches of its period doublings (``diagram=True``), with ``search=True``
+    also the attractors the sweeps and the multi-start probe find (``response_diagram``),
+    or period 1 only (``diagram=False``).  ``settings``: the ``ContinuationSettings`` of
+    each sample's branches (as ``response_diagram`` takes them: one for all, or {period:
+    settings}).  The per-speed readings take samples × speeds × 11 floats: at most
+    ``MAX_BYTES`` (1 GiB)."""
     if not isinstance(gear_pair, GearPair):
         raise ValueError(f"gear_pair must be a GearPair (tolerances are in SI units), got "
                          f"{type(gear_pair).__name__}")
     w_lo, w_hi = check.omega_interval(omega)
     samples = check.count("samples", samples, 1, MAX_SAMPLES)
     speeds = check.count("speeds", speeds, 2, 10_000)
+    if samples * speeds * len(_ROWS) * 8 > MAX_BYTES:
+        raise ValueError(f"samples = {samples} at speeds = {speeds} would keep "
+                         f"{samples * speeds * len(_ROWS) * 8 / 2**30:.2f} GiB of per-speed "
+                         f"readings, more than the bound of {MAX_BYTES / 2**30:g} GiB: fewer "
+                         f"samples or speeds (samples × speeds ≤ "
+                         f"{MAX_BYTES // (len(_ROWS) * 8)})")
     seed = check.count("seed", seed, 0, 2**63 - 1)
-    check.flag("progress", progress)
-    check.flag("diagram", diagram)
+    for name, flag in (("progress", progress), ("diagram", diagram), ("search", search)):
+        check.flag(name, flag)
     max_amplitude = check.real("max_amplitude", max_amplitude, 0.0, None, lo_open=True)
-    settings_per_level(settings, 2 if diagram else 1)  # checked here, not in a task
+    settings_per_level(settings, 2 if diagram or search else 1)  # checked here, not in a task
     check_client(client)
+    names, table = _draws(gear_pair, vary, samples, seed)
+    grid = np.linspace(w_lo, w_hi, speeds)
+    chunks = np.array_split(np.arange(samples), max(1, math.ceil(samples / SAMPLES_PER_TASK)))
+    parts = run_chunks(_run_samples, chunks, gear_pair, names, table, (w_lo, w_hi), grid,
+                       diagram, max_amplitude, settings, search, client=client,
+                       progress=progress, desc="tolerance study")
+    results = [r for part in parts for r in part]
+    failed = [i for i, r in enumerate(results) if r[2] is None]
+    per = np.stack([r[2] if r[2] is not None else np.full((len(_ROWS), len(grid)), np.nan)
+                    for r in results])
+    per[failed, _ROWS.index("covered")] = 0.0
+    nominal = _per_speed(gear_pair, _branches(gear_pair.model(), (w_lo, w_hi), diagram,
+                                              search, max_amplitude, settings),
+                         grid, unbounded_band(gear_pair.model(), (w_lo, w_hi)))[0]
+    u_min = per[:, _ROWS.index("u_min")]
+    return ToleranceStudy(
+        gear_pair=gear_pair, omega=grid, rpm=gear_pair.pinion_rpm(grid),
+        values={n: table[:, j] for j, n in enumerate(names)},
+        peak_dte_um=np.array([r[0] for r in results]),
+        peak_force_n=np.array([r[1] for r in results]),
+        jump=per[:, _ROWS.index("attractors")] >= 2, contact_loss=u_min < 1.0,
+        back_flank=u_min < -1.0, covered=per[:, _ROWS.index("covered")] > 0, seed=seed,
+        failed=failed, notes=[r[3] for r in results if r[3]], per_speed=per,
+        beyond_bound=[r[4] for r in results if r[4] is not None],
+        mean_force_n=np.array([_sample_pair(gear_pair, dict(zip(names, row))).mean_force
+                               for row in table]),
+        nominal=nominal)
+
+
+def _draws(gear_pair, vary, samples, seed):
+    """(names, table samples × parameters) of the checked draws of ``vary``."""
     if not isinstance(vary, dict) or not vary:
         raise ValueError("vary must be a non-empty dict {parameter: distribution} with "
                          f"parameters from {', '.join(VARIABLE_PARAMETERS)}, got {vary!r}")
@@ -319,24 +577,7 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
             raise ValueError(f"vary[{n!r}] drew {table[i, j]!r} (sample {i}, {len(why)} of "
                              f"{samples}): {reason}; choose a distribution inside the "
                              "allowed range")
-    grid = np.linspace(w_lo, w_hi, speeds)
-    chunks = np.array_split(np.arange(samples), max(1, math.ceil(samples / SAMPLES_PER_TASK)))
-    parts = run_chunks(_run_samples, chunks, gear_pair, names, table, (w_lo, w_hi), grid,
-                       diagram, max_amplitude, settings, client=client,
-                       progress=progress, desc="tolerance study")
-    results = [r for part in parts for r in part]
-    failed = [i for i, r in enumerate(results) if r[2] is None]
-    none = np.zeros(len(grid), bool)
-    ev = [r[2] if r[2] is not None else (none, none, none, none) for r in results]
-    return ToleranceStudy(gear_pair=gear_pair, omega=grid, rpm=gear_pair.pinion_rpm(grid),
-                          values={n: table[:, j] for j, n in enumerate(names)},
-                          peak_dte_um=np.array([r[0] for r in results]),
-                          peak_force_n=np.array([r[1] for r in results]),
-                          jump=np.array([e[0] for e in ev]),
-                          contact_loss=np.array([e[1] for e in ev]),
-                          back_flank=np.array([e[2] for e in ev]),
-                          covered=np.array([e[3] for e in ev]), seed=seed,
-                          failed=failed, notes=[r[3] for r in results if r[3]])
+    return names, table
 
 
 def _invalid(gp, name, value):

@@ -1,0 +1,191 @@
+"""Population studies: per-speed readings (any stable attractor, run-up), exceedance with
+SciPy's confidence interval, quantile curves, sensitivities and the exports, against closed
+forms, an independent sweep and the recomputed response of each sample."""
+import csv
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.stats
+
+import hypoidlib as hl
+from hypoidlib.analysis.readings import speed_readings
+
+SEED = hl.presets.seed_model()
+GP = hl.presets.seed_hypoid()
+# In permanent contact with constant stiffness the pair is linear: the DTE is linear in the
+# TE amplitude e, u_pp = 2 ε Ω² |H(Ω)|, |H| = 1/√((1 − Ω²)² + (2ζΩ)²), and the dynamic mesh
+# force peaks at F + ε Ω² |H| √(1 + (2ζΩ)²).  200 N·m (F ≈ 5) keeps contact for ε ≤ 0.3.
+LINEAR = dataclasses.replace(hl.presets.seed_hypoid(200.0), stiffness_variation=[0.0])
+TE = ("normal", 1.0e-6, 0.15e-6)
+
+
+@pytest.fixture(scope="module")
+def linear():
+    return hl.tolerance_study(LINEAR, omega=(0.5, 1.6), samples=40, vary={"te": TE,
+                              "backlash": ("uniform", 1.8e-5, 2.2e-5)}, seed=11,
+                              progress=False, speeds=45)
+
+
+def _closed_dte_um(study):
+    w, z = study.omega, LINEAR.model().zeta
+    H = 1.0 / np.sqrt((1 - w ** 2) ** 2 + (2 * z * w) ** 2)
+    return 2e6 * study.values["te"][:, None] * w ** 2 * H
+
+
+def test_linear_population_readings_are_the_closed_form(linear):
+    assert not linear.failed and not linear.notes
+    closed = _closed_dte_um(linear)
+    for reading in ("any", "run-up"):  # one attractor per speed: both readings agree
+        np.testing.assert_allclose(linear.reading("dte_pp_um", reading), closed, rtol=1e-8)
+    w, z = linear.omega, LINEAR.model().zeta
+    H = 1.0 / np.sqrt((1 - w ** 2) ** 2 + (2 * z * w) ** 2)
+    # F = F_eq/(k b) and ε = e/b with each sample's half backlash b
+    F = np.array([dataclasses.replace(LINEAR, backlash=2 * b).model().load
+                  for b in linear.values["backlash"] / 2])[:, None]
+    eps = linear.values["te"][:, None] / (linear.values["backlash"][:, None] / 2)
+    dyn = (F + eps * w ** 2 * H * np.sqrt(1 + (2 * z * w) ** 2)) / F
+    # the force is sampled on the integration grid: relative error ≤ π²/(2N²) ≈ 4e-4
+    np.testing.assert_allclose(linear.reading("dynamic_factor"), dyn, rtol=4e-4)
+    assert not linear.jump.any() and not linear.contact_loss.any()
+    assert np.all(linear.probability("unbounded") == 0)
+
+
+def test_exceedance_is_the_population_share_with_scipys_interval(linear):
+    closed = _closed_dte_um(linear)
+    target = 15.0
+    ex = linear.exceedance(target_dte_um=target, confidence=0.9, limit=0.25)
+    # the same fraction from the drawn TE amplitudes (the DTE is linear in e)
+    far = np.all(np.abs(closed - target) > 1e-6 * target, axis=0)
+    np.testing.assert_array_equal(ex.exceeding[far], (closed > target).sum(axis=0)[far])
+    assert np.all(ex.known == len(linear))
+    for j in (0, len(ex.rpm) // 2, len(ex.rpm) - 1):
+        ci = scipy.stats.binomtest(int(ex.exceeding[j]), len(linear)).proportion_ci(
+            0.9, method="wilson")
+        assert (ex.low[j], ex.high[j]) == (ci.low, ci.high)
+    np.testing.assert_array_equal(ex.over_limit, ex.rpm[ex.fraction > 0.25])
+    # against the population it was drawn from: P(e > e*(Ω)) for e ~ N(1, 0.15) µm, within
+    # the 99.99 % interval of 40 samples at every speed
+    e_star = target / (closed[0] / linear.values["te"][0])
+    p = scipy.stats.norm.sf(e_star, 1.0e-6, 0.15e-6)
+    wide = linear.exceedance(target_dte_um=target, confidence=0.9999)
+    assert np.all((p >= wide.low - 1e-12) & (p <= wide.high + 1e-12))
+
+
+def test_quantile_curves_and_sensitivity_of_a_linear_population(linear):
+    closed = _closed_dte_um(linear)
+    qc = linear.quantile_curves((0.05, 0.5, 0.95))
+    np.testing.assert_allclose(qc["dte_pp_um"], np.quantile(closed, (0.05, 0.5, 0.95),
+                                                            axis=0), rtol=1e-8)
+    sens = linear.sensitivity(bands=3)
+    # the DTE is proportional to e and independent of the backlash (in permanent contact)
+    np.testing.assert_allclose(sens.rho["te"], 1.0, atol=1e-12)
+    assert np.all(np.abs(sens.rho["backlash"]) < 0.5)
+    assert all(order[0] == "te" for order in sens.ranking)
+    assert "te +1.00" in sens.table()
+
+
+def test_runup_follows_an_up_sweep():
+    # the seed model: hysteresis (folds 0.770/0.878), period doublings into the Hill band,
+    # period-2 branches; an independent up-sweep settled 400 periods at each speed
+    d = hl.response_diagram(SEED, (0.5, 2.5), max_period=2, search=False, progress=False)
+    w = np.linspace(0.5, 2.5, 201)
+    r = speed_readings(d.branches, w, force=False)
+    sw = hl.sweep(SEED, w, "up", periods=400, record=8)
+    special = np.array([p.omega for p in d.special_points
+                        if p.kind in ("fold", "period-doubling")])
+    far = np.min(np.abs(w[:, None] - special[None, :]), axis=1) > 0.03  # slow transients
+    assert r.refined.all() and np.isfinite(r.runup_dte_pp).all()
+    np.testing.assert_allclose(r.runup_dte_pp[far], (sw.u_max - sw.u_min)[far], rtol=1e-6,
+                               atol=1e-7)
+    # two stable orbits coexist exactly in the hysteresis band; the curve bends to lower Ω
+    # (contact loss softens the mesh), so the run-up stays on the small orbit there and
+    # jumps up at the upper fold
+    hyst = (w > 0.7701) & (w < 0.8777)
+    np.testing.assert_array_equal(r.attractors[(w > 0.6) & (w < 1.0)] >= 2,
+                                  hyst[(w > 0.6) & (w < 1.0)])
+    assert np.all(r.runup_dte_pp[hyst] < 0.6 * r.dte_pp[hyst])  # 2.63 against 4.87 at most
+    assert np.all(r.dte_pp >= r.runup_dte_pp)
+
+
+def test_in_the_tongue_the_study_reads_the_period_2_motion():
+    # 22.5–25.2 krpm: every sample's period-1 orbit is unstable; its period-2 motion loses
+    # contact, which the period-1 branch alone does not show
+    kw = dict(samples=3, vary={"te": TE}, seed=5, progress=False, speeds=60)
+    st = hl.tolerance_study(GP, **kw)
+    p1 = hl.tolerance_study(GP, diagram=False, **kw)
+    tongue = (st.rpm > 22800) & (st.rpm < 25000)
+    assert np.all(st.probability("contact_loss")[tongue] == 1.0)
+    assert np.all(st.probability("contact_loss", "run-up")[tongue] == 1.0)
+    assert np.all(p1.probability("contact_loss")[tongue] == 0.0)
+    # the unbounded band lies inside: a run started large enough escapes there
+    band = hl.unbounded_band(GP.model())
+    assert np.all(st.probability("unbounded")[band.contains(st.omega)] == 1.0)
+
+
+def test_each_sample_is_its_own_response():
+    st = hl.tolerance_study(GP, samples=2, vary={"te": TE}, seed=5, progress=False,
+                            speeds=40)
+    for i in range(2):
+        pair = dataclasses.replace(GP, te=[st.values["te"][i]])
+        d = hl.response_diagram(pair.model(), (0.3, 2.5), max_period=2, search=False,
+                                progress=False, max_amplitude=10.0)
+        r = speed_readings(d.branches, st.omega)
+        np.testing.assert_allclose(st.reading("dte_pp_um")[i], pair.dte_um(r.dte_pp),
+                                   rtol=1e-12)
+        np.testing.assert_allclose(st.reading("force_max_n", "run-up")[i],
+                                   pair.force_scale * r.runup_force_max, rtol=1e-12)
+
+
+def test_exports_one_row_per_sample_and_speed(linear, tmp_path):
+    rows = linear.speed_rows()
+    assert len(rows) == len(linear) * len(linear.rpm)
+    path = linear.to_csv(tmp_path / "rows.csv", per="speed")
+    with path.open() as fh:
+        back = list(csv.DictReader(fh))
+    assert len(back) == len(rows) and float(back[3]["dte_pp_um"]) == rows[3]["dte_pp_um"]
+    assert float(back[3]["te"]) == linear.values["te"][0]
+    pq = pytest.importorskip("pyarrow.parquet")
+    table = pq.read_table(linear.to_parquet(tmp_path / "rows.parquet"))
+    assert table.num_rows == len(rows)
+    np.testing.assert_array_equal(table.column("dte_pp_um").to_numpy(),
+                                  linear.reading("dte_pp_um").ravel())
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda s: s.exceedance(target_dte_um=0.0), "target_dte_um"),
+    (lambda s: s.exceedance(target_force_n=-5.0), "target_force_n"),
+    (lambda s: s.exceedance(), "exactly one"),
+    (lambda s: s.exceedance(target_dte_um=1.0, target_force_n=1.0), "exactly one"),
+    (lambda s: s.exceedance(target_dte_um=1.0, confidence=1.0), "confidence"),
+    (lambda s: s.exceedance(target_dte_um=1.0, confidence=0.0), "confidence"),
+    (lambda s: s.exceedance(target_dte_um=1.0, limit=1.5), "limit"),
+    (lambda s: s.quantile_curves(q=(0.5, 1.2)), r"q must be quantiles in \[0, 1\]"),
+    (lambda s: s.reading("dte_pp_um", "run-down"), "reading"),
+    (lambda s: s.sensitivity(bands=0), "bands"),
+    (lambda s: s.sensitivity(bands=[20000.0, 10000.0]), "bands"),
+    (lambda s: s.probability("unbounded", reading="max"), "reading"),
+    (lambda s: s.to_csv("x.csv", per="row"), "per"),
+])
+def test_bad_population_questions(linear, call, match):
+    with pytest.raises(ValueError, match=match):
+        call(linear)
+
+
+def test_the_memory_bound_is_checked_before_any_sample():
+    with pytest.raises(ValueError, match="samples = 100000 at speeds = 200"):
+        hl.tolerance_study(GP, samples=100_000, speeds=200, vary={"te": TE}, progress=False)
+
+
+def test_the_sign_off_figure(linear):
+    import matplotlib
+    matplotlib.use("Agg")
+    axes = linear.plot_population(target_dte_um=15.0, limit=0.2)
+    assert [ax.get_ylabel().split(" [")[0] for ax in axes] == [
+        "fraction of samples (run-up)", "peak-to-peak DTE", "dynamic factor"]
+    assert axes[-1].get_xlabel() == "pinion speed [rpm]"
+    # the median curve drawn is the run-up's 50 % quantile
+    mid = [ln for ln in axes[1].lines if ln.get_label() == "50 %"][0]
+    np.testing.assert_array_equal(mid.get_ydata(),
+                                  linear.quantile_curves(reading="run-up")["dte_pp_um"][1])
+    matplotlib.pyplot.close("all")
