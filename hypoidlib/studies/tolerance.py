@@ -301,7 +301,8 @@ class ToleranceStudy:
     def summary(self) -> str:
         qs = self.quantiles()
         unbounded = int(np.isinf(self.peak_dte_um).sum())
-        lines = [f"tolerance study: {len(self)} samples (seed {self.seed}), "
+        lines = [f"tolerance study: {len(self)} sample{'s' if len(self) > 1 else ''} "
+                 f"(seed {self.seed}), "
                  f"{len(self.failed)} failed, {unbounded} beyond max_amplitude; varied: "
                  f"{', '.join(self.values)}",
                  "  peak p-p DTE [µm]      5/50/95 %: " + " / ".join(
@@ -323,10 +324,12 @@ class ToleranceStudy:
         if cut:
             w = np.array([c[2] for c in cut])
             periods = sorted({c[1] for c in cut})
-            lines.append(f"  {len(cut)} samples: a period-{'/'.join(map(str, periods))} branch "
-                         f"exceeds max_amplitude (cut at Ω {w.min():.4g}–{w.max():.4g}): their "
-                         "peaks count as unbounded (+inf), the speeds between cut segments "
-                         "are left out")
+            where = (f"Ω {w.min():.4g}" if f"{w.min():.4g}" == f"{w.max():.4g}" else
+                     f"Ω {w.min():.4g}–{w.max():.4g}")
+            lines.append(f"  {len(cut)} sample{'s' if len(cut) > 1 else ''}: a period-"
+                         f"{'/'.join(map(str, periods))} branch exceeds max_amplitude (cut at "
+                         f"{where}): the peaks count as unbounded (+inf), the speeds between "
+                         "cut segments are left out")
         said = {c[3] for c in cut}
         other = [n for n in self.notes if n not in said]
         more = [f"  … and {len(other) - 5} more notes"] if len(other) > 5 else []
