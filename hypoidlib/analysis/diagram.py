@@ -35,6 +35,7 @@ import numpy as np
 
 from ..model.axes import model_fields
 from .branch import engineering_columns, write_rows_csv
+from .readings import diverging as diverging_stretches
 from ..solvers.continuation import ContinuationError, settings_per_level
 from ..model import validation as check
 from ..engine.integrator import default_start, flow, flow_many, steps_for
@@ -307,12 +308,7 @@ class Diagram:
             _offer_branch(acc, grid, k, b, force)
         _offer_nonperiodic(acc, grid, self.nonperiodic, self.tested_omega)
         escape = band.contains(grid) | np.isin(grid, band.edges)
-        diverging = np.zeros(len(grid), dtype=bool)
-        for b in self.branches:
-            for dv in b.divergences:
-                if b.stable[b.divergence_point(dv)]:
-                    a, c = sorted((dv.omega_cut, dv.omega_star))
-                    diverging |= (grid >= a) & (grid <= c)
+        diverging = diverging_stretches(self.branches, grid)
         best, umax, fmax, src = acc.best, acc.umax, acc.fmax, acc.src
         found = np.isfinite(best) | escape | diverging
         best = np.where(np.isfinite(best), best, np.nan)

@@ -68,13 +68,12 @@ class Readings:
 
 @dataclass(eq=False)  # runs are compared by identity
 class _Run:
-    """One stable run of a branch, as functions of Ω (ascending): extremes, force, states."""
+    """One stable run of a branch, as functions of Ω (ascending): extremes and states."""
 
     branch: int
     omega: np.ndarray
     u_max: np.ndarray
     u_min: np.ndarray
-    force: np.ndarray
     state: np.ndarray
     model: object
     period: int
@@ -89,30 +88,30 @@ class _Run:
         return self.omega[-1]
 
     def at(self, w):
-        """(dte_pp, u_max, u_min, force) at Ω = w (lo ≤ w ≤ hi), linear in Ω."""
+        """(dte_pp, u_max, u_min) at Ω = w (lo ≤ w ≤ hi), linear in Ω."""
         um = float(np.interp(w, self.omega, self.u_max))
         un = float(np.interp(w, self.omega, self.u_min))
-        return um - un, um, un, float(np.interp(w, self.omega, self.force))
+        return um - un, um, un
 
     def orbit_at(self, w, problem, force):
         """(dte_pp, u_max, u_min, force, refined) at Ω = w: the orbit corrected by Newton
-        at this Ω from the state interpolated linearly in Ω (its extremes located, its
-        force integrated), or — where Newton does not converge — the linear
-        interpolation of the run (``refined`` False)."""
+        at this Ω from the state interpolated linearly in Ω (its extremes located), or —
+        where Newton does not converge — the run's linear interpolation and its
+        interpolated state (``refined`` False); the force integrated over that orbit."""
         s = np.array([np.interp(w, self.omega, self.state[:, i])
                       for i in range(self.state.shape[1])])
         x, ev, _ = newton_at(problem, s, w, REFINE_TOL, REFINE_ITER)
-        if x is None:
-            return (*self.at(w), False)
-        pm = ev.data
-        f = orbit_mesh_force(self.model, w, x, self.period)[0] if force else math.nan
-        return pm.u_max - pm.u_min, pm.u_max, pm.u_min, f, True
+        refined = x is not None
+        pp, um, un = (ev.data.u_max - ev.data.u_min, ev.data.u_max, ev.data.u_min) \
+            if refined else self.at(w)
+        f = orbit_mesh_force(self.model, w, x if refined else s, self.period)[0] \
+            if force else math.nan
+        return pp, um, un, f, refined
 
 
-def _runs_of(k, b, force):
-    """The stable runs of branch ``k`` (``force``: its points' largest mesh force, or None),
-    each extended to the located fold or period doubling at its ends, split where Ω turns
-    (each run single-valued in Ω)."""
+def _runs_of(k, b):
+    """The stable runs of branch ``k``, each extended to the located fold or period
+    doubling at its ends, split where Ω turns (each run single-valued in Ω)."""
     bounds = {p.index: p for p in b.special_points if p.kind in ("fold", "period-doubling")}
     out = []
     for first, last in b.stable_runs():
@@ -120,20 +119,17 @@ def _runs_of(k, b, force):
         w = [float(b.omega[i]) for i in idx]
         um = [float(b.u_max[i]) for i in idx]
         un = [float(b.u_min[i]) for i in idx]
-        fo = [float(force[i]) if force is not None else math.nan for i in idx]
         st = [b.state[i] for i in idx]
         for sp, at_end in ((bounds.get(first), False), (bounds.get(last + 1), True)):
             if sp is None or (not at_end and first == 0):
                 continue
-            f = sp.mesh_force(b.model)[0] if force is not None else math.nan
             pos = len(w) if at_end else 0
             w.insert(pos, sp.omega)
             um.insert(pos, sp.u_max)
             un.insert(pos, sp.u_min)
-            fo.insert(pos, f)
             st.insert(pos, sp.state)
         pieces = _monotone_pieces(k, b, np.array(w), np.array(um), np.array(un),
-                                  np.array(fo), np.array(st))
+                                  np.array(st))
         for dv in b.divergences:  # a run ending where its branch was cut, growing on
             if first <= b.divergence_point(dv) <= last and dv.omega_star > dv.omega_cut:
                 for r in pieces:
@@ -143,10 +139,10 @@ def _runs_of(k, b, force):
     return out
 
 
-def _monotone_pieces(k, b, w, um, un, fo, st):
+def _monotone_pieces(k, b, w, um, un, st):
     """The run split where Ω turns, each piece in ascending Ω."""
     if len(w) < 2:
-        return [_Run(k, w, um, un, fo, st, b.model, b.period)] if len(w) else []
+        return [_Run(k, w, um, un, st, b.model, b.period)] if len(w) else []
     turns = np.flatnonzero(np.sign(np.diff(w[1:])) * np.sign(np.diff(w[:-1])) < 0) + 1
     pieces = []
     for sel in np.split(np.arange(len(w)), turns):
@@ -154,8 +150,7 @@ def _monotone_pieces(k, b, w, um, un, fo, st):
             continue
         if len(sel) > 1 and w[sel[-1]] < w[sel[0]]:
             sel = sel[::-1]
-        pieces.append(_Run(k, w[sel], um[sel], un[sel], fo[sel], st[sel], b.model,
-                           b.period))
+        pieces.append(_Run(k, w[sel], um[sel], un[sel], st[sel], b.model, b.period))
     return pieces
 
 
@@ -224,7 +219,7 @@ def speed_readings(branches, omega, force=True) -> Readings:
     for k, b in enumerate(branches):
         if b.parameter != "omega" or not b.stable.any():
             continue
-        runs += _runs_of(k, b, None)
+        runs += _runs_of(k, b)
     n = len(omega)
     dte, umax, umin, fmax = (np.full(n, np.nan) for _ in range(4))
     count = np.zeros(n, dtype=int)
@@ -249,11 +244,17 @@ def speed_readings(branches, omega, force=True) -> Readings:
     for j in np.flatnonzero(up >= 0):
         pp, _, un, fo, _ = orbit[id(runs[up[j]]), j]
         r_dte[j], r_umin[j], r_force[j] = pp, un, fo
-    diverging = np.zeros(n, dtype=bool)
+    return Readings(omega, dte, umax, umin, fmax, count, r_dte, r_umin, r_force,
+                    diverging(branches, omega), up == -2, refined)
+
+
+def diverging(branches, omega) -> np.ndarray:
+    """True at the Ω of ``omega`` between the amplitude cut of a stable branch that grows
+    without bound and its asymptote Ω* (its orbits exceed any amplitude there)."""
+    out = np.zeros(len(omega), dtype=bool)
     for b in branches:
         for dv in b.divergences:
             if b.stable[b.divergence_point(dv)]:
                 a, c = sorted((dv.omega_cut, dv.omega_star))
-                diverging |= (omega >= a) & (omega <= c)
-    return Readings(omega, dte, umax, umin, fmax, count, r_dte, r_umin, r_force, diverging,
-                    up == -2, refined)
+                out |= (omega >= a) & (omega <= c)
+    return out
