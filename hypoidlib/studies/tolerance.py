@@ -104,7 +104,7 @@ class ToleranceStudy:
     reasons in ``notes``.  ``per_speed`` (n, rows, len(rpm)): the readings of each sample
     at each speed, read by the properties ``dte_pp_um``, ``force_max_n``,
     ``dynamic_factor``, ``unbounded`` and their ``runup_`` forms; ``mean_force_n`` (n,)
-    the samples' mean mesh force; ``nominal`` the readings of the nominal pair."""
+    the samples' mean mesh force; ``nominal`` (rows, len(rpm)) the nominal pair's."""
 
     gear_pair: GearPair
     omega: np.ndarray
@@ -431,7 +431,7 @@ def _per_speed(pair, branches, omega_grid, band):
     out[7], out[8] = r.diverging, r.runup_diverging
     out[9] = band.contains(omega_grid) | np.isin(omega_grid, band.edges)
     out[10] = _covered(branches, omega_grid)
-    return out, r
+    return out
 
 
 class _NotComputed(Exception):
@@ -486,7 +486,7 @@ def _run_samples(index, gp, names, table, omega, omega_grid, diagram, max_amplit
                         f"near Ω = {capped[0].omega[-1]:.4g}: peaks counted as unbounded; "
                         "speeds between the cut segments are left out of the probabilities")
                 cut = (i, capped[0].period, float(capped[0].omega[-1]), note)
-            rows = _per_speed(pair, branches, omega_grid, unbounded_band(m, omega))[0]
+            rows = _per_speed(pair, branches, omega_grid, unbounded_band(m, omega))
             out.append((float(pair.dte_um(dte)) if math.isfinite(dte) else math.inf,
                         float(pair.force_scale * force) if math.isfinite(force) else math.inf,
                         rows, note, cut))
@@ -544,7 +544,7 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
     per[failed, _ROWS.index("covered")] = 0.0
     nominal = _per_speed(gear_pair, _branches(gear_pair.model(), (w_lo, w_hi), diagram,
                                               search, max_amplitude, settings),
-                         grid, unbounded_band(gear_pair.model(), (w_lo, w_hi)))[0]
+                         grid, unbounded_band(gear_pair.model(), (w_lo, w_hi)))
     u_min = per[:, _ROWS.index("u_min")]
     return ToleranceStudy(
         gear_pair=gear_pair, omega=grid, rpm=gear_pair.pinion_rpm(grid),
