@@ -189,3 +189,54 @@ def test_the_sign_off_figure(linear):
     np.testing.assert_array_equal(mid.get_ydata(),
                                   linear.quantile_curves(reading="run-up")["dte_pp_um"][1])
     matplotlib.pyplot.close("all")
+
+
+# A seed-population sample whose period-2 branch, born at the period doubling near Ω 1.90,
+# runs to the one near Ω 2.09 (a grazing corner) and on through the other stroboscopic
+# point of its orbits: the same attractor appears on two stretches of the branch, shifted
+# by one forcing period.
+LAPPING = {"te": 1.0957442111392322e-06, "backlash": 1.9587044363200824e-05,
+           "stiffness_variation": 0.27539974449320276, "torque_pinion": 35.693182778708,
+           "damping_ratio": 0.0493994182481234}
+
+
+def _pair(values):
+    gp = GP
+    for name, v in values.items():
+        gp = hl.pair_axis(name).set(gp, v)
+    return gp
+
+
+def test_an_orbit_is_one_attractor_whatever_its_phase():
+    # the count of stable attractors per speed equals that of the diagram's attractor
+    # identity (analysis.attractors: shooting from each stretch lands on the same orbit up
+    # to the shift), an independent method; counting stretches would give 3 in 1.54–1.90
+    m = _pair({k: float(f"{v:.4g}") for k, v in LAPPING.items()}).model()
+    d = hl.response_diagram(m, (0.3, 2.5), max_period=2, search=False, progress=False,
+                            max_amplitude=10.0)
+    grid = np.linspace(0.3, 2.5, 200)
+    r = speed_readings(d.branches, grid)
+    attractors = d.attractors()
+    assert sorted(a.period for a in attractors) == [1, 1, 1, 2]
+    count = [sum(a.end("down").omega <= w <= a.end("up").omega for a in attractors)
+             for w in grid]
+    assert np.array_equal(r.attractors, count)
+    assert r.attractors.max() == 2 and r.refined.all()
+
+
+def test_the_readings_do_not_depend_on_the_continuation_step():
+    # with steps up to 0.2 instead of 0.03 the period-2 branch of this sample laps its
+    # family many times (2981 points) and its stable stretches end elsewhere; the readings
+    # are the same orbits (Newton at the grid speeds, to the shooting tolerance 1e-10 in
+    # the state: 1e-8 in the extremes), the grid speeds between a stretch's last stable
+    # point and the period doubling where it ends included
+    m = _pair(LAPPING).model()
+    grid = np.linspace(0.3, 2.5, 200)
+    fine, coarse = (speed_readings(hl.response_diagram(
+        m, (0.3, 2.5), max_period=2, search=False, progress=False, max_amplitude=10.0,
+        settings=s).branches, grid) for s in (None, hl.ContinuationSettings(ds_max=0.2)))
+    assert np.array_equal(fine.attractors, coarse.attractors)
+    for k in ("dte_pp", "u_min", "force_max", "runup_dte_pp", "runup_u_min"):
+        np.testing.assert_allclose(getattr(coarse, k), getattr(fine, k), rtol=0, atol=1e-8)
+    assert fine.refined.all() and coarse.refined.all()
+    assert np.isfinite(fine.dte_pp).all()

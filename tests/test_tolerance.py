@@ -40,10 +40,20 @@ def test_each_sample_is_its_own_frequency_response(study):
                                    damping_ratio=study.values["damping_ratio"][i])
         br = hl.frequency_response(pair.model(), omega=(0.3, 2.5), max_amplitude=10.0)
         st = br.stable
+        # the peak: the largest over the stable branch points, the grid readings and the
+        # located folds and period doublings that end a stable run
+        ends = [p.u_max - p.u_min for p in br.special_points
+                if p.kind in ("fold", "period-doubling") and
+                (br.stable[p.index - 1] or br.stable[min(p.index, len(br) - 1)])]
+        dte = max(np.max(br.u_max[st] - br.u_min[st]), *ends)
         assert study.peak_dte_um[i] == pytest.approx(
-            pair.dte_um(np.max(br.u_max[st] - br.u_min[st])), rel=1e-12)
+            max(pair.dte_um(dte), np.nanmax(study.reading("dte_pp_um")[i])), rel=1e-12)
+        # the force over every stable branch point (integrated here) is at most the peak,
+        # which exceeds the largest of them by no more than the grid readings' and the
+        # located ends' excess (within 1 % on this smooth resonance)
         force = br.mesh_force_extremes()[st, 0].max() * pair.force_scale
-        assert study.peak_force_n[i] == pytest.approx(force, rel=1e-12)
+        assert force * (1 - 1e-12) <= study.peak_force_n[i] <= force * 1.01
+        assert study.peak_force_n[i] >= np.nanmax(study.reading("force_max_n")[i])
         # a jump exactly between the folds (away from the fold frequencies by 1e-3)
         folds = sorted(p.omega for p in br.folds())
         assert len(folds) % 2 == 0

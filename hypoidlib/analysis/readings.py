@@ -6,8 +6,11 @@ doublings, or every branch of a ``Diagram``) at each Ω_j of a grid:
 
 * **any stable attractor**: the largest peak-to-peak DTE u_max − u_min and dynamic mesh
   force w = k(τ) f(u) + 2ζu' over the stable orbits there, and the lowest u_min (contact
-  loss where < 1, back-flank contact where < −1); ``attractors`` counts the stable orbits
-  (2 or more: a jump is possible);
+  loss where < 1, back-flank contact where < −1); ``attractors`` counts the stable
+  attractors (2 or more: a jump is possible), an orbit once whatever its phase: a period-n
+  orbit met on two stretches of a branch, shifted by whole forcing periods (a period-2
+  branch that runs through both stroboscopic points of its orbits), is one attractor
+  (``attractors.same_state``);
 * **run-up**: the attractor that a slow up-sweep follows.  It starts on the stable orbit
   at the lowest Ω (when several coexist there, the one that the motion from the static
   equilibrium settles on), stays on its stable run while the run lasts, and where the run
@@ -17,7 +20,11 @@ doublings, or every branch of a ``Diagram``) at each Ω_j of a grid:
   no stable orbit is known the run-up is not known either (NaN) until one is.
 
 A stable run is interpolated linearly in Ω between its branch points and extended to its
-located stability boundaries (the fold or period doubling where it ends).  Notebook 10
+located stability boundaries (the fold or period doubling where it ends).  Where no
+located point ends it (a period-2n branch losing stability where it passes through the
+period doubling of its parent, or turning there), the grid speeds up to the next branch
+point are probed: Newton from the run's end state, kept when the orbit is stable and not
+of half the period.  So the readings do not depend on the continuation step.  Notebook 10
 uses the readings for the tolerance study.
 """
 from __future__ import annotations
@@ -27,14 +34,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .attractors import same_state
 from .branch import orbit_mesh_force
 from ..engine.integrator import default_start, flow
 from ..solvers.continuation import newton_at
-from ..solvers.shooting import ShootingProblem
+from ..solvers.shooting import NEUTRAL, ShootingProblem, multipliers_of
 
-__all__ = ["Readings", "speed_readings", "stable_forces"]
+__all__ = ["Readings", "speed_readings", "peaks"]
 
 REFINE_TOL, REFINE_ITER = 1e-10, 8  # Newton at a grid speed from the interpolated state
+PROBE_RTOL = 0.2  # a probed orbit beyond a run's end lies this close to the end state
+HALF_PERIOD_RTOL = 1e-7  # ‖φ(nT/2; s) − s‖ below this (relative): an orbit of period n/2
 SETTLE_DECAY = 25.0  # ζτ of the settling runs that resolve a jump (the transient decays e^-25)
 MIN_SETTLE, MAX_SETTLE = 200, 20_000  # periods
 
@@ -44,7 +54,7 @@ class Readings:
     """Per Ω of ``omega``: the largest peak-to-peak DTE ``dte_pp``, u_max ``u_max``, the
     lowest u_min ``u_min`` and the largest dynamic mesh force ``force_max`` over the stable
     attractors (units of b and k_mean b; NaN where none is known), the number of stable
-    orbits ``attractors``, and the same for the run-up (``runup_*``; NaN where not
+    attractors ``attractors`` (an orbit once, whatever its phase), and the same for the run-up (``runup_*``; NaN where not
     known).  ``diverging``: Ω between the amplitude cut of a stable branch that grows
     without bound and its asymptote Ω* (its orbits exceed any amplitude there; the
     bounded attractors that coexist are still read); ``runup_diverging``: the run-up is on
@@ -78,6 +88,11 @@ class _Run:
     model: object
     period: int
     diverges_to: float = math.nan  # Ω* beyond ``hi`` if the run ends at a divergence cut
+    # how far beyond lo/hi the branch's turn may lie where Ω turns between two branch
+    # points without a located point there (a period-2n branch passing through the period
+    # doubling of its parent): grid speeds there are probed (``probe_at``)
+    reach_lo: float = math.nan
+    reach_hi: float = math.nan
 
     @property
     def lo(self):
@@ -94,10 +109,11 @@ class _Run:
         return um - un, um, un
 
     def orbit_at(self, w, problem, force):
-        """(dte_pp, u_max, u_min, force, refined) at Ω = w: the orbit corrected by Newton
-        at this Ω from the state interpolated linearly in Ω (its extremes located), or —
-        where Newton does not converge — the run's linear interpolation and its
-        interpolated state (``refined`` False); the force integrated over that orbit."""
+        """(dte_pp, u_max, u_min, force, refined, points) at Ω = w: the orbit corrected by
+        Newton at this Ω from the state interpolated linearly in Ω (its extremes located),
+        or — where Newton does not converge — the run's linear interpolation and its
+        interpolated state (``refined`` False); the force integrated over that orbit;
+        ``points`` its stroboscopic points (the states at phase 0, one per period)."""
         s = np.array([np.interp(w, self.omega, self.state[:, i])
                       for i in range(self.state.shape[1])])
         x, ev, _ = newton_at(problem, s, w, REFINE_TOL, REFINE_ITER)
@@ -106,7 +122,27 @@ class _Run:
             if refined else self.at(w)
         f = orbit_mesh_force(self.model, w, x if refined else s, self.period)[0] \
             if force else math.nan
-        return pp, um, un, f, refined
+        points = np.asarray(ev.data.poincare)[:self.period] if refined else s[None, :]
+        return pp, um, un, f, refined, points
+
+
+    def probe_at(self, w, problem, force):
+        """``orbit_at`` at Ω = w just beyond the run's end, or None: the orbit Newton finds
+        from the end state must be stable, near that state and, for period n > 1, not an
+        orbit of period n/2 (the parent the branch meets there)."""
+        s = self.state[-1] if w > self.hi else self.state[0]
+        x, ev, _ = newton_at(problem, s, w, REFINE_TOL, REFINE_ITER)
+        if x is None or np.linalg.norm(x - s) > PROBE_RTOL * max(1.0, np.linalg.norm(s)):
+            return None
+        if not np.max(np.abs(multipliers_of(ev.data.monodromy))) < 1.0 - NEUTRAL:
+            return None
+        pts = np.asarray(ev.data.poincare)
+        if self.period % 2 == 0 and np.linalg.norm(pts[self.period // 2] - x) <= \
+                HALF_PERIOD_RTOL * max(1.0, float(np.linalg.norm(x))):
+            return None
+        f = orbit_mesh_force(self.model, w, x, self.period)[0] if force else math.nan
+        return (ev.data.u_max - ev.data.u_min, ev.data.u_max, ev.data.u_min, f, True,
+                pts[:self.period])
 
 
 def _runs_of(k, b):
@@ -117,6 +153,7 @@ def _runs_of(k, b):
     for first, last in b.stable_runs():
         idx = list(range(first, last + 1))
         w = [float(b.omega[i]) for i in idx]
+        located = [False] * len(w)
         um = [float(b.u_max[i]) for i in idx]
         un = [float(b.u_min[i]) for i in idx]
         st = [b.state[i] for i in idx]
@@ -128,8 +165,15 @@ def _runs_of(k, b):
             um.insert(pos, sp.u_max)
             un.insert(pos, sp.u_min)
             st.insert(pos, sp.state)
+            located.insert(pos, True)
         pieces = _monotone_pieces(k, b, np.array(w), np.array(um), np.array(un),
-                                  np.array(st))
+                                  np.array(st), located)
+        # an end that no located point bounds: the stability is lost between it and the
+        # next (unstable) branch point, and the grid speeds between are probed
+        for end, beyond, known in ((w[-1], last + 1, located[-1]),
+                                   (w[0], first - 1, located[0])):
+            if not known and 0 <= beyond < len(b):
+                _reach(pieces, end, float(b.omega[beyond]))
         for dv in b.divergences:  # a run ending where its branch was cut, growing on
             if first <= b.divergence_point(dv) <= last and dv.omega_star > dv.omega_cut:
                 for r in pieces:
@@ -139,8 +183,10 @@ def _runs_of(k, b):
     return out
 
 
-def _monotone_pieces(k, b, w, um, un, st):
-    """The run split where Ω turns, each piece in ascending Ω."""
+def _monotone_pieces(k, b, w, um, un, st, located):
+    """The run split where Ω turns, each piece in ascending Ω; a piece next to a turn that
+    is not a located point reaches beyond its end (``_Run.reach_lo``/``reach_hi``) by the
+    Ω spread of the three points around the turn (the turn's apex lies within it)."""
     if len(w) < 2:
         return [_Run(k, w, um, un, st, b.model, b.period)] if len(w) else []
     turns = np.flatnonzero(np.sign(np.diff(w[1:])) * np.sign(np.diff(w[:-1])) < 0) + 1
@@ -151,7 +197,21 @@ def _monotone_pieces(k, b, w, um, un, st):
         if len(sel) > 1 and w[sel[-1]] < w[sel[0]]:
             sel = sel[::-1]
         pieces.append(_Run(k, w[sel], um[sel], un[sel], st[sel], b.model, b.period))
+    for t in turns:
+        if not located[t]:
+            apex = w[t] + np.sign(w[t] - w[t - 1]) * np.ptp(w[t - 1:t + 2])
+            _reach(pieces, w[t - 1], apex)
+            _reach(pieces, w[t], apex)
     return pieces
+
+
+def _reach(pieces, end, to):
+    """The piece ending at Ω = ``end`` reaches on to ``to`` (probed beyond its end)."""
+    for r in pieces:
+        if r.hi == end and to > end:
+            r.reach_hi = max(to, np.nan_to_num(r.reach_hi, nan=-math.inf))
+        elif r.lo == end and to < end:
+            r.reach_lo = min(to, np.nan_to_num(r.reach_lo, nan=math.inf))
 
 
 def _settled_extremes(model, omega, state):
@@ -165,19 +225,20 @@ def _settled_extremes(model, omega, state):
     return fl.u_max, fl.u_min
 
 
-def _nearest(runs, w, extremes):
-    """The run whose orbit at Ω = w has the extremes nearest to ``extremes``."""
-    return min(runs, key=lambda r: abs(r.at(w)[1] - extremes[0]) + abs(r.at(w)[2]
-                                                                       - extremes[1]))
+def _nearest(runs, j, orbit, extremes):
+    """The run whose orbit at the grid speed j (``orbit[id(run), j]``: its reading) has
+    the extremes nearest to ``extremes``."""
+    return min(runs, key=lambda r: abs(orbit[id(r), j][1] - extremes[0])
+               + abs(orbit[id(r), j][2] - extremes[1]))
 
 
-def _runup(runs, omega, model):
+def _runup(runs, omega, model, orbit):
     """Index per Ω of the run the run-up follows (−1: not known, −2: on a diverging
-    stretch, unbounded)."""
+    stretch, unbounded); ``orbit[id(run), j]``: the run's reading at grid speed j."""
     out = np.full(len(omega), -1)
     current, last_state, diverging_to = None, None, -math.inf
     for j, w in enumerate(omega):
-        here = [r for r in runs if r.lo <= w <= r.hi]
+        here = [r for r in runs if (id(r), j) in orbit]
         if current is not None and any(r is current for r in here):
             out[j] = runs.index(current)
             continue
@@ -193,19 +254,40 @@ def _runup(runs, omega, model):
             current = here[0]
         else:
             start = default_start(model) if last_state is None else last_state
-            current = _nearest(here, w, _settled_extremes(model, w, start))
+            current = _nearest(here, j, orbit, _settled_extremes(model, w, start))
         out[j] = runs.index(current)
     return out
 
 
-def stable_forces(branch) -> np.ndarray:
-    """The largest dynamic mesh force over each stable orbit of ``branch`` (NaN at the
-    unstable points; units of k_mean b): one integration per stable point."""
-    f = np.full(len(branch), math.nan)
-    for i in np.flatnonzero(branch.stable):
-        f[i] = orbit_mesh_force(branch.model_at(i), branch.omega[i], branch.state[i],
-                                branch.period)[0]
-    return f
+def peaks(branches, readings) -> tuple[float, float]:
+    """(DTE, force): the largest peak-to-peak DTE u_max − u_min and dynamic mesh force over
+    the stable orbits of ``branches`` (units of b and k_mean b): the largest over the grid
+    ``readings`` on any stable attractor (``speed_readings``), the stable branch points
+    and the located points that end or crown a stable run (the folds and period doublings
+    where it ends, its peaks of u_max); the force integrated over each of these orbits."""
+    dte = float(np.nanmax(readings.dte_pp, initial=-math.inf))
+    force = float(np.nanmax(readings.force_max, initial=-math.inf))
+    for b in branches:
+        if b.parameter != "omega" or not b.stable.any():
+            continue
+        ends = [p for p in b.special_points if _crowns_a_stable_run(b, p)]
+        orbits = [(b.omega[i], b.state[i]) for i in np.flatnonzero(b.stable)] + \
+            [(p.omega, p.state) for p in ends]
+        dte = max([dte, float(np.max((b.u_max - b.u_min)[b.stable]))]
+                  + [p.u_max - p.u_min for p in ends])
+        for w, s in orbits:
+            force = max(force, orbit_mesh_force(b.model, w, s, b.period)[0])
+    return (dte, force) if math.isfinite(dte) else (math.nan, math.nan)
+
+
+def _crowns_a_stable_run(b, p):
+    """A fold or period doubling at the end of a stable run of ``b``, or a stable peak."""
+    if p.kind == "peak":
+        return bool(np.all(np.abs(p.multipliers) < 1.0))
+    if p.kind not in ("fold", "period-doubling"):
+        return False
+    return bool(b.stable[p.index - 1] if p.index > 0 else False) or \
+        bool(b.stable[p.index] if p.index < len(b) else False)
 
 
 def speed_readings(branches, omega, force=True) -> Readings:
@@ -226,23 +308,30 @@ def speed_readings(branches, omega, force=True) -> Readings:
     refined = np.ones(n, dtype=bool)
     orbit = {}  # (run, j) -> its reading
     problems = {}
+    counted = [[] for _ in range(n)]  # per Ω: (period, stroboscopic points) of each attractor
     for r in runs:
         key = (id(r.model), r.period)
         if key not in problems:
             problems[key] = ShootingProblem(r.model, r.period)
-        for j in np.flatnonzero((omega >= r.lo) & (omega <= r.hi)):
-            pp, um, un, fo, ok = orbit[id(r), j] = r.orbit_at(omega[j], problems[key],
-                                                               force)
+        lo, hi = np.nanmin([r.lo, r.reach_lo]), np.nanmax([r.hi, r.reach_hi])
+        for j in np.flatnonzero((omega >= lo) & (omega <= hi)):
+            inside = r.lo <= omega[j] <= r.hi
+            got = (r.orbit_at if inside else r.probe_at)(omega[j], problems[key], force)
+            if got is None:
+                continue
+            pp, um, un, fo, ok, pts = orbit[id(r), j] = got
             refined[j] &= ok
-            count[j] += 1
+            if not any(n_ == r.period and same_state(p_, pts[0]) for n_, p_ in counted[j]):
+                counted[j].append((r.period, pts))  # else: the same orbit, shifted in phase
+                count[j] += 1
             if not pp <= dte[j]:  # NaN (none yet) or larger
                 dte[j], umax[j] = pp, um
             umin[j] = un if not un >= umin[j] else umin[j]
             fmax[j] = fo if not fo <= fmax[j] else fmax[j]
-    up = _runup(runs, omega, branches[0].model) if runs else np.full(n, -1)
+    up = _runup(runs, omega, branches[0].model, orbit) if runs else np.full(n, -1)
     r_dte, r_umin, r_force = (np.full(n, np.nan) for _ in range(3))
     for j in np.flatnonzero(up >= 0):
-        pp, _, un, fo, _ = orbit[id(runs[up[j]]), j]
+        pp, _, un, fo, _, _ = orbit[id(runs[up[j]]), j]
         r_dte[j], r_umin[j], r_force[j] = pp, un, fo
     return Readings(omega, dte, umax, umin, fmax, count, r_dte, r_umin, r_force,
                     diverging(branches, omega), up == -2, refined)

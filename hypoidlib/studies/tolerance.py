@@ -32,7 +32,7 @@ from ..model import validation as check
 from ..model.axes import PAIR_AXES, pair_axis
 from ..solvers.continuation import Status, settings_per_level
 from ..analysis.branch import write_rows_csv
-from ..analysis.readings import speed_readings, stable_forces
+from ..analysis.readings import peaks, speed_readings
 from ..analysis.unbounded import unbounded_band
 from ..engine.cluster import check_client, run_chunks
 from ..model.mesh import GearPair
@@ -418,19 +418,19 @@ def _covered(branches, omega):
     return covered
 
 
-def _per_speed(pair, branches, omega_grid, band):
-    """The rows ``_ROWS`` (len(_ROWS), speeds) of one sample: its readings in engineering
-    units (µm, N), the unbounded band and the coverage."""
-    r = speed_readings(branches, omega_grid)
-    out = np.empty((len(_ROWS), len(omega_grid)))
+def _per_speed(pair, branches, readings, band):
+    """The rows ``_ROWS`` (len(_ROWS), speeds) of one sample from its ``readings`` at the
+    grid speeds: in engineering units (µm, N), the unbounded band and the coverage."""
+    r, grid = readings, readings.omega
+    out = np.empty((len(_ROWS), len(grid)))
     scale = pair.force_scale
     out[0], out[1], out[2] = pair.dte_um(r.dte_pp), scale * r.force_max, r.u_min
     out[3] = r.attractors
     out[4], out[5], out[6] = pair.dte_um(r.runup_dte_pp), scale * r.runup_force_max, \
         r.runup_u_min
     out[7], out[8] = r.diverging, r.runup_diverging
-    out[9] = band.contains(omega_grid) | np.isin(omega_grid, band.edges)
-    out[10] = _covered(branches, omega_grid)
+    out[9] = band.contains(grid) | np.isin(grid, band.edges)
+    out[10] = _covered(branches, grid)
     return out
 
 
@@ -448,18 +448,6 @@ def _branches(m, omega, diagram, search, max_amplitude, settings):
                                settings=settings_per_level(settings, 1)(1))]
 
 
-def _peaks(branches, forces):
-    """(DTE, force) peaks over the stable orbits of ``branches`` (units of b, k_mean b);
-    ``forces``: their ``stable_forces``."""
-    dte, force = 0.0, 0.0
-    for b, f in zip(branches, forces):
-        st = b.stable
-        if st.any():
-            dte = max(dte, float(np.max(b.u_max[st] - b.u_min[st])))
-            force = max(force, float(np.max(f[st])))
-    return dte, force
-
-
 def _run_samples(index, gp, names, table, omega, omega_grid, diagram, max_amplitude,
                  settings=None, search=False):
     """The results of samples ``index`` (one chunk; a Dask task with a client): (peak
@@ -474,8 +462,8 @@ def _run_samples(index, gp, names, table, omega, omega_grid, diagram, max_amplit
             if not any(b.stable.any() for b in branches):
                 raise _NotComputed("no stable orbit on the computed branches (e.g. ζ = 0 "
                                    "in a parametric instability): nothing to report")
-            forces = [stable_forces(b) for b in branches]
-            dte, force = _peaks(branches, forces)
+            readings = speed_readings(branches, omega_grid)
+            dte, force = peaks(branches, readings)
             note = cut = None
             capped = [b for b in branches if {Status.AMPLITUDE_BOUND, Status.UNBOUNDED} &
                       set(b.ends)]
@@ -486,7 +474,7 @@ def _run_samples(index, gp, names, table, omega, omega_grid, diagram, max_amplit
                         f"near Ω = {capped[0].omega[-1]:.4g}: peaks counted as unbounded; "
                         "speeds between the cut segments are left out of the probabilities")
                 cut = (i, capped[0].period, float(capped[0].omega[-1]), note)
-            rows = _per_speed(pair, branches, omega_grid, unbounded_band(m, omega))
+            rows = _per_speed(pair, branches, readings, unbounded_band(m, omega))
             out.append((float(pair.dte_um(dte)) if math.isfinite(dte) else math.inf,
                         float(pair.force_scale * force) if math.isfinite(force) else math.inf,
                         rows, note, cut))
@@ -542,9 +530,10 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
     per = np.stack([r[2] if r[2] is not None else np.full((len(_ROWS), len(grid)), np.nan)
                     for r in results])
     per[failed, _ROWS.index("covered")] = 0.0
-    nominal = _per_speed(gear_pair, _branches(gear_pair.model(), (w_lo, w_hi), diagram,
-                                              search, max_amplitude, settings),
-                         grid, unbounded_band(gear_pair.model(), (w_lo, w_hi)))
+    nominal_branches = _branches(gear_pair.model(), (w_lo, w_hi), diagram, search,
+                                 max_amplitude, settings)
+    nominal = _per_speed(gear_pair, nominal_branches, speed_readings(nominal_branches, grid),
+                         unbounded_band(gear_pair.model(), (w_lo, w_hi)))
     u_min = per[:, _ROWS.index("u_min")]
     return ToleranceStudy(
         gear_pair=gear_pair, omega=grid, rpm=gear_pair.pinion_rpm(grid),
