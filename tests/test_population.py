@@ -240,3 +240,20 @@ def test_the_readings_do_not_depend_on_the_continuation_step():
         np.testing.assert_allclose(getattr(coarse, k), getattr(fine, k), rtol=0, atol=1e-8)
     assert fine.refined.all() and coarse.refined.all()
     assert np.isfinite(fine.dte_pp).all()
+
+
+def test_a_period_2_branch_that_misses_its_branch_point_ends_after_one_lap():
+    # at the period doubling near Ω 2.09 the period-1 orbit is in contact (linear): the
+    # period-2 family is a vertical segment there and the branch-point watch sees no sign
+    # change; the branch ends when it comes back to the doubling where it was born
+    # (it used to lap its family until max_points = 3000)
+    m = _pair({k: float(f"{v:.4g}") for k, v in LAPPING.items()}).model()
+    d = hl.response_diagram(m, (0.3, 2.5), max_period=2, search=False, progress=False,
+                            max_amplitude=10.0)
+    (b2,) = [b for b in d.branches if b.period == 2]
+    birth = [p for p in d.branches[0].period_doublings() if abs(p.omega - 1.8995) < 1e-3]
+    assert b2.status is hl.Status.MERGED and "where it was born" in b2.end_reason
+    assert len(b2) < 500
+    assert abs(b2.omega[-1] - birth[0].omega) < 0.05
+    # and it went through both stroboscopic points of its orbits, both counted once
+    assert b2.omega.max() == pytest.approx(2.0910, abs=1e-3)

@@ -338,13 +338,23 @@ def switch(point: SpecialPoint, omega=(0.3, 2.5), steps_per_period=None, max_amp
     t = tangent(ev.jacobian, ev.parameter_derivative, previous=t0)
     too_large = _AmplitudeStop(max_amplitude, model)
     crossed = _branch_point_watch()
+    back = _closure_watch(problem, z0, cfg)
 
     def merged(q):
         """End just past the branch point where the branch rejoins the period-n branch
-        (at another period doubling, or at this one after a closed loop)."""
+        (at another period doubling, or at this one after a closed loop).  Where the
+        branch point is not seen (the tangent's Ω-component has no clear sign where the
+        period-n orbit is in contact, linear, at its period doubling: the period-2n
+        family is a vertical segment there), the branch still ends when it comes back
+        to its start (``_closure_watch``), instead of lapping its family."""
         if crossed(q):
             return Status.MERGED, (f"merged with the period-{n} branch at a period "
                                    f"doubling near Ω = {q.lam:.8g}")
+        if back(q) is not None:
+            return Status.MERGED, (f"merged with the period-{n} branch at the period "
+                                   f"doubling where it was born, Ω = {point.omega:.8g}, "
+                                   "after a closed loop through the orbits' stroboscopic "
+                                   "points")
         return too_large(q)
 
     def fell_back(q):
