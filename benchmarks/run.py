@@ -129,6 +129,33 @@ def explorer_updates(repeat=7):
     return rows
 
 
+POPULATION_SCATTER = {"te": ("normal", 1.0e-6, 0.15e-6),
+                      "backlash": ("uniform", 1.6e-5, 2.4e-5),
+                      "stiffness_variation": ("normal", 0.30, 0.02),
+                      "torque_pinion": ("uniform", 20.0, 80.0),
+                      "damping_ratio": ("uniform", 0.04, 0.06)}
+
+
+def seed_population(samples=100):
+    """Seconds for a tolerance study of the seed pair in this process: TE, backlash, α₁,
+    torque and ζ scattered (notebook 10), periods 1 and 2, readings at 200 speeds."""
+    kw = dict(omega=(0.3, 2.5), vary=POPULATION_SCATTER, seed=2026, progress=False)
+    hl.tolerance_study(hl.presets.seed_hypoid(), samples=2, **kw)
+    t0 = time.perf_counter()
+    hl.tolerance_study(hl.presets.seed_hypoid(), samples=samples, **kw)
+    return time.perf_counter() - t0
+
+
+def population_lines(samples=100):
+    seconds = seed_population(samples)
+    per = seconds / samples
+    return [f"{'tolerance study, seed population (periods 1, 2; 200 speeds)':<62}"
+            f"{'samples':>8}{'time':>10}{'per sample':>12}",
+            f"{'  in this process':<62}{samples:>8}{seconds:>9.1f}s{per * 1e3:>10.0f}ms",
+            f"{'  10^4 samples at this rate (target: <= 120 s)':<62}{10_000:>8}"
+            f"{10_000 * per:>9.0f}s"]
+
+
 def machine():
     cpu = platform.processor() or platform.machine()
     try:
@@ -147,7 +174,14 @@ def machine():
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", type=Path, help="write the figures and the machine here")
+    ap.add_argument("--only", choices=("population",),
+                    help="run only this benchmark (the tolerance study of the seed "
+                         "population) and print its lines with the machine")
     a = ap.parse_args(argv)
+    if a.only == "population":
+        mach = machine()
+        print("\n".join(population_lines() + [_machine_line(mach)]))
+        return
     rows = []
     ours, theirs = one_period_with_monodromy()
     rows.append(dict(name="one period + monodromy (Ω = 1, impacting)", hypoidlib_s=ours,
@@ -184,14 +218,19 @@ def main(argv=None):
                 f"{len(r['periods'])} branches)")
         lines.append(f"{what:<56}" + "".join(f"{1e3 * r['seconds'][k]:>8.0f}ms"
                                             for k in EXPLORER_STAGES))
-    lines.append(f"machine: {mach['cpu']}, {mach['cores']} cores, Python {mach['python']}, "
-                 f"numba {mach['numba']}, {mach['date']}")
+    lines += population_lines()
+    lines.append(_machine_line(mach))
     print("\n".join(lines))
     if a.json:
         a.json.write_text(json.dumps(dict(machine=mach, benchmarks=rows, maps=maps,
                                           explorer=explorer, table=lines),
                                      indent=1, ensure_ascii=False) + "\n")
         print(f"wrote {a.json}")
+
+
+def _machine_line(mach):
+    return (f"machine: {mach['cpu']}, {mach['cores']} cores, Python {mach['python']}, "
+            f"numba {mach['numba']}, {mach['date']}")
 
 
 if __name__ == "__main__":

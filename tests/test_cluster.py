@@ -81,6 +81,21 @@ def test_a_client_that_is_not_a_client_is_refused(bad):
         hl.lyapunov_spectrum(M, [0.5, 1.0], client=bad)
 
 
+def _kill_later(pid, delay):
+    """(thread, record): the thread kills process ``pid`` after ``delay`` s and records
+    when in ``record["at"]``."""
+    killed = {}
+
+    def kill():
+        time.sleep(delay)
+        os.kill(pid, signal.SIGKILL)
+        killed["at"] = time.perf_counter()
+
+    t = threading.Thread(target=kill)
+    t.start()
+    return t, killed
+
+
 def test_a_worker_lost_mid_run_is_retried_not_dropped():
     # its own cluster: one worker process is killed while the map runs; the nanny restarts
     # it, Dask reschedules its tasks, and the map is still complete and identical
@@ -90,23 +105,43 @@ def test_a_worker_lost_mid_run_is_retried_not_dropped():
     try:
         om, loads = np.linspace(0.5, 1.5, 40), np.linspace(0.05, 0.4, 48)
         kw = dict(periods=150, record=8, progress=False)
-        pids = c.run(os.getpid)
-        victim = sorted(pids.values())[0]
-        killed = {}
-
-        def kill():
-            time.sleep(0.4)
-            os.kill(victim, signal.SIGKILL)
-            killed["at"] = time.perf_counter()
-
-        t = threading.Thread(target=kill)
-        t.start()
+        victim = sorted(c.run(os.getpid).values())[0]
+        t, killed = _kill_later(victim, 0.4)
         there = hl.regime_map(M, om, loads, client=c, **kw)
         done = time.perf_counter()
         t.join()
         assert killed["at"] < done  # the worker died while the map was running
         here = hl.regime_map(M, om, loads, **kw)
         assert np.array_equal(here.code, there.code) and np.array_equal(here.u_min, there.u_min)
+        assert victim not in c.run(os.getpid).values()
+    finally:
+        c.close()
+        cluster.close()
+
+
+def test_a_streamed_study_survives_a_worker_lost_mid_run(tmp_path):
+    # the rows of a tolerance study stream to disk as the chunks come back; a worker killed
+    # while it computes one is restarted, the chunk rescheduled, and the file is complete
+    # and equal, byte for byte, to the file of the same study run in this process
+    gp = hl.presets.seed_hypoid()
+    kw = dict(vary={"te": ("normal", 1.0e-6, 0.15e-6),
+                    "torque_pinion": ("uniform", 20.0, 80.0)},
+              seed=4, progress=False, speeds=40, diagram=False)
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       dashboard_address=":0", silence_logs=50)
+    c = distributed.Client(cluster)
+    try:
+        hl.tolerance_study(gp, samples=2, client=c, **kw)  # the workers load the kernels
+        victim = sorted(c.run(os.getpid).values())[0]
+        t, killed = _kill_later(victim, 0.5)
+        there = hl.tolerance_study(gp, samples=48, client=c, rows_to=tmp_path / "there.csv",
+                                   **kw)
+        done = time.perf_counter()
+        t.join()
+        assert killed["at"] < done  # the worker died while the study was running
+        here = hl.tolerance_study(gp, samples=48, rows_to=tmp_path / "here.csv", **kw)
+        assert (tmp_path / "there.csv").read_bytes() == (tmp_path / "here.csv").read_bytes()
+        assert np.array_equal(here.peak_dte_um, there.peak_dte_um)
         assert victim not in c.run(os.getpid).values()
     finally:
         c.close()

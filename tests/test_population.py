@@ -173,8 +173,63 @@ def test_bad_population_questions(linear, call, match):
 
 
 def test_the_memory_bound_is_checked_before_any_sample():
-    with pytest.raises(ValueError, match="samples = 100000 at speeds = 200"):
+    with pytest.raises(ValueError, match="samples = 100000 at speeds = 200.*rows_to="):
         hl.tolerance_study(GP, samples=100_000, speeds=200, vary={"te": TE}, progress=False)
+
+
+@pytest.mark.parametrize("rows_to, match", [
+    ("rows.txt", "rows_to must name a .csv or .parquet file"),
+    ("/nonexistent/folder/rows.csv", "rows_to: the folder '/nonexistent/folder' does not"),
+])
+def test_a_bad_rows_file_is_refused_before_any_sample(rows_to, match):
+    with pytest.raises(ValueError, match=match):
+        hl.tolerance_study(GP, samples=100_000, speeds=200, vary={"te": TE}, progress=False,
+                           rows_to=rows_to)
+
+
+STREAM = dict(omega=(0.5, 1.6), samples=20, vary={"te": TE}, seed=3, progress=False,
+              speeds=30)
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".parquet"])
+def test_streamed_rows_are_the_study_rows(linear, tmp_path, suffix):
+    # the rows written chunk by chunk while the study runs equal those the finished study
+    # writes at once (the same columns, row for row)
+    if suffix == ".parquet":
+        pytest.importorskip("pyarrow")
+    st = hl.tolerance_study(LINEAR, rows_to=tmp_path / f"streamed{suffix}", **STREAM)
+    assert st.rows_file == tmp_path / f"streamed{suffix}" and st.per_speed is not None
+    whole = (st.to_csv(tmp_path / "whole.csv", per="speed") if suffix == ".csv" else
+             st.to_parquet(tmp_path / "whole.parquet"))
+    assert st.rows_file.read_bytes() != b"" and len(st.speed_rows()) == 20 * 30
+    if suffix == ".csv":
+        assert st.rows_file.read_text() == whole.read_text()
+    else:
+        import pyarrow.parquet as pq
+        assert pq.read_table(st.rows_file).equals(pq.read_table(whole))
+
+
+def test_beyond_the_memory_bound_the_rows_stream_and_the_events_stay(tmp_path, monkeypatch):
+    import hypoidlib.studies.tolerance as tolerance
+    here = hl.tolerance_study(LINEAR, **STREAM)
+    monkeypatch.setattr(tolerance, "MAX_BYTES", 20 * 30 * 11 * 8 - 1)  # one float short
+    with pytest.raises(ValueError, match="rows_to="):
+        hl.tolerance_study(LINEAR, **STREAM)
+    st = hl.tolerance_study(LINEAR, rows_to=tmp_path / "rows.csv", **STREAM)
+    assert st.per_speed is None
+    with (tmp_path / "rows.csv").open() as fh:
+        back = list(csv.DictReader(fh))
+    assert len(back) == 20 * 30
+    np.testing.assert_array_equal([float(r["dte_pp_um"]) for r in back],
+                                  here.reading("dte_pp_um").ravel())
+    assert [int(r["sample"]) for r in back[::30]] == list(range(20))
+    for event in ("jump", "contact_loss", "back_flank", "unbounded"):
+        for reading in ("any", "run-up"):
+            np.testing.assert_array_equal(st.probability(event, reading),
+                                          here.probability(event, reading))
+    np.testing.assert_array_equal(st.peak_dte_um, here.peak_dte_um)
+    with pytest.raises(ValueError, match="streamed to .*rows.csv"):
+        st.exceedance(target_dte_um=10.0)
 
 
 def test_the_sign_off_figure(linear):

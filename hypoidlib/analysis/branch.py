@@ -14,7 +14,8 @@ import numpy as np
 
 from ..model.axes import model_fields
 from ..solvers.continuation import Status
-from ..engine.integrator import NV_STATE, flow, integrate, kernel_params, steps_for
+from ..engine.integrator import (NV_STATE, flow, integrate, kernel_params, orbit_forces,
+                                 steps_for)
 from ..model.mesh import Model, regime_of
 from .plotting import plot_branch
 from ..solvers.shooting import NEUTRAL
@@ -180,6 +181,18 @@ def orbit_mesh_force(model, omega, state, period):
     return float(w.max()), float(w.min())
 
 
+def orbit_mesh_forces(model, omega, states, period) -> np.ndarray:
+    """(n, 2): ``orbit_mesh_force`` of the orbits through each of ``states`` (rows) at
+    ``omega`` (one per state), the same numbers, in one parallel compiled call for a
+    ``Model``."""
+    states = np.asarray(states, dtype=float).reshape(len(omega), -1)
+    if not len(states):
+        return np.empty((0, 2))
+    if isinstance(model, Model):
+        return orbit_forces(model, np.asarray(omega, dtype=float), states, period)
+    return np.array([orbit_mesh_force(model, w, s, period) for w, s in zip(omega, states)])
+
+
 class TableExport:
     """``to_csv`` (one row per point) and ``to_json`` (the whole result) of a result with
     ``rows(gear_pair)`` and ``_document(gear_pair)``."""
@@ -312,10 +325,13 @@ class Branch(TableExport):
         cached = self.__dict__.get("_force")
         if cached is not None:
             return cached
-        out = np.empty((len(self), 2))
-        for i in range(len(self)):
-            out[i] = orbit_mesh_force(self.model_at(i), self.omega[i], self.state[i],
-                                      self.period)
+        if self.parameter == "omega":
+            out = orbit_mesh_forces(self.model, self.omega, self.state, self.period)
+        else:
+            out = np.empty((len(self), 2))
+            for i in range(len(self)):
+                out[i] = orbit_mesh_force(self.model_at(i), self.omega[i], self.state[i],
+                                          self.period)
         self.__dict__["_force"] = out
         for p in self.special_points:
             p.mesh_force(self.model)

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .attractors import same_state
-from .branch import orbit_mesh_force
+from .branch import orbit_mesh_forces
 from ..engine.integrator import default_start, flow
 from ..solvers.continuation import newton_at
 from ..solvers.shooting import NEUTRAL, ShootingProblem, multipliers_of
@@ -108,25 +108,23 @@ class _Run:
         un = float(np.interp(w, self.omega, self.u_min))
         return um - un, um, un
 
-    def orbit_at(self, w, problem, force):
-        """(dte_pp, u_max, u_min, force, refined, points) at Ω = w: the orbit corrected by
-        Newton at this Ω from the state interpolated linearly in Ω (its extremes located),
-        or — where Newton does not converge — the run's linear interpolation and its
-        interpolated state (``refined`` False); the force integrated over that orbit;
-        ``points`` its stroboscopic points (the states at phase 0, one per period)."""
+    def orbit_at(self, w, problem):
+        """(dte_pp, u_max, u_min, refined, points) at Ω = w: the orbit corrected by Newton
+        at this Ω from the state interpolated linearly in Ω (its extremes located), or —
+        where Newton does not converge — the run's linear interpolation and its
+        interpolated state (``refined`` False); ``points`` its stroboscopic points (the
+        states at phase 0, one per period; the first is the orbit's state)."""
         s = np.array([np.interp(w, self.omega, self.state[:, i])
                       for i in range(self.state.shape[1])])
         x, ev, _ = newton_at(problem, s, w, REFINE_TOL, REFINE_ITER)
         refined = x is not None
         pp, um, un = (ev.data.u_max - ev.data.u_min, ev.data.u_max, ev.data.u_min) \
             if refined else self.at(w)
-        f = orbit_mesh_force(self.model, w, x if refined else s, self.period)[0] \
-            if force else math.nan
         points = np.asarray(ev.data.poincare)[:self.period] if refined else s[None, :]
-        return pp, um, un, f, refined, points
+        return pp, um, un, refined, points
 
 
-    def probe_at(self, w, problem, force):
+    def probe_at(self, w, problem):
         """``orbit_at`` at Ω = w just beyond the run's end, or None: the orbit Newton finds
         from the end state must be stable, near that state and, for period n > 1, not an
         orbit of period n/2 (the parent the branch meets there)."""
@@ -140,9 +138,8 @@ class _Run:
         if self.period % 2 == 0 and np.linalg.norm(pts[self.period // 2] - x) <= \
                 HALF_PERIOD_RTOL * max(1.0, float(np.linalg.norm(x))):
             return None
-        f = orbit_mesh_force(self.model, w, x, self.period)[0] if force else math.nan
-        return (ev.data.u_max - ev.data.u_min, ev.data.u_max, ev.data.u_min, f, True,
-                pts[:self.period])
+        return ev.data.u_max - ev.data.u_min, ev.data.u_max, ev.data.u_min, True, \
+            pts[:self.period]
 
 
 def _runs_of(k, b):
@@ -271,12 +268,14 @@ def peaks(branches, readings) -> tuple[float, float]:
         if b.parameter != "omega" or not b.stable.any():
             continue
         ends = [p for p in b.special_points if _crowns_a_stable_run(b, p)]
-        orbits = [(b.omega[i], b.state[i]) for i in np.flatnonzero(b.stable)] + \
-            [(p.omega, p.state) for p in ends]
+        st = np.flatnonzero(b.stable)
+        omega = np.concatenate([b.omega[st], [p.omega for p in ends]])
+        states = np.concatenate([b.state[st], [p.state for p in ends]]) if ends else \
+            b.state[st]
         dte = max([dte, float(np.max((b.u_max - b.u_min)[b.stable]))]
                   + [p.u_max - p.u_min for p in ends])
-        for w, s in orbits:
-            force = max(force, orbit_mesh_force(b.model, w, s, b.period)[0])
+        force = max(force, float(orbit_mesh_forces(b.model, omega, states, b.period)[:, 0]
+                                 .max()))
     return (dte, force) if math.isfinite(dte) else (math.nan, math.nan)
 
 
@@ -314,12 +313,15 @@ def speed_readings(branches, omega, force=True) -> Readings:
         if key not in problems:
             problems[key] = ShootingProblem(r.model, r.period)
         lo, hi = np.nanmin([r.lo, r.reach_lo]), np.nanmax([r.hi, r.reach_hi])
+        read = []
         for j in np.flatnonzero((omega >= lo) & (omega <= hi)):
             inside = r.lo <= omega[j] <= r.hi
-            got = (r.orbit_at if inside else r.probe_at)(omega[j], problems[key], force)
+            got = (r.orbit_at if inside else r.probe_at)(omega[j], problems[key])
             if got is None:
                 continue
-            pp, um, un, fo, ok, pts = orbit[id(r), j] = got
+            pp, um, un, ok, pts = got
+            orbit[id(r), j] = [pp, um, un, math.nan]
+            read.append((j, pts[0]))
             refined[j] &= ok
             if not any(n_ == r.period and same_state(p_, pts[0]) for n_, p_ in counted[j]):
                 counted[j].append((r.period, pts))  # else: the same orbit, shifted in phase
@@ -327,11 +329,17 @@ def speed_readings(branches, omega, force=True) -> Readings:
             if not pp <= dte[j]:  # NaN (none yet) or larger
                 dte[j], umax[j] = pp, um
             umin[j] = un if not un >= umin[j] else umin[j]
-            fmax[j] = fo if not fo <= fmax[j] else fmax[j]
+        if force and read:  # the forces of the run's orbits in one parallel call
+            js = [j for j, _ in read]
+            f = orbit_mesh_forces(r.model, omega[js], np.array([s for _, s in read]),
+                                  r.period)[:, 0]
+            for j, fo in zip(js, f):
+                orbit[id(r), j][3] = fo
+                fmax[j] = fo if not fo <= fmax[j] else fmax[j]
     up = _runup(runs, omega, branches[0].model, orbit) if runs else np.full(n, -1)
     r_dte, r_umin, r_force = (np.full(n, np.nan) for _ in range(3))
     for j in np.flatnonzero(up >= 0):
-        pp, _, un, fo, _, _ = orbit[id(runs[up[j]]), j]
+        pp, _, un, fo = orbit[id(runs[up[j]]), j]
         r_dte[j], r_umin[j], r_force[j] = pp, un, fo
     return Readings(omega, dte, umax, umin, fmax, count, r_dte, r_umin, r_force,
                     diverging(branches, omega), up == -2, refined)

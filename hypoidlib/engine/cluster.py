@@ -15,7 +15,7 @@ which ``KilledWorker`` is raised); an exception inside a task is raised here unc
 """
 from __future__ import annotations
 
-__all__ = ["check_client", "run_chunks", "INSTALL_HINT"]
+__all__ = ["check_client", "run_chunks", "iter_chunks", "INSTALL_HINT"]
 
 INSTALL_HINT = "pip install 'hypoidlib[cluster]' (dask[distributed])"
 
@@ -40,18 +40,34 @@ def run_chunks(fn, chunks, *args, client=None, progress=False, desc=""):
     """``[fn(chunk, *args) for chunk in chunks]``: in order in this process, or as one
     task per chunk on the client's workers (results gathered in the chunks' order).
     ``fn`` must be a module-level function (the workers import it)."""
+    return list(iter_chunks(fn, chunks, *args, client=client, progress=progress, desc=desc))
+
+
+def iter_chunks(fn, chunks, *args, client=None, progress=False, desc=""):
+    """``fn(chunk, *args)`` of each chunk, yielded in the chunks' order as they are done:
+    in this process one after the other, or as tasks on the client's workers (each
+    result released on the cluster once yielded, so that the caller can stream the
+    results instead of holding them all)."""
     client = check_client(client)
     chunks = list(chunks)
-    if client is None:
-        it = chunks
-        if progress:
-            from tqdm.auto import tqdm
-            it = tqdm(chunks, desc=desc, leave=False)
-        return [fn(c, *args) for c in it]
-    from distributed import as_completed
-    futures = [client.submit(fn, c, *args, pure=False) for c in chunks]
+    bar = None
     if progress:
         from tqdm.auto import tqdm
-        for _ in tqdm(as_completed(futures), total=len(futures), desc=desc, leave=False):
-            pass
-    return client.gather(futures)
+        bar = tqdm(total=len(chunks), desc=desc, leave=False)
+    try:
+        if client is None:
+            for c in chunks:
+                yield fn(c, *args)
+                if bar is not None:
+                    bar.update()
+            return
+        futures = [client.submit(fn, c, *args, pure=False) for c in chunks]
+        for k in range(len(futures)):
+            result = futures[k].result()
+            futures[k] = None  # released: the cluster may forget it
+            if bar is not None:
+                bar.update()
+            yield result
+    finally:
+        if bar is not None:
+            bar.close()

@@ -38,11 +38,12 @@ from numba import prange
 from ._runtime import parallel
 from ..model import validation as check
 from ..model._generated import excitation, excitation_in_phase
+from ..model.mesh import mesh_force_value
 from ._rk_stages import NODES, g2, region_of, rk2, rk8, rk8_switching
 
 __all__ = ["flow", "flow_many", "default_steps", "Flow", "FlowBatch", "region_of",
            "KernelParams", "kernel_params", "PeriodMap", "period_map", "PeriodMapBatch",
-           "period_map_many", "default_start", "steps_for", "phase_table", "MeshMap",
+           "period_map_many", "orbit_forces", "default_start", "steps_for", "phase_table", "MeshMap",
            "shooting_map",
            "STATE", "MONODROMY", "SENSITIVITY", "H_MAX", "SWEEP_H_MAX"]
 
@@ -968,6 +969,41 @@ def period_maps_kernel(omegas, loads, states, nper, Ns, H, P0):
         ext[i, 0] = out[8]
         ext[i, 1] = out[9]
     return end, mono, sens, ext
+
+
+@numba.njit(cache=True, parallel=True)
+def orbit_forces_kernel(omegas, states, nper, Ns, H, P0):
+    """(max, min) of the dynamic mesh force over ``nper`` periods from each state (rows)
+    at phase 0 and its Ω, sampled on the integration grid (``mesh_force_value``)."""
+    n = omegas.shape[0]
+    out = np.empty((n, 2))
+    for i in prange(n):
+        P = at_omega(P0, omegas[i])
+        R, have = _workspace(Ns[i], nper >= PROPAGATE_FROM_PERIODS)
+        hist = _integrate(0.0, nper, Ns[i], start_vector(states[i, 0], states[i, 1],
+                                                          NV_STATE), NV_STATE, 0, True,
+                          _phase_table(0.0, Ns[i], H), H, P, R, have)[5]
+        wmax, wmin = -np.inf, np.inf
+        for q in range(hist.shape[0]):
+            k = excitation(omegas[i] * hist[q, 0], omegas[i], H)[0]
+            w = mesh_force_value(k, hist[q, 1], hist[q, 2], P.zeta, P.coast_ratio)
+            wmax = max(wmax, w)
+            wmin = min(wmin, w)
+        out[i, 0] = wmax
+        out[i, 1] = wmin
+    return out
+
+
+def orbit_forces(model, omega, states, periods=1) -> np.ndarray:
+    """(n, 2): (max, min) of the dynamic mesh force w = k(τ) f(u) + 2ζu' (units of
+    k_mean b) over the period-``periods`` orbit through each of ``states`` (rows, at phase
+    0) at its Ω (``omega``: scalar or one per state), sampled on the integration grid of
+    the default step policy, in parallel (numba ``prange``).  Equal to the one-orbit
+    ``analysis.branch.orbit_mesh_force`` (the same integration and samples)."""
+    states, om, Ns = _batch(model, omega, states, None)
+    periods = check.count("periods", periods, 1, check.MAX_PERIODS)
+    return parallel(orbit_forces_kernel, om, states, int(periods), Ns,
+                    model.harmonic_table(), kernel_params(model))
 
 
 def period_map_many(model, omega, states, periods=1, load=None, sensitivity_to="omega",

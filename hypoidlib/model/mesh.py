@@ -61,6 +61,22 @@ def _backlash_array(u, kappa_c):
     return out
 
 
+@numba.njit(cache=True)
+def mesh_force_value(k, u, du, zeta, kappa_c):
+    """The dynamic mesh force w = k(τ) f(u) + 2ζ u' in units of k_mean b, from k = k(τ),
+    u and u' (the one definition: ``Model.mesh_force`` and the compiled kernels call it;
+    notebook 01 derives it)."""
+    return k * gen.backlash(u, kappa_c) + 2.0 * zeta * du
+
+
+@numba.njit(cache=True)
+def _mesh_force_array(k, u, du, zeta, kappa_c):
+    out = np.empty(u.shape[0])
+    for i in range(u.shape[0]):
+        out[i] = mesh_force_value(k[i], u[i], du[i], zeta, kappa_c)
+    return out
+
+
 def _finite(name: str, value) -> float:
     return check.real(name, value)
 
@@ -225,9 +241,14 @@ class Model:
                                self.coast_ratio).reshape(u.shape)
 
     def mesh_force(self, u, du, k):
-        """The dynamic mesh force w = k(τ) f(u) + 2ζ u' in units of k_mean b (the one
-        place it is computed; notebook 01 derives it), from u, u' and k = k(τ)."""
-        return np.asarray(k) * self.backlash(u) + 2 * self.zeta * np.asarray(du)
+        """The dynamic mesh force w = k(τ) f(u) + 2ζ u' in units of k_mean b
+        (``mesh_force_value``), from u, u' and k = k(τ) (broadcast)."""
+        arrays = np.broadcast_arrays(np.asarray(k, float), np.asarray(u, float),
+                                     np.asarray(du, float))
+        shape = arrays[0].shape
+        k, u, du = (np.ascontiguousarray(a).reshape(-1) for a in arrays)
+        return _mesh_force_array(k, u, du, float(self.zeta),
+                                 float(self.coast_ratio)).reshape(shape)
 
 
 _MAGNITUDES = (

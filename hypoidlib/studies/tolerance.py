@@ -34,10 +34,11 @@ from ..solvers.continuation import Status, settings_per_level
 from ..analysis.branch import write_rows_csv
 from ..analysis.readings import peaks, speed_readings
 from ..analysis.unbounded import unbounded_band
-from ..engine.cluster import check_client, run_chunks
+from ..engine.cluster import check_client, iter_chunks
 from ..model.mesh import GearPair
 from ..analysis.response import frequency_response
 from . import population
+from .speed_rows import FLAGS, ROWS, RowStream, flags_of, speed_columns
 
 __all__ = ["ToleranceStudy", "tolerance_study", "VARIABLE_PARAMETERS"]
 
@@ -47,10 +48,7 @@ SAMPLES_PER_TASK = 8
 MAX_SAMPLES = 100_000
 MAX_BYTES = 1 << 30  # the per-speed arrays of one study in memory
 READINGS = ("any", "run-up")
-# the per-speed rows of a sample's result (one float array, samples × rows × speeds)
-_ROWS = ("dte_pp_um", "force_max_n", "u_min", "attractors", "runup_dte_pp_um",
-         "runup_force_max_n", "runup_u_min", "diverging", "runup_diverging", "escape",
-         "covered")
+_ROWS = ROWS  # the per-speed readings of a sample (studies.speed_rows)
 
 
 def _draw(name, spec, n, rng):
@@ -104,7 +102,10 @@ class ToleranceStudy:
     reasons in ``notes``.  ``per_speed`` (n, rows, len(rpm)): the readings of each sample
     at each speed, read by the properties ``dte_pp_um``, ``force_max_n``,
     ``dynamic_factor``, ``unbounded`` and their ``runup_`` forms; ``mean_force_n`` (n,)
-    the samples' mean mesh force; ``nominal`` (rows, len(rpm)) the nominal pair's."""
+    the samples' mean mesh force; ``nominal`` (rows, len(rpm)) the nominal pair's.
+    ``flags`` (n, len(FLAGS), len(rpm)): the events of ``speed_rows.FLAGS``, always kept;
+    ``per_speed`` is None when the rows were streamed to ``rows_file`` beyond the memory
+    bound (then the per-speed readings are in that file, not here)."""
 
     gear_pair: GearPair
     omega: np.ndarray
@@ -124,9 +125,20 @@ class ToleranceStudy:
     nominal: object = None
     # (sample, period, Ω, its note) of each sample whose response exceeds max_amplitude
     beyond_bound: list = field(default_factory=list)
+    flags: np.ndarray = None
+    rows_file: object = None  # where the per-speed rows were streamed (rows_to=)
 
     def _row(self, name):
+        if self.per_speed is None:
+            raise ValueError(f"the per-speed readings of these {len(self)} samples were "
+                             f"streamed to {self.rows_file} and not kept (beyond the "
+                             f"memory bound of {MAX_BYTES / 2**30:g} GiB): read them from "
+                             "that file (e.g. pandas.read_parquet), or study fewer samples "
+                             "or speeds")
         return self.per_speed[:, _ROWS.index(name), :]
+
+    def _flag(self, name):
+        return self.flags[:, FLAGS.index(name), :]
 
     def reading(self, quantity, reading="any"):
         """(samples, speeds) of ``quantity`` ("dte_pp_um", "force_max_n",
@@ -146,9 +158,7 @@ class ToleranceStudy:
         on a stable branch that diverges; on the run-up, where the attractor it follows
         diverges."""
         reading = check.choice("reading", reading, READINGS)
-        if reading == "run-up":
-            return self._row("runup_diverging") > 0
-        return (self._row("escape") > 0) | (self._row("diverging") > 0)
+        return self._flag("runup_unbounded" if reading == "run-up" else "unbounded").copy()
 
     def __len__(self):
         return len(self.peak_dte_um)
@@ -173,8 +183,7 @@ class ToleranceStudy:
         elif reading == "any" or event == "jump":
             hit = getattr(self, event)
         else:
-            u = self._row("runup_u_min")
-            hit = (u < 1.0) if event == "contact_loss" else (u < -1.0)
+            hit = self._flag("runup_" + event)
         n = known.sum(axis=0)
         hits = (hit & known).sum(axis=0)
         return np.where(n > 0, hits / np.maximum(n, 1), np.nan)
@@ -250,53 +259,38 @@ class ToleranceStudy:
             out.append(d)
         return out
 
+    def speed_columns(self) -> dict:
+        """The per-speed rows as columns {name: array} (``studies.speed_rows``)."""
+        self._row("covered")  # the readings must be here
+        return speed_columns(self.values, self.per_speed, self.mean_force_n, self.rpm,
+                             self._ok())
+
     def speed_rows(self):
         """One row per sample and speed: the sample's parameters, the speed [rpm] and its
         readings on any stable attractor and on the run-up (NaN: not known or unbounded),
         the dynamic factors, the events and ``unbounded`` (each reading's)."""
-        out = []
-        dyn, rdyn = self.reading("dynamic_factor"), self.reading("dynamic_factor", "run-up")
-        unb, runb = self.unbounded_at("any"), self.unbounded_at("run-up")
-        ok = self._ok()
-        for i in range(len(self)):
-            base = {k: float(v[i]) for k, v in self.values.items()}
-            for j, rpm in enumerate(self.rpm):
-                row = dict(base, sample=i, rpm=float(rpm), covered=bool(self.covered[i, j]))
-                for k in ("dte_pp_um", "force_max_n", "u_min", "runup_dte_pp_um",
-                          "runup_force_max_n", "runup_u_min"):
-                    row[k] = float(self._row(k)[i, j])
-                row.update(dynamic_factor=float(dyn[i, j]),
-                           runup_dynamic_factor=float(rdyn[i, j]),
-                           jump=bool(self.jump[i, j]), unbounded=bool(unb[i, j]),
-                           runup_unbounded=bool(runb[i, j]), failed=not ok[i])
-                out.append(row)
-        return out
+        cols = self.speed_columns()
+        lists = {k: v.tolist() for k, v in cols.items()}
+        return [dict(zip(lists, row)) for row in zip(*lists.values())]
 
     def to_csv(self, path, per="sample"):
         """One row per sample (``per="sample"``: its peaks and whether each event occurs
         at any speed) or per sample and speed (``per="speed"``: ``speed_rows``)."""
         per = check.choice("per", per, ("sample", "speed"))
-        return write_rows_csv(path, self.rows() if per == "sample" else self.speed_rows())
+        if per == "sample":
+            return write_rows_csv(path, self.rows())
+        return self._write_speed_rows(path, "csv")
 
     def to_parquet(self, path):
         """``speed_rows`` as a Parquet file (needs pyarrow: ``pip install
         hypoidlib[parquet]``); returns the path."""
-        try:
-            import pyarrow as pa
-            import pyarrow.parquet as pq
-        except ImportError:
-            raise ImportError("to_parquet needs pyarrow: pip install 'hypoidlib[parquet]' "
-                              "(or pyarrow); to_csv(path, per='speed') writes the same "
-                              "rows without it") from None
-        from pathlib import Path
-        path = Path(path)
-        rows = self.speed_rows()
-        table = pa.table({k: [r[k] for r in rows] for k in rows[0]})
-        try:
-            pq.write_table(table, path)
-        except OSError as exc:
-            raise OSError(f"cannot write {path}: {exc}") from exc
-        return path
+        return self._write_speed_rows(path, "parquet")
+
+    def _write_speed_rows(self, path, kind):
+        cols = self.speed_columns()
+        with RowStream(path, kind, name="path") as out:
+            out.write(cols)
+        return out.path
 
     def summary(self) -> str:
         qs = self.quantiles()
@@ -488,7 +482,7 @@ def _run_samples(index, gp, names, table, omega, omega_grid, diagram, max_amplit
 
 def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
                     client=None, progress=True, speeds=200, diagram=True, search=False,
-                    max_amplitude=10.0, settings=None) -> ToleranceStudy:
+                    max_amplitude=10.0, settings=None, rows_to=None) -> ToleranceStudy:
     """Monte Carlo over the scatter ``vary`` = {parameter: distribution} of ``gear_pair``
     (parameters: ``VARIABLE_PARAMETERS``; distributions ("normal", mean, sd), ("uniform",
     low, high), ("lognormal", median, sigma) or a scipy.stats frozen distribution), in
@@ -500,19 +494,24 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
     or period 1 only (``diagram=False``).  ``settings``: the ``ContinuationSettings`` of
     each sample's branches (as ``response_diagram`` takes them: one for all, or {period:
     settings}).  The per-speed readings take samples × speeds × 11 floats: at most
-    ``MAX_BYTES`` (1 GiB)."""
+    ``MAX_BYTES`` (1 GiB) are kept.  ``rows_to`` (a .csv or .parquet path) streams the
+    per-speed rows (``speed_rows``) to that file chunk by chunk as the samples are done;
+    beyond the memory bound the study then keeps the events and peaks only."""
     if not isinstance(gear_pair, GearPair):
         raise ValueError(f"gear_pair must be a GearPair (tolerances are in SI units), got "
                          f"{type(gear_pair).__name__}")
     w_lo, w_hi = check.omega_interval(omega)
     samples = check.count("samples", samples, 1, MAX_SAMPLES)
     speeds = check.count("speeds", speeds, 2, 10_000)
-    if samples * speeds * len(_ROWS) * 8 > MAX_BYTES:
+    stream = None if rows_to is None else RowStream(rows_to)
+    keep = samples * speeds * len(_ROWS) * 8 <= MAX_BYTES
+    if not keep and stream is None:
         raise ValueError(f"samples = {samples} at speeds = {speeds} would keep "
                          f"{samples * speeds * len(_ROWS) * 8 / 2**30:.2f} GiB of per-speed "
                          f"readings, more than the bound of {MAX_BYTES / 2**30:g} GiB: fewer "
                          f"samples or speeds (samples × speeds ≤ "
-                         f"{MAX_BYTES // (len(_ROWS) * 8)})")
+                         f"{MAX_BYTES // (len(_ROWS) * 8)}), or stream the rows to disk "
+                         "with rows_to='rows.parquet' (or .csv)")
     seed = check.count("seed", seed, 0, 2**63 - 1)
     for name, flag in (("progress", progress), ("diagram", diagram), ("search", search)):
         check.flag(name, flag)
@@ -520,33 +519,52 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
     settings_per_level(settings, 2 if diagram or search else 1)  # checked here, not in a task
     check_client(client)
     names, table = _draws(gear_pair, vary, samples, seed)
+    values = {n: table[:, j] for j, n in enumerate(names)}
+    mean_force = np.array([_sample_pair(gear_pair, dict(zip(names, row))).mean_force
+                           for row in table])
     grid = np.linspace(w_lo, w_hi, speeds)
+    rpm = gear_pair.pinion_rpm(grid)
     chunks = np.array_split(np.arange(samples), max(1, math.ceil(samples / SAMPLES_PER_TASK)))
-    parts = run_chunks(_run_samples, chunks, gear_pair, names, table, (w_lo, w_hi), grid,
-                       diagram, max_amplitude, settings, search, client=client,
-                       progress=progress, desc="tolerance study")
-    results = [r for part in parts for r in part]
-    failed = [i for i, r in enumerate(results) if r[2] is None]
-    per = np.stack([r[2] if r[2] is not None else np.full((len(_ROWS), len(grid)), np.nan)
-                    for r in results])
-    per[failed, _ROWS.index("covered")] = 0.0
+    per = np.full((samples, len(_ROWS), speeds), np.nan) if keep else None
+    flags = np.zeros((samples, len(FLAGS), speeds), dtype=bool)
+    peaks = np.full((samples, 2), np.nan)
+    failed, notes, cut = [], [], []
+    parts = iter_chunks(_run_samples, chunks, gear_pair, names, table, (w_lo, w_hi), grid,
+                        diagram, max_amplitude, settings, search, client=client,
+                        progress=progress, desc="tolerance study")
+    try:
+        for index, part in zip(chunks, parts):
+            rows = np.full((len(index), len(_ROWS), speeds), np.nan)
+            for k, (i, r) in enumerate(zip(index, part)):
+                peaks[i] = r[0], r[1]
+                if r[2] is None:
+                    failed.append(int(i))
+                    rows[k, _ROWS.index("covered")] = 0.0
+                else:
+                    rows[k] = r[2]
+                notes += [r[3]] if r[3] else []
+                cut += [r[4]] if r[4] is not None else []
+            flags[index] = flags_of(rows)
+            if keep:
+                per[index] = rows
+            if stream is not None:
+                stream.write(speed_columns({n: v[index] for n, v in values.items()}, rows,
+                                           mean_force[index], rpm,
+                                           [r[2] is not None for r in part], int(index[0])))
+    finally:
+        if stream is not None:
+            stream.close()
     nominal_branches = _branches(gear_pair.model(), (w_lo, w_hi), diagram, search,
                                  max_amplitude, settings)
     nominal = _per_speed(gear_pair, nominal_branches, speed_readings(nominal_branches, grid),
                          unbounded_band(gear_pair.model(), (w_lo, w_hi)))
-    u_min = per[:, _ROWS.index("u_min")]
+    f = {name: flags[:, FLAGS.index(name)] for name in ("jump", "contact_loss", "back_flank",
+                                                         "covered")}
     return ToleranceStudy(
-        gear_pair=gear_pair, omega=grid, rpm=gear_pair.pinion_rpm(grid),
-        values={n: table[:, j] for j, n in enumerate(names)},
-        peak_dte_um=np.array([r[0] for r in results]),
-        peak_force_n=np.array([r[1] for r in results]),
-        jump=per[:, _ROWS.index("attractors")] >= 2, contact_loss=u_min < 1.0,
-        back_flank=u_min < -1.0, covered=per[:, _ROWS.index("covered")] > 0, seed=seed,
-        failed=failed, notes=[r[3] for r in results if r[3]], per_speed=per,
-        beyond_bound=[r[4] for r in results if r[4] is not None],
-        mean_force_n=np.array([_sample_pair(gear_pair, dict(zip(names, row))).mean_force
-                               for row in table]),
-        nominal=nominal)
+        gear_pair=gear_pair, omega=grid, rpm=rpm, values=values,
+        peak_dte_um=peaks[:, 0], peak_force_n=peaks[:, 1], **f, seed=seed, failed=failed,
+        notes=notes, per_speed=per, beyond_bound=cut, mean_force_n=mean_force,
+        nominal=nominal, flags=flags, rows_file=None if stream is None else stream.path)
 
 
 def _draws(gear_pair, vary, samples, seed):
