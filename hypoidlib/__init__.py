@@ -26,6 +26,7 @@ from .solvers.continuation import (DEFAULT_SETTINGS, FINE_SETTINGS, Continuation
 from .engine.integrator import (Flow, FlowBatch, PeriodMap, PeriodMapBatch, default_steps, flow,
                      flow_many, period_map_many)
 from .model.mesh import GearPair, Model, regime_of
+from .model.system import Body, Campbell, GearSystem, Mesh, Modes, Shaft, Torque
 from .engine.uncoupled import UncoupledMeshes
 from .model.validation import ImplausibleInputWarning
 from .analysis.response import (continue_orbit, frequency_response, load_response,
@@ -52,7 +53,8 @@ from .analysis.readings import Readings, speed_readings
 from .ui.widgets import Explorer, explore
 
 __all__ = [
-    "Model", "GearPair", "UncoupledMeshes", "ImplausibleInputWarning", "presets", "plotting", "widgets",
+    "Model", "GearPair", "GearSystem", "Body", "Shaft", "Mesh", "Torque", "Modes", "Campbell",
+    "UncoupledMeshes", "ImplausibleInputWarning", "presets", "plotting", "widgets",
     "flow", "flow_many", "Flow", "FlowBatch", "PeriodMap", "PeriodMapBatch", "period_map_many",
     "default_steps",
     "periodic_orbit", "Orbit", "ShootingError", "ShootingProblem", "multipliers_of",

@@ -19,8 +19,9 @@ from __future__ import annotations
 import math
 
 from .mesh import GearPair, Model
+from .system import Body, GearSystem, Shaft, Torque
 
-__all__ = ["seed_hypoid", "kahraman_singh_1991", "iso_f3_effective_radii"]
+__all__ = ["seed_hypoid", "seed_driveline", "kahraman_singh_1991", "iso_f3_effective_radii"]
 
 ISO_F3 = dict(teeth_pinion=13, teeth_gear=42, d_m1=53.383e-3, d_m2=141.877e-3,
               beta_m1=50.0, beta_m2=38.6, pressure_angle=20.0)
@@ -47,6 +48,39 @@ def seed_hypoid(torque_pinion: float = 50.0) -> GearPair:
         name="seed hypoid example (ISO 23509 F.3 geometry, 13/42)",
         notes="Seed table + ISO 23509 F.3 effective radii; Δk/k read as α_1.",
     )
+
+
+# The seed driveline's input and output inertias and shafts: I₁ (flange and propshaft end)
+# and I₄ (differential and axle, at the gear) chosen, k₁ and k₂ solved (4 digits) so that
+# the first two torsional modes lie at 0.30 and 0.70 of the mesh natural frequency
+# (2594 Hz); each shaft damped at 2 % of critical on its own two-body mode.
+DRIVELINE = dict(inertia_input=1.0e-3, inertia_output=2.0e-2, stiffness_input=4.879e4,
+                 stiffness_output=4.458e5, shaft_damping_ratio=0.02)
+
+
+def seed_driveline(torque_pinion: float = 50.0) -> GearSystem:
+    """The seed pair in a torsional driveline: input inertia I₁ — shaft (k₁, c₁) — pinion
+    — mesh — gear — shaft (k₂, c₂) — output inertia I₄, the torque T₁ on I₁ and the load
+    T₄ = T₁ λ_g/λ_p against it on I₄ (``DRIVELINE``: modes 1 and 2 at 0.30 and 0.70 of
+    the mesh natural frequency)."""
+    gp = seed_hypoid(torque_pinion)
+    mesh = GearSystem.from_pair(gp).meshes[0]
+    d = DRIVELINE
+
+    def damping(k, ia, ib):  # ζ_s of the two-body mode of a shaft between ia and ib
+        return 2.0 * d["shaft_damping_ratio"] * math.sqrt(k * ia * ib / (ia + ib))
+
+    k1, k2 = d["stiffness_input"], d["stiffness_output"]
+    return GearSystem(
+        (Body("input", d["inertia_input"]), Body("pinion", gp.inertia_pinion),
+         Body("gear", gp.inertia_gear), Body("output", d["inertia_output"])),
+        (Shaft("input shaft", "input", "pinion", k1,
+               damping(k1, d["inertia_input"], gp.inertia_pinion)),
+         Shaft("output shaft", "gear", "output", k2,
+               damping(k2, gp.inertia_gear, d["inertia_output"]))),
+        (mesh,),
+        (Torque("input", torque_pinion), Torque("output", -gp.gear_torque)),
+        name="seed hypoid driveline (4 bodies)")
 
 
 def kahraman_singh_1991() -> GearPair:

@@ -1,0 +1,200 @@
+"""Equations of motion of a ``GearSystem`` by Lagrange's equations, in SymPy (notebook 11).
+
+With θ_i the rotation of body i,
+
+    T = ½ Σ_i I_i θ̇_i²,
+    V = ½ Σ_shafts k (θ_a − θ_b)² + Σ_meshes k_m κ(t) b² Φ(δ/b),
+    D = ½ Σ_shafts c (θ̇_a − θ̇_b)² + ½ Σ_meshes c_m δ̇²,
+    δ = λ_p θ_p − λ_g θ_g − e(t),
+
+where κ(t) = k(t)/k_m = 1 + Σ α_r cos(r ω_m t + φ_r), e(t) the static TE and Φ the dead-zone
+potential, Φ' = f (f(x) = x − 1 beyond the drive flank, κ_c (x + 1) beyond the coast flank, 0
+in the gap).  Lagrange's equations with dissipation,
+
+    d/dt ∂T/∂θ̇_i − ∂T/∂θ_i + ∂V/∂θ_i + ∂D/∂θ̇_i = Q_i  (the applied torques),
+
+give I_i θ̈_i + Σ shaft forces ± λ F_m = Q_i with the mesh force F_m = c_m δ̇ + k_m κ b f(δ/b)
+acting on the pinion (−λ_p F_m) and the gear (+λ_g F_m).  For two bodies and one mesh,
+λ_p/I_p times the pinion's equation minus λ_g/I_g times the gear's eliminates the rigid
+rotation and leaves the mesh equation m_eq δ̈ + c_m δ̇ + k_m κ b f(δ/b) = F_eq − m_eq ë with
+m_eq = 1/(λ_p²/I_p + λ_g²/I_g) and F_eq = m_eq (λ_p Q_p/I_p − λ_g Q_g/I_g): the workbook's
+single-mesh model (notebook 01 derives it by eliminating the angles).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+__all__ = ["dead_zone", "dead_zone_potential", "LagrangeEquations", "equations_of_motion"]
+
+
+class dead_zone(sp.Function):
+    """f(x; κ_c): x − 1 for x > 1, 0 for |x| ≤ 1, κ_c (x + 1) for x < −1."""
+
+    nargs = 2
+
+    @classmethod
+    def eval(cls, x, kappa):
+        if x.is_Number and kappa.is_Number:
+            return x - 1 if x > 1 else (kappa * (x + 1) if x < -1 else sp.Integer(0))
+        return None
+
+
+class dead_zone_potential(sp.Function):
+    """Φ(x; κ_c) with Φ' = f: the mesh's elastic energy per k_m b² (its derivative is all
+    Lagrange's equations need)."""
+
+    nargs = 2
+
+    def fdiff(self, argindex=1):
+        if argindex != 1:
+            raise sp.ArgumentIndexError(self, argindex)
+        return dead_zone(*self.args)
+
+
+def _symbols(system):
+    """Symbols of the parts and their values [SI]."""
+    sym, val = {}, {}
+
+    def add(key, name, value):
+        sym[key] = sp.Symbol(name, positive=True) if value > 0 else sp.Symbol(name, real=True)
+        val[sym[key]] = float(value)
+
+    for i, b in enumerate(system.bodies):
+        add(("I", i), f"I_{i + 1}", b.inertia)
+    for j, s in enumerate(system.shafts):
+        add(("k", j), f"k_s{j + 1}", s.stiffness)
+        add(("c", j), f"c_s{j + 1}", s.damping)
+    for j, m in enumerate(system.meshes):
+        for f, label in (("radius_pinion", "lambda_p"), ("radius_gear", "lambda_g"),
+                         ("mesh_stiffness", "k_m"), ("damping", "c_m"),
+                         ("half_backlash", "b"), ("coast_ratio", "kappa_c")):
+            add((f, j), f"{label}{j + 1}" if len(system.meshes) > 1 else label,
+                getattr(m, f))
+    total = {}
+    for t in system.torques:  # several torques on one body add
+        i = system.index(t.body)
+        total[i] = total.get(i, 0.0) + float(t.value)
+    for i, q in sorted(total.items()):
+        sym[("Q", i)] = sp.Symbol(f"Q_{i + 1}", real=True)
+        val[sym[("Q", i)]] = q
+    return sym, val
+
+
+@dataclass
+class LagrangeEquations:
+    """The equations of motion of ``system``: ``equations[i]`` = 0 is body i's (SymPy, in
+    the angles ``theta[i]``(t)); ``T``, ``V``, ``D`` the kinetic and potential energies and
+    the dissipation function, ``stiffness_factor[j]``(t) = κ(t) and ``te[j]``(t) = e(t) of
+    mesh j, ``deflection[j]`` its δ; ``values`` {symbol: SI value} of the parameters."""
+
+    system: object
+    t: sp.Symbol
+    theta: list
+    T: sp.Expr
+    V: sp.Expr
+    D: sp.Expr
+    equations: list
+    deflection: list
+    stiffness_factor: list
+    te: list
+    values: dict
+    symbols: dict
+
+    def engaged(self):
+        """The equations with every mesh in drive contact (f(x) = x − 1), at its mean
+        stiffness (κ = 1) and without TE: linear in θ."""
+        out = []
+        for eq in self.equations:
+            eq = eq.replace(dead_zone, lambda x, kappa: x - 1)
+            for kf, e in zip(self.stiffness_factor, self.te):
+                eq = eq.subs(kf, 1).subs(e, 0)
+            out.append(sp.expand(eq.doit()))
+        return out
+
+    def linear_matrices(self):
+        """(M, C, K): the Jacobians of the engaged equations in θ̈, θ̇ and θ (SI)."""
+        eqs = sp.Matrix(self.engaged())
+        acc = [sp.diff(q, self.t, 2) for q in self.theta]
+        vel = [sp.diff(q, self.t) for q in self.theta]
+        mats = [eqs.jacobian(v) for v in (acc, vel, self.theta)]
+        return tuple(np.array(m.subs(self.values), dtype=float) for m in mats)
+
+    def mesh_equation(self):
+        """(m_eq, F_eq, equation) of a two-body, one-mesh system: the combination
+        λ_p/I_p (pinion) − λ_g/I_g (gear) written in δ(t) alone (the rigid rotation
+        eliminated, checked), divided by λ_p²/I_p + λ_g²/I_g: m_eq δ̈ + c_m δ̇ +
+        k_m κ b f(δ/b) − F_eq + m_eq ë = 0, with m_eq and F_eq as SymPy expressions."""
+        m = self.system.meshes[0]
+        p, g = self.system.index(m.pinion), self.system.index(m.gear)
+        s = self.symbols
+        lp, lg = s[("radius_pinion", 0)], s[("radius_gear", 0)]
+        ip, ig = s[("I", p)], s[("I", g)]
+        t = self.t
+        delta = sp.Function("delta")(t)
+        combo = lp / ip * self.equations[p] - lg / ig * self.equations[g]
+        # θ_p in terms of δ and θ_g: δ = λ_p θ_p − λ_g θ_g − e(t)
+        theta_p = (delta + lg * self.theta[g] + self.te[0]) / lp
+        combo = combo.subs(self.theta[p], theta_p).doit()
+        combo = sp.expand(sp.simplify(combo / (lp ** 2 / ip + lg ** 2 / ig)))
+        if combo.has(self.theta[g]):
+            raise ArithmeticError("the mesh equation still holds the gear's angle: the rigid "
+                                  "rotation was not eliminated")
+        acc = sp.diff(delta, t, 2)
+        m_eq = sp.simplify(sp.diff(combo, acc))
+        rest = combo.subs({acc: 0}).subs({sp.diff(delta, t): 0})
+        rest = rest.replace(dead_zone, lambda x, kappa: 0).subs(sp.diff(self.te[0], t, 2), 0)
+        f_eq = sp.simplify(-rest)
+        return m_eq, f_eq, sp.Eq(combo, 0)
+
+    def mesh_model(self):
+        """The single-mesh ``Model`` of a two-body system (see ``mesh_equation``):
+        ζ = c_m/(2√(k_m m_eq)), F = F_eq/(k_m b), ε_r = e_r/b, α_r, κ_c."""
+        from .mesh import Model
+        m = self.system.meshes[0]
+        m_eq, f_eq, _ = self.mesh_equation()
+        m_eq, f_eq = float(m_eq.subs(self.values)), float(f_eq.subs(self.values))
+        zeta = m.damping / (2.0 * np.sqrt(m.mesh_stiffness * m_eq))
+        b = m.half_backlash
+        return Model(zeta=float(zeta), load=f_eq / (m.mesh_stiffness * b),
+                     stiffness=m.stiffness_variation, te=[e / b for e in m.te],
+                     stiffness_phase=m.stiffness_phase, te_phase=m.te_phase,
+                     coast_ratio=m.coast_ratio)
+
+
+def equations_of_motion(system) -> LagrangeEquations:
+    """Lagrange's equations of ``system`` (a ``GearSystem``): see the module docstring."""
+    t = sp.Symbol("t", real=True)
+    sym, val = _symbols(system)
+    theta = [sp.Function(f"theta_{i + 1}")(t) for i in range(len(system.bodies))]
+    dth = [sp.diff(q, t) for q in theta]
+    T = sum(sp.Rational(1, 2) * sym[("I", i)] * dth[i] ** 2 for i in range(len(theta)))
+    V = sp.Integer(0)
+    D = sp.Integer(0)
+    for j, s in enumerate(system.shafts):
+        a, b = system.index(s.a), system.index(s.b)
+        V += sp.Rational(1, 2) * sym[("k", j)] * (theta[a] - theta[b]) ** 2
+        D += sp.Rational(1, 2) * sym[("c", j)] * (dth[a] - dth[b]) ** 2
+    deflections, factors, tes = [], [], []
+    for j, m in enumerate(system.meshes):
+        p, g = system.index(m.pinion), system.index(m.gear)
+        kf = sp.Function(f"kappa_{j + 1}" if len(system.meshes) > 1 else "kappa")(t)
+        e = sp.Function(f"e_{j + 1}" if len(system.meshes) > 1 else "e")(t)
+        lp, lg = sym[("radius_pinion", j)], sym[("radius_gear", j)]
+        b, km = sym[("half_backlash", j)], sym[("mesh_stiffness", j)]
+        delta = lp * theta[p] - lg * theta[g] - e
+        V += km * kf * b ** 2 * dead_zone_potential(delta / b, sym[("coast_ratio", j)])
+        D += sp.Rational(1, 2) * sym[("damping", j)] * sp.diff(delta, t) ** 2
+        deflections.append(delta)
+        factors.append(kf)
+        tes.append(e)
+    eqs = []
+    for i, q in enumerate(theta):
+        Q = sym.get(("Q", i), sp.Integer(0))
+        eq = sp.diff(sp.diff(T, dth[i]), t) - sp.diff(T, q) + sp.diff(V, q) \
+            + sp.diff(D, dth[i]) - Q
+        eqs.append(sp.expand(eq))
+    return LagrangeEquations(system, t, theta, T, V, D, eqs, deflections, factors, tes, val,
+                             sym)
