@@ -180,6 +180,8 @@ def test_the_memory_bound_is_checked_before_any_sample():
 @pytest.mark.parametrize("rows_to, match", [
     ("rows.txt", "rows_to must name a .csv or .parquet file"),
     ("/nonexistent/folder/rows.csv", "rows_to: the folder '/nonexistent/folder' does not"),
+    (3, "rows_to must be a file path"),
+    ("/tmp", "rows_to must name a .csv or .parquet file"),
 ])
 def test_a_bad_rows_file_is_refused_before_any_sample(rows_to, match):
     with pytest.raises(ValueError, match=match):

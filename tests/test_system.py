@@ -140,6 +140,45 @@ def _with(bodies=None, shafts=None, meshes=None, torques=None):
 MESH = hl.presets.seed_driveline().meshes[0]
 
 
+def test_a_coast_loaded_mesh_vibrates_on_its_coast_flank():
+    # torques reversed: the mean mesh force is negative and the modes use κ_c k_m; for two
+    # bodies ω² = κ_c k_m / m_eq exactly
+    pair = hl.GearSystem.from_pair(GP)
+    mesh = pair.meshes[0].__class__(**{**pair.meshes[0].__dict__, "coast_ratio": 0.5})
+    coast = hl.GearSystem(pair.bodies, (), (mesh,),
+                          [hl.Torque(t.body, -t.value) for t in pair.torques])
+    (force,) = coast.mean_mesh_forces()
+    assert force == pytest.approx(-GP.torque_pinion / GP.radius_pinion, rel=1e-12)
+    modes = coast.modes()
+    assert modes.flanks == ("coast",)
+    assert modes.frequencies_hz[0] == pytest.approx(math.sqrt(0.5) * FN, rel=1e-12)
+    assert pair.modes().flanks == ("drive",)
+    with pytest.raises(ValueError, match="the torques load the coast flank"):
+        coast.mesh_model()
+
+
+def test_a_locked_loop_is_refused_when_built():
+    # a shaft and a mesh of ratio 42/13 between the same two bodies cannot turn together
+    b, _, (m,), _ = _parts()
+    with pytest.raises(ValueError, match="closes a loop whose ratios disagree"):
+        hl.GearSystem(b, [hl.Shaft("s1", "input", "pinion", 1e4),
+                          hl.Shaft("s2", "gear", "output", 1e4),
+                          hl.Shaft("lock", "pinion", "gear", 1e4)], [m], [])
+    # a loop whose ratios agree turns: two meshes of the same ratio in parallel
+    m2 = m.__class__(**{**m.__dict__, "name": "second mesh"})
+    both = hl.GearSystem(b, _parts()[1], [m, m2], [])
+    np.testing.assert_allclose(both.rigid_rotation(),
+                               [1, 1, m.radius_pinion / m.radius_gear,
+                                m.radius_pinion / m.radius_gear], rtol=1e-15)
+    assert len(both.modes().frequencies_hz) == 3
+
+
+def test_equations_are_derived_once_per_system():
+    d = hl.presets.seed_driveline()
+    assert d.equations() is d.equations()
+    assert d.equations() is hl.presets.seed_driveline().equations()  # equal systems
+
+
 @pytest.mark.parametrize("build, match", [
     (lambda: _with(meshes=[]), "meshes: a gear system needs at least one Mesh"),
     (lambda: hl.Body("pinion", 0.0), r"body 'pinion': inertia \(kg m²\) must be .*> 0"),
@@ -174,6 +213,24 @@ MESH = hl.presets.seed_driveline().meshes[0]
     (lambda: hl.presets.seed_driveline().campbell(rpm=(100.0, 50.0)), "rpm must be"),
     (lambda: hl.presets.seed_driveline().campbell(orders=()), "orders"),
     (lambda: hl.presets.seed_driveline().campbell(mesh="spur"), "mesh 'spur' is not in"),
+    (lambda: hl.presets.seed_driveline().campbell(rpm=5000), r"rpm must be \(low, high\)"),
+    (lambda: hl.presets.seed_driveline().campbell(rpm=(0, 1000, 5000)), "rpm must be"),
+    (lambda: hl.presets.seed_driveline().campbell(orders=2), "orders must be a sequence"),
+    (lambda: hl.GearSystem.from_pair(GP.model()), "gear_pair must be a GearPair"),
+    (lambda: hl.Mesh("m", "pinion", "gear", 0.01, 0.03, 2.5e8, 1500, 2e-5, 13, 42,
+                     te={1e-6, 2e-7}), "te must be a sequence .* in harmonic order"),
+    (lambda: hl.Mesh("m", "pinion", "gear", 20.0, 60.0, 2.5e8, 1500, 2e-5, 13, 42),
+     "radii are in metres"),
+    (lambda: hl.Mesh("m", "pinion", "gear", 0.01, 0.03, 2.5e8, 1500, 2e-5, 13, 42,
+                     te=[5e-3]), "te amplitudes are in metres"),
+    (lambda: hl.Body("pinion", 1e300), "inertias are in kg m²"),
+    (lambda: hl.GearSystem(_parts()[0], _parts()[1], _parts()[2], _parts()[3], name=""),
+     "gear system: name must be a non-empty string"),
+    (lambda: hl.GearSystem.from_pair(GP).__class__(
+        hl.GearSystem.from_pair(GP).bodies, (),
+        (MESH.__class__(**{**MESH.__dict__, "damping": 1e5}),),
+        hl.GearSystem.from_pair(GP).torques).mesh_model(),
+     r"damping c_m = 100000 N s/m gives the damping ratio .* ≥ 1"),
 ])
 def test_bad_parts_are_refused_by_name(build, match):
     with pytest.raises(ValueError, match=match):

@@ -23,6 +23,7 @@ single-mesh model (notebook 01 derives it by eliminating the angles).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import sympy as sp
@@ -115,12 +116,18 @@ class LagrangeEquations:
         return out
 
     def linear_matrices(self):
-        """(M, C, K): the Jacobians of the engaged equations in θ̈, θ̇ and θ (SI)."""
+        """(M, C, K): the Jacobians of the engaged equations in θ̈, θ̇ and θ (SI); computed
+        once."""
+        cached = self.__dict__.get("_matrices")
+        if cached is not None:
+            return cached
         eqs = sp.Matrix(self.engaged())
         acc = [sp.diff(q, self.t, 2) for q in self.theta]
         vel = [sp.diff(q, self.t) for q in self.theta]
         mats = [eqs.jacobian(v) for v in (acc, vel, self.theta)]
-        return tuple(np.array(m.subs(self.values), dtype=float) for m in mats)
+        out = tuple(np.array(m.subs(self.values), dtype=float) for m in mats)
+        self.__dict__["_matrices"] = out
+        return out
 
     def mesh_equation(self):
         """(m_eq, F_eq, equation) of a two-body, one-mesh system: the combination
@@ -157,6 +164,15 @@ class LagrangeEquations:
         m_eq, f_eq, _ = self.mesh_equation()
         m_eq, f_eq = float(m_eq.subs(self.values)), float(f_eq.subs(self.values))
         zeta = m.damping / (2.0 * np.sqrt(m.mesh_stiffness * m_eq))
+        if f_eq < 0:
+            raise ValueError(f"mesh {m.name!r}: the torques load the coast flank (F_eq = "
+                             f"{f_eq:.6g} N < 0); the single-mesh Model carries its mean load "
+                             "on the drive flank: reverse the torques (and use coast_ratio "
+                             "for the flank's stiffness)")
+        if not zeta < 1.0:
+            raise ValueError(f"mesh {m.name!r}: damping c_m = {m.damping:g} N s/m gives the "
+                             f"damping ratio ζ = c_m/(2√(k_m m_eq)) = {zeta:.4g} ≥ 1 on the "
+                             "mesh mode (overdamped); the Model needs ζ < 1")
         b = m.half_backlash
         return Model(zeta=float(zeta), load=f_eq / (m.mesh_stiffness * b),
                      stiffness=m.stiffness_variation, te=[e / b for e in m.te],
@@ -164,8 +180,10 @@ class LagrangeEquations:
                      coast_ratio=m.coast_ratio)
 
 
+@lru_cache(maxsize=64)
 def equations_of_motion(system) -> LagrangeEquations:
-    """Lagrange's equations of ``system`` (a ``GearSystem``): see the module docstring."""
+    """Lagrange's equations of ``system`` (a ``GearSystem``): see the module docstring.
+    Derived once per system (cached: the result is shared, read it only)."""
     t = sp.Symbol("t", real=True)
     sym, val = _symbols(system)
     theta = [sp.Function(f"theta_{i + 1}")(t) for i in range(len(system.bodies))]

@@ -42,6 +42,9 @@ def _name(kind, value):
 def _series(label, values):
     if values is None:
         return ()
+    if isinstance(values, (str, bytes, set, frozenset, dict)):
+        raise ValueError(f"{label} must be a sequence of real numbers in harmonic order (a "
+                         f"list or tuple), got {type(values).__name__} {values!r}")
     try:
         out = tuple(check.real(f"{label}[{i}]", v) for i, v in enumerate(values))
     except TypeError:
@@ -59,9 +62,10 @@ class Body:
 
     def __post_init__(self):
         _name("body", self.name)
-        object.__setattr__(self, "inertia", check.real(
-            f"body {self.name!r}: inertia", self.inertia, 0.0, None, lo_open=True,
-            what="kg m²"))
+        label = f"body {self.name!r}: inertia"
+        object.__setattr__(self, "inertia", check.magnitude(label, check.real(
+            label, self.inertia, 0.0, None, lo_open=True, what="kg m²"), "inertia",
+            "inertias are in kg m²"))
 
 
 @dataclass(frozen=True)
@@ -121,14 +125,29 @@ class Mesh:
         if self.pinion == self.gear:
             raise ValueError(f"{part}: pinion and gear must be two bodies, got "
                              f"{self.pinion!r} for both")
-        for f, unit in (("radius_pinion", "m"), ("radius_gear", "m"),
-                        ("mesh_stiffness", "N/m"), ("backlash", "m, the total 2b")):
-            s(self, f, check.real(f"{part}: {f}", getattr(self, f), 0.0, None, lo_open=True,
-                                  what=unit))
+        for f, unit, kind, hint in (
+                ("radius_pinion", "m", "radius", "radii are in metres: 16 mm is 0.016"),
+                ("radius_gear", "m", "radius", "radii are in metres: 16 mm is 0.016"),
+                ("mesh_stiffness", "N/m", "mesh_stiffness",
+                 "mesh_stiffness is in N/m: 250 N/µm is 2.5e8"),
+                ("backlash", "m, the total 2b", "backlash",
+                 "backlash is the total backlash 2b in metres: 20 µm is 2e-05")):
+            label = f"{part}: {f}"
+            s(self, f, check.magnitude(label, check.real(label, getattr(self, f), 0.0, None,
+                                                         lo_open=True, what=unit), kind, hint))
         s(self, "damping", check.real(f"{part}: damping", self.damping, 0.0, what="N s/m"))
         for f in ("teeth_pinion", "teeth_gear"):
             s(self, f, check.count(f"{part}: {f}", getattr(self, f), 1, 10_000))
         s(self, "te", _series(f"{part}: te", self.te))
+        for i, e in enumerate(self.te):
+            check.magnitude(f"{part}: te[{i}]", e, "te", "te amplitudes are in metres: 1 µm "
+                            "is 1e-06")
+        if sum(abs(e) for e in self.te) > self.backlash:
+            import warnings
+            warnings.warn(f"{part}: the TE amplitudes (sum {1e6 * sum(map(abs, self.te)):g} "
+                          f"µm) exceed the total backlash 2b = {1e6 * self.backlash:g} µm: "
+                          "the teeth hit the back flank at almost every speed (both are in "
+                          "metres)", check.ImplausibleInputWarning, stacklevel=3)
         s(self, "stiffness_variation", _series(f"{part}: stiffness_variation",
                                                self.stiffness_variation))
         if sum(abs(a) for a in self.stiffness_variation) >= 1.0:
@@ -137,7 +156,8 @@ class Mesh:
         for f, ref in (("te_phase", "te"), ("stiffness_phase", "stiffness_variation")):
             v = getattr(self, f)
             if v is not None:
-                v = _series(f"{part}: {f}", v)
+                v = tuple(check.real(f"{part}: {f}[{i}]", x, -1e3, 1e3, what="rad")
+                          for i, x in enumerate(_series(f"{part}: {f}", v)))
                 if len(v) != len(getattr(self, ref)):
                     raise ValueError(f"{part}: {f} needs one phase per {ref} harmonic "
                                      f"({len(getattr(self, ref))}), got {len(v)}")
@@ -159,11 +179,12 @@ class Torque:
 
     def __post_init__(self):
         _name("torque: body", self.body)
-        object.__setattr__(self, "value", check.real(
-            f"torque on {self.body!r}: value", self.value, what="N m"))
+        label = f"torque on {self.body!r}: value"
+        object.__setattr__(self, "value", check.magnitude(label, check.real(
+            label, self.value, what="N m"), "torque_pinion", "torques are in N m"))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # results with arrays: compared by identity
 class Modes:
     """The torsional modes of the engaged system: natural frequencies ``frequencies_hz``
     (ascending, the rigid-body motions left out) and mass-normalised ``shapes`` (bodies ×
@@ -172,6 +193,7 @@ class Modes:
     frequencies_hz: np.ndarray
     shapes: np.ndarray
     bodies: tuple
+    flanks: tuple = ()  # per mesh: "drive" or "coast", the flank its mean force loads
 
     @property
     def omega(self) -> np.ndarray:
@@ -179,7 +201,7 @@ class Modes:
         return 2 * np.pi * self.frequencies_hz
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Campbell:
     """The natural frequencies against the pinion speed with the mesh orders: ``rpm``
     (grid), ``frequencies_hz`` (modes), ``orders`` (mesh harmonics r: the excitation at r
@@ -234,6 +256,7 @@ class GearSystem:
 
     def __post_init__(self):
         s = object.__setattr__
+        _name("gear system", self.name)
         for f, kind in (("bodies", Body), ("shafts", Shaft), ("meshes", Mesh),
                         ("torques", Torque)):
             items = getattr(self, f)
@@ -277,6 +300,48 @@ class GearSystem:
         if len(loose) > 1:
             raise ValueError("the system falls apart: no shaft or mesh joins "
                              + " to ".join("{" + ", ".join(sorted(p)) + "}" for p in loose))
+        self.rigid_rotation()  # refuses a locked loop
+
+    def rigid_rotation(self) -> np.ndarray:
+        """The rotation of each body when the whole system turns rigidly (the first body by
+        1 rad): a shaft turns both its ends alike, a mesh its gear by λ_p/λ_g of its
+        pinion.  A loop of shafts and meshes whose ratios disagree locks the system: a
+        ValueError names the part that closes it."""
+        ratio = {self.bodies[0].name: 1.0}
+        links = [(p.a, p.b, 1.0, f"shaft {p.name!r}") for p in self.shafts] + \
+            [(m.pinion, m.gear, m.radius_pinion / m.radius_gear, f"mesh {m.name!r}")
+             for m in self.meshes]
+        changed = True
+        while changed:
+            changed = False
+            for a, b, r, part in links:
+                for x, y, q in ((a, b, r), (b, a, 1.0 / r)):
+                    if x in ratio and y not in ratio:
+                        ratio[y] = ratio[x] * q
+                        changed = True
+                    elif x in ratio and abs(ratio[y] - ratio[x] * q) > 1e-9 * abs(ratio[y]):
+                        raise ValueError(
+                            f"{part} closes a loop whose ratios disagree: turning the system "
+                            f"as a whole needs {y!r} at {ratio[x] * q:.6g} rad and at "
+                            f"{ratio[y]:.6g} rad at once, so the loop locks (every motion "
+                            "would strain it); remove a part of the loop or match its ratios")
+        return np.array([ratio[b.name] for b in self.bodies])
+
+    def mean_mesh_forces(self) -> np.ndarray:
+        """The mean force [N] of each mesh under the applied torques, in steady rotation
+        (the system's rigid acceleration a = rᵀQ/(rᵀMr) taken out, r the rigid rotation):
+        positive on the drive flank, negative on the coast flank.  From the engaged
+        equations, K θ = Q − M r a, the force k_m (λ_p θ_p − λ_g θ_g)."""
+        M, _, K = self.linear_matrices()
+        r = self.rigid_rotation()
+        Q = np.zeros(len(self.bodies))
+        for t in self.torques:
+            Q[self.index(t.body)] += t.value
+        rhs = Q - M @ r * (r @ Q) / (r @ M @ r)
+        theta = np.linalg.lstsq(K, rhs, rcond=None)[0]
+        return np.array([m.mesh_stiffness * (m.radius_pinion * theta[self.index(m.pinion)]
+                                             - m.radius_gear * theta[self.index(m.gear)])
+                         for m in self.meshes])
 
     def _pieces(self):
         """The connected groups of bodies (shafts and meshes join them)."""
@@ -302,38 +367,59 @@ class GearSystem:
                          f"({', '.join(b.name for b in self.bodies)})")
 
     def equations(self):
-        """The Lagrange equations of motion (``model.lagrange.LagrangeEquations``)."""
+        """The Lagrange equations of motion (``model.lagrange.LagrangeEquations``; derived
+        once per system and kept: treat the result as read-only)."""
         from .lagrange import equations_of_motion
         return equations_of_motion(self)
 
     def linear_matrices(self):
         """(M, C, K) [SI] of the engaged system (drive contact, mean mesh stiffness, no
-        TE), from the Lagrange equations: M θ̈ + C θ̇ + K θ = const."""
-        return self.equations().linear_matrices()
+        TE), from the Lagrange equations: M θ̈ + C θ̇ + K θ = const (copies)."""
+        return tuple(a.copy() for a in self.equations().linear_matrices())
 
     def modes(self) -> Modes:
         """The torsional modes of the engaged system: K v = ω² M v, the rigid-body
-        motion (ω = 0) left out."""
+        motion (ω = 0) left out; each mesh on the flank its mean force loads
+        (``mean_mesh_forces``: the coast flank, stiffness κ_c k_m, where it is negative;
+        the drive flank where it is positive or zero), named in ``Modes.flanks``."""
         M, _, K = self.linear_matrices()
+        flanks = []
+        for m, force in zip(self.meshes, self.mean_mesh_forces()):
+            coast = force < -1e-12 * m.mesh_stiffness * m.half_backlash
+            flanks.append("coast" if coast else "drive")
+            if coast:
+                lam = np.zeros(len(self.bodies))
+                lam[self.index(m.pinion)] += m.radius_pinion
+                lam[self.index(m.gear)] -= m.radius_gear
+                K = K + (m.coast_ratio - 1.0) * m.mesh_stiffness * np.outer(lam, lam)
         # symmetric form: M^(-1/2) K M^(-1/2) (M is diagonal: body inertias)
         m = np.sqrt(np.diag(M))
         lam, vec = np.linalg.eigh(K / np.outer(m, m))
         scale = max(float(np.max(np.abs(lam))), 1.0)
         elastic = lam > 1e-9 * scale
         rigid = int((~elastic).sum())
-        if rigid != 1:  # pragma: no cover - a connected system has exactly one
-            raise ValueError(f"the engaged system has {rigid} rigid-body motions, expected 1")
+        if rigid != 1:  # a connected system without a locked loop has exactly one
+            raise ValueError(f"the engaged system has {rigid} rigid-body motions, expected 1: "
+                             "its stiffnesses and inertias span too many orders of magnitude "
+                             f"for the eigen-solve (K/M eigenvalues {lam.min():.3g} to "
+                             f"{lam.max():.3g} 1/s²)")
         return Modes(np.sqrt(lam[elastic]) / (2 * np.pi), vec[:, elastic] / m[:, None],
-                     tuple(b.name for b in self.bodies))
+                     tuple(b.name for b in self.bodies), tuple(flanks))
 
     def campbell(self, rpm=(0.0, 30_000.0), orders=(1, 2, 3), mesh=None, n=301) -> Campbell:
         """The Campbell diagram: the torsional natural frequencies against the pinion
         speed [rpm] of ``mesh`` (default the first) with its mesh orders ``orders``, and the
         resonance speeds where an order meets a mode (n_r,i = 60 f_i / (r z_p))."""
+        if isinstance(rpm, (str, bytes)) or np.ndim(rpm) != 1 or len(rpm) != 2:
+            raise ValueError(f"rpm must be (low, high) [rpm], two numbers with high > low ≥ 0, "
+                             f"got {rpm!r}")
         lo, hi = (check.real("rpm[0]", rpm[0], 0.0), check.real("rpm[1]", rpm[1], 0.0))
         if not hi > lo:
             raise ValueError(f"rpm must be (low, high) with high > low ≥ 0, got {rpm!r}")
-        orders = tuple(check.count("orders", r, 1, 100) for r in orders)
+        if isinstance(orders, (str, bytes)) or np.ndim(orders) != 1:
+            raise ValueError(f"orders must be a sequence of mesh orders (integers 1–100), e.g. "
+                             f"(1, 2, 3), got {orders!r}")
+        orders = tuple(dict.fromkeys(check.count("orders", r, 1, 100) for r in orders))
         if not orders:
             raise ValueError("orders: give at least one mesh order (1, 2, …)")
         n = check.count("n", n, 2, 100_000, what="points of the rpm grid")
@@ -362,10 +448,21 @@ class GearSystem:
                              f"{len(self.meshes)} meshes")
         return self.equations().mesh_model()
 
+    def __hash__(self):  # the parts are frozen: hash once, as the equations' cache key
+        h = self.__dict__.get("_hash")
+        if h is None:
+            h = hash((self.bodies, self.shafts, self.meshes, self.torques, self.name))
+            object.__setattr__(self, "_hash", h)
+        return h
+
     @classmethod
     def from_pair(cls, gear_pair, name=None) -> "GearSystem":
         """The two-body system of a ``GearPair``: pinion and gear joined by its mesh, the
         pinion torque on the pinion and the balancing load −T_p λ_g/λ_p on the gear."""
+        from .mesh import GearPair
+        if not isinstance(gear_pair, GearPair):
+            raise ValueError(f"gear_pair must be a GearPair (SI units), got "
+                             f"{type(gear_pair).__name__}")
         gp = gear_pair
         mesh = Mesh("mesh", "pinion", "gear", gp.radius_pinion, gp.radius_gear,
                     gp.mesh_stiffness, gp.damping_coefficient, gp.backlash, gp.teeth_pinion,

@@ -7,8 +7,9 @@ than the memory bound streams to disk.
 Columns: the varied parameters (SI units), ``sample``, ``rpm``, ``covered``, the readings
 on any stable attractor and on the run-up (``dte_pp_um``, ``force_max_n``, ``u_min`` and
 their ``runup_`` forms; NaN where not known or unbounded), ``dynamic_factor`` and
-``runup_dynamic_factor`` (peak / mean mesh force), ``jump``, ``unbounded``,
-``runup_unbounded`` and ``failed``.
+``runup_dynamic_factor`` (peak / mean mesh force), ``attractors`` (how many stable
+attractors are known there: 0 where none is, whatever ``unbounded`` says), ``jump``,
+``unbounded``, ``runup_unbounded`` and ``failed``.
 """
 from __future__ import annotations
 
@@ -64,6 +65,7 @@ def speed_columns(values, per, mean_force_n, rpm, ok, first=0) -> dict:
     mean = np.asarray(mean_force_n, dtype=float)[:, None]
     cols["dynamic_factor"] = (_rows(per, "force_max_n") / mean).ravel()
     cols["runup_dynamic_factor"] = (_rows(per, "runup_force_max_n") / mean).ravel()
+    cols["attractors"] = _rows(per, "attractors").ravel()  # stable attractors there (NaN: failed)
     for k in ("jump", "unbounded", "runup_unbounded"):
         cols[k] = flags[:, FLAGS.index(k)].ravel()
     cols["failed"] = np.repeat(~np.asarray(ok, dtype=bool), s)
@@ -78,15 +80,27 @@ class RowStream:
     KINDS = {".csv": "csv", ".parquet": "parquet"}
 
     def __init__(self, path, kind=None, name="rows_to"):
-        self.path = Path(path)
+        if not isinstance(path, (str, Path)):
+            raise ValueError(f"{name} must be a file path (str or pathlib.Path) ending in .csv "
+                             f"or .parquet, got {type(path).__name__} {path!r}")
+        self.path = Path(path).expanduser()
         if kind is None:
-            kind = self.KINDS.get(self.path.suffix)
+            kind = self.KINDS.get(self.path.suffix.lower())
             if kind is None:
                 raise ValueError(f"{name} must name a .csv or .parquet file, got "
                                  f"{str(path)!r}")
         self.kind = kind
         if not self.path.parent.is_dir():
-            raise ValueError(f"{name}: the folder {str(self.path.parent)!r} does not exist")
+            raise ValueError(f"{name}: the folder {str(self.path.parent)!r} does not exist (or "
+                             "is not a folder)")
+        if self.path.is_dir():
+            raise ValueError(f"{name}: {str(self.path)!r} is a folder, not a file")
+        try:  # writable before any sample is computed (an existing file is replaced)
+            with self.path.open("ab"):
+                pass
+        except OSError as exc:
+            raise ValueError(f"{name}: cannot write {str(self.path)!r}: {exc.strerror or exc}") \
+                from None
         self._csv = self._fh = self._parquet = None
         if kind == "parquet":
             try:  # checked before any sample is computed

@@ -133,8 +133,9 @@ class ToleranceStudy:
             raise ValueError(f"the per-speed readings of these {len(self)} samples were "
                              f"streamed to {self.rows_file} and not kept (beyond the "
                              f"memory bound of {MAX_BYTES / 2**30:g} GiB): read them from "
-                             "that file (e.g. pandas.read_parquet), or study fewer samples "
-                             "or speeds")
+                             f"that file (e.g. pandas.read_"
+                             f"{'csv' if str(self.rows_file).lower().endswith('.csv') else 'parquet'}"
+                             "), or study fewer samples or speeds")
         return self.per_speed[:, _ROWS.index(name), :]
 
     def _flag(self, name):
