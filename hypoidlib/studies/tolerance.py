@@ -100,8 +100,9 @@ class ToleranceStudy:
     amplitude bound); a peak is +inf where the response exceeded ``max_amplitude``;
     ``failed``: sample indices whose response could not be computed (NaN rows); the
     reasons in ``notes``.  ``per_speed`` (n, rows, len(rpm)): the readings of each sample
-    at each speed, read by the properties ``dte_pp_um``, ``force_max_n``,
-    ``dynamic_factor``, ``unbounded`` and their ``runup_`` forms; ``mean_force_n`` (n,)
+    at each speed, read by ``reading(quantity, reading)`` ("dte_pp_um", "force_max_n",
+    "dynamic_factor", "u_min"; on "any" attractor or the "run-up") and
+    ``unbounded_at(reading)``; ``mean_force_n`` (n,)
     the samples' mean mesh force; ``nominal`` (rows, len(rpm)) the nominal pair's.
     ``flags`` (n, len(FLAGS), len(rpm)): the events of ``speed_rows.FLAGS``, always kept;
     ``per_speed`` is None when the rows were streamed to ``rows_file`` beyond the memory
