@@ -166,6 +166,8 @@ def test_exports_one_row_per_sample_and_speed(linear, tmp_path):
     (lambda s: s.sensitivity(bands=[20000.0, 10000.0]), "bands"),
     (lambda s: s.probability("unbounded", reading="max"), "reading"),
     (lambda s: s.to_csv("x.csv", per="row"), "per"),
+    (lambda s: s.to_parquet("rows.csv"), "ends in .csv, but this writes parquet"),
+    (lambda s: s.to_csv("rows.parquet", per="speed"), "ends in .parquet, but this writes csv"),
 ])
 def test_bad_population_questions(linear, call, match):
     with pytest.raises(ValueError, match=match):

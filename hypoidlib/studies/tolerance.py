@@ -289,6 +289,11 @@ class ToleranceStudy:
         return self._write_speed_rows(path, "parquet")
 
     def _write_speed_rows(self, path, kind):
+        other = {"csv": ".parquet", "parquet": ".csv"}[kind]
+        if str(path).lower().endswith(other):
+            instead = "to_parquet(path)" if kind == "csv" else "to_csv(path, per='speed')"
+            raise ValueError(f"path {str(path)!r} ends in {other}, but this writes {kind}: "
+                             f"name it .{kind}, or use {instead}")
         cols = self.speed_columns()
         with RowStream(path, kind, name="path") as out:
             out.write(cols)
