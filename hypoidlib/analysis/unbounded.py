@@ -149,18 +149,35 @@ def _cross(a, b):
     return float(a[0] * b[1] - a[1] * b[0])
 
 
+def _hill_growth(omega, M) -> LimitGrowth:
+    """The growth of a linear limit (κ_c = 1) from its monodromy M at Ω: ρ = max |μ|."""
+    mu, vec = np.linalg.eig(M)
+    i = int(np.argmax(np.abs(mu)))
+    real = abs(mu[i].imag) <= 1e-12 * max(1.0, abs(mu[i]))
+    locked = (1 if mu[i].real > 0 else 2) if real else 0
+    v = np.real(vec[:, i]) if real else np.array([1.0, 0.0])
+    return LimitGrowth(float(omega), float(abs(mu[i])), locked, tuple(v / np.linalg.norm(v)))
+
+
+def _scan_growth(lm, grid) -> np.ndarray:
+    """ln ρ at each Ω of ``grid`` (``_log_growth`` with SCAN_DIRECTIONS); for a linear
+    limit the monodromies of the whole grid in one parallel kernel call (the same kernel
+    and numbers as one at a time)."""
+    if lm.coast_ratio != 1.0:
+        return np.array([_log_growth(lm, w, SCAN_DIRECTIONS) for w in grid])
+    n = len(grid)
+    _, mono, _, _ = parallel(period_maps_kernel, np.asarray(grid, dtype=float), np.zeros(n),
+                             np.tile([SCALE, 0.0], (n, 1)), 1,
+                             np.array([steps_for(lm, w) for w in grid], dtype=np.int64),
+                             lm.harmonic_table(), kernel_params(lm, 1.0))
+    return np.array([math.log(_hill_growth(w, M).factor) for w, M in zip(grid, mono)])
+
+
 @lru_cache(maxsize=4096)
 def _growth_cached(lm, omega, directions=DIRECTIONS) -> LimitGrowth:
     if lm.coast_ratio == 1.0:
         # linear: Φ is the monodromy of Hill's equation, ρ its largest |μ|
-        _, M = _one(lm, omega, (1.0, 0.0), 1)
-        mu, vec = np.linalg.eig(M)
-        i = int(np.argmax(np.abs(mu)))
-        real = abs(mu[i].imag) <= 1e-12 * max(1.0, abs(mu[i]))
-        locked = (1 if mu[i].real > 0 else 2) if real else 0
-        v = np.real(vec[:, i]) if real else np.array([1.0, 0.0])
-        return LimitGrowth(float(omega), float(abs(mu[i])), locked,
-                           tuple(v / np.linalg.norm(v)))
+        return _hill_growth(omega, _one(lm, omega, (1.0, 0.0), 1)[1])
     thetas = 2 * math.pi * np.arange(directions) / directions
     X = np.column_stack([np.cos(thetas), np.sin(thetas)])
     best = None
@@ -335,7 +352,7 @@ def _band(lm, lo, hi) -> UnboundedBand:
     intervals, peaks, where, locks = [], [], [], []
     for a, b, j in _windows(lm, lo, hi):
         grid = np.linspace(a, b, max(41, WINDOW_POINTS // j))
-        g = np.array([_log_growth(lm, w, SCAN_DIRECTIONS) for w in grid])
+        g = _scan_growth(lm, grid)
         if not np.any(g > 0):
             # a thin tongue between two samples: refine the largest growth
             i = int(np.argmax(g))
@@ -347,7 +364,7 @@ def _band(lm, lo, hi) -> UnboundedBand:
             if -res.fun <= 0:
                 continue
             grid = np.sort(np.append(grid, res.x))
-            g = np.array([_log_growth(lm, w, SCAN_DIRECTIONS) for w in grid])
+            g = _scan_growth(lm, grid)
         inside = g > 0
         i = 0
         while i < len(grid):
