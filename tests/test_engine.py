@@ -188,16 +188,24 @@ def test_flow_many_can_keep_an_escaping_trajectory():
         hl.flow_many(m, 1.0, [s0[1]], escapes="no")
 
 
-def test_the_batched_mesh_forces_are_the_one_orbit_forces():
-    # orbit_forces integrates many orbits in one parallel call: the same integration and
-    # samples as orbit_mesh_force (bitwise), whose force is w = k(τ) f(u) + 2ζu'
+def test_the_batched_mesh_forces_are_the_sampled_forces_of_each_orbit():
+    # orbit_forces integrates many orbits in one parallel call; here each orbit's history
+    # comes from flow and its force w = k(τ) f(u) + 2ζu' from Model.mesh_force: the same
+    # integration and samples, so the extremes agree bitwise
     from hypoidlib.analysis.branch import orbit_mesh_force
     from hypoidlib.engine.integrator import orbit_forces
     m = hl.presets.seed_model()
     b = hl.frequency_response(m, omega=(0.3, 2.5))
-    one = np.array([orbit_mesh_force(m, w, s, 1) for w, s in zip(b.omega, b.state)])
+
+    def sampled(w, s, periods):
+        tau, u, du = hl.flow(m, w, s, periods=periods, history=True,
+                             steps_per_period=engine.steps_for(m, w)).history.T
+        f = m.mesh_force(u, du, m.stiffness_at(tau, w))
+        return f.max(), f.min()
+    one = np.array([sampled(w, s, 1) for w, s in zip(b.omega, b.state)])
     assert np.array_equal(orbit_forces(m, b.omega, b.state), one)
-    two = np.array([orbit_mesh_force(m, w, s, 2) for w, s in zip(b.omega[:20], b.state[:20])])
+    assert orbit_mesh_force(m, b.omega[7], b.state[7], 1) == tuple(one[7])
+    two = np.array([sampled(w, s, 2) for w, s in zip(b.omega[:20], b.state[:20])])
     assert np.array_equal(orbit_forces(m, b.omega[:20], b.state[:20], periods=2), two)
     u, du, k = np.linspace(-3, 3, 61), np.linspace(-1, 1, 61), np.linspace(0.7, 1.3, 61)
     expected = k * np.where(u > 1, u - 1, np.where(u < -1, m.coast_ratio * (u + 1), 0.0)) \

@@ -115,8 +115,10 @@ def test_campbell_crossings_are_the_resonance_speeds():
     assert len(c.crossings) == sum(60 * fi / (r * 13) <= 30_000 for fi in f for r in (1, 2))
     for i, r, rpm in c.crossings:
         assert r * 13 * rpm / 60.0 == pytest.approx(f[i], rel=1e-12)
-    # the seed pair's mesh resonance (mode 3 of the driveline lies above f_n) at order 1
-    assert c.order_hz(1)[-1] == pytest.approx(13 * 30_000 / 60, rel=1e-12)
+    # listed once each, by speed; a repeated order adds nothing
+    speeds = [n for _, _, n in c.crossings]
+    assert speeds == sorted(speeds) and len({(i, r) for i, r, _ in c.crossings}) == len(speeds)
+    assert d.campbell(orders=(1, 1, 2)).crossings == c.crossings
 
 
 def test_the_campbell_figure():
@@ -206,7 +208,8 @@ def test_equations_are_derived_once_per_system():
     (lambda: hl.Mesh("m", "pinion", "gear", 0.01, 0.03, 2.5e8, 1500, 2e-5, 13, 42,
                      stiffness_variation=[0.7, 0.4]), r"Σ\|α_r\| < 1"),
     (lambda: hl.Mesh("m", "pinion", "gear", 0.01, 0.03, 2.5e8, 1500, 2e-5, 13, 42,
-                     te=[1e-6, 2e-7], te_phase=[0.0]), "te_phase needs one phase per te"),
+                     te=[1e-6, 2e-7], te_phase=[0.0]),
+     "te_phase must have one phase per harmonic of te"),
     (lambda: hl.Mesh("m", "pinion", "gear", 0.01, 0.03, 2.5e8, 1500, 2e-5, 0, 42),
      "mesh 'm': teeth_pinion"),
     (lambda: hl.presets.seed_driveline().mesh_model(), "mesh_model: only a system of two"),
@@ -217,8 +220,6 @@ def test_equations_are_derived_once_per_system():
     (lambda: hl.presets.seed_driveline().campbell(rpm=(0, 1000, 5000)), "rpm must be"),
     (lambda: hl.presets.seed_driveline().campbell(orders=2), "orders must be a sequence"),
     (lambda: hl.GearSystem.from_pair(GP.model()), "gear_pair must be a GearPair"),
-    (lambda: hl.Mesh("m", "pinion", "gear", 0.01, 0.03, 2.5e8, 1500, 2e-5, 13, 42,
-                     te={1e-6, 2e-7}), "te must be a sequence .* in harmonic order"),
     (lambda: hl.Mesh("m", "pinion", "gear", 20.0, 60.0, 2.5e8, 1500, 2e-5, 13, 42),
      "radii are in metres"),
     (lambda: hl.Mesh("m", "pinion", "gear", 0.01, 0.03, 2.5e8, 1500, 2e-5, 13, 42,
@@ -235,3 +236,11 @@ def test_equations_are_derived_once_per_system():
 def test_bad_parts_are_refused_by_name(build, match):
     with pytest.raises(ValueError, match=match):
         build()
+
+
+def test_a_set_is_no_harmonic_list():
+    # as for Model and GearPair (the same check): a wrong type is a TypeError
+    with pytest.raises(TypeError, match="mesh 'm': te must be a sequence of real numbers "
+                                        r"\(one per mesh harmonic\), got a set"):
+        hl.Mesh("m", "pinion", "gear", 0.01, 0.03, 2.5e8, 1500, 2e-5, 13, 42,
+                te={1e-6, 2e-7})

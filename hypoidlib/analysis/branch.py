@@ -14,8 +14,7 @@ import numpy as np
 
 from ..model.axes import model_fields
 from ..solvers.continuation import Status
-from ..engine.integrator import (NV_STATE, flow, integrate, kernel_params, orbit_forces,
-                                 steps_for)
+from ..engine.integrator import flow, orbit_forces, orbit_forces_unchecked, steps_for
 from ..model.mesh import Model, regime_of
 from .plotting import plot_branch
 from ..solvers.shooting import NEUTRAL
@@ -170,11 +169,12 @@ def orbit_mesh_force(model, omega, state, period):
     (units of k_mean b), sampled on the integration grid of the default step policy; of
     a system of several states, the force of its response mesh (``response_mesh``)."""
     if isinstance(model, Model):  # the kernel itself: flow's argument checks cost 2.6×
-        hist = integrate(model, kernel_params(model, omega), np.asarray(state, dtype=float),
-                         period, steps_for(model, omega), NV_STATE, history=True)[5]
-    else:
-        hist = flow(model, omega, state, periods=period, history=True,
-                    steps_per_period=steps_for(model, omega)).history
+        w = orbit_forces_unchecked(model, np.array([float(omega)]),
+                                   np.asarray(state, dtype=float).reshape(1, 2), period,
+                                   np.array([steps_for(model, omega)], dtype=np.int64))[0]
+        return float(w[0]), float(w[1])
+    hist = flow(model, omega, state, periods=period, history=True,
+                steps_per_period=steps_for(model, omega)).history
     tau, u, du = hist.T
     mesh = getattr(model, "response_mesh", model)
     w = mesh.mesh_force(u, du, mesh.stiffness_at(tau, omega))

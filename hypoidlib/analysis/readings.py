@@ -38,7 +38,7 @@ from .attractors import same_state
 from .branch import orbit_mesh_forces
 from ..engine.integrator import default_start, flow
 from ..solvers.continuation import newton_at
-from ..solvers.shooting import NEUTRAL, ShootingProblem, multipliers_of
+from ..solvers.shooting import ShootingProblem, is_stable, multipliers_of
 
 __all__ = ["Readings", "speed_readings", "peaks"]
 
@@ -54,8 +54,8 @@ class Readings:
     """Per Ω of ``omega``: the largest peak-to-peak DTE ``dte_pp``, u_max ``u_max``, the
     lowest u_min ``u_min`` and the largest dynamic mesh force ``force_max`` over the stable
     attractors (units of b and k_mean b; NaN where none is known), the number of stable
-    attractors ``attractors`` (an orbit once, whatever its phase), and the same for the run-up (``runup_*``; NaN where not
-    known).  ``diverging``: Ω between the amplitude cut of a stable branch that grows
+    attractors ``attractors`` (an orbit once, whatever its phase), and the same for the
+    run-up (``runup_*``; NaN where not known).  ``diverging``: Ω between the amplitude cut of a stable branch that grows
     without bound and its asymptote Ω* (its orbits exceed any amplitude there; the
     bounded attractors that coexist are still read); ``runup_diverging``: the run-up is on
     such a stretch (its readings NaN there: unbounded, not a value).  ``refined``: every
@@ -80,7 +80,6 @@ class Readings:
 class _Run:
     """One stable run of a branch, as functions of Ω (ascending): extremes and states."""
 
-    branch: int
     omega: np.ndarray
     u_max: np.ndarray
     u_min: np.ndarray
@@ -88,11 +87,11 @@ class _Run:
     model: object
     period: int
     diverges_to: float = math.nan  # Ω* beyond ``hi`` if the run ends at a divergence cut
-    # how far beyond lo/hi the branch's turn may lie where Ω turns between two branch
-    # points without a located point there (a period-2n branch passing through the period
-    # doubling of its parent): grid speeds there are probed (``probe_at``)
-    reach_lo: float = math.nan
-    reach_hi: float = math.nan
+    # how far below lo / above hi the grid speeds are probed (``probe_at``): up to the next
+    # branch point where the run ends at no located point, to the apex of a turn of Ω
+    # between branch points (a period-2n branch passing through its parent's doubling)
+    reach_lo: float = math.inf
+    reach_hi: float = -math.inf
 
     @property
     def lo(self):
@@ -123,7 +122,6 @@ class _Run:
         points = np.asarray(ev.data.poincare)[:self.period] if refined else s[None, :]
         return pp, um, un, refined, points
 
-
     def probe_at(self, w, problem):
         """``orbit_at`` at Ω = w just beyond the run's end, or None: the orbit Newton finds
         from the end state must be stable, near that state and, for period n > 1, not an
@@ -132,7 +130,7 @@ class _Run:
         x, ev, _ = newton_at(problem, s, w, REFINE_TOL, REFINE_ITER)
         if x is None or np.linalg.norm(x - s) > PROBE_RTOL * max(1.0, np.linalg.norm(s)):
             return None
-        if not np.max(np.abs(multipliers_of(ev.data.monodromy))) < 1.0 - NEUTRAL:
+        if not is_stable(multipliers_of(ev.data.monodromy)):
             return None
         pts = np.asarray(ev.data.poincare)
         if self.period % 2 == 0 and np.linalg.norm(pts[self.period // 2] - x) <= \
@@ -142,8 +140,8 @@ class _Run:
             pts[:self.period]
 
 
-def _runs_of(k, b):
-    """The stable runs of branch ``k``, each extended to the located fold or period
+def _runs_of(b):
+    """The stable runs of branch ``b``, each extended to the located fold or period
     doubling at its ends, split where Ω turns (each run single-valued in Ω)."""
     bounds = {p.index: p for p in b.special_points if p.kind in ("fold", "period-doubling")}
     out = []
@@ -163,7 +161,7 @@ def _runs_of(k, b):
             un.insert(pos, sp.u_min)
             st.insert(pos, sp.state)
             located.insert(pos, True)
-        pieces = _monotone_pieces(k, b, np.array(w), np.array(um), np.array(un),
+        pieces = _monotone_pieces(b, np.array(w), np.array(um), np.array(un),
                                   np.array(st), located)
         # an end that no located point bounds: the stability is lost between it and the
         # next (unstable) branch point, and the grid speeds between are probed
@@ -180,12 +178,12 @@ def _runs_of(k, b):
     return out
 
 
-def _monotone_pieces(k, b, w, um, un, st, located):
+def _monotone_pieces(b, w, um, un, st, located):
     """The run split where Ω turns, each piece in ascending Ω; a piece next to a turn that
     is not a located point reaches beyond its end (``_Run.reach_lo``/``reach_hi``) by the
     Ω spread of the three points around the turn (the turn's apex lies within it)."""
     if len(w) < 2:
-        return [_Run(k, w, um, un, st, b.model, b.period)] if len(w) else []
+        return [_Run(w, um, un, st, b.model, b.period)] if len(w) else []
     turns = np.flatnonzero(np.sign(np.diff(w[1:])) * np.sign(np.diff(w[:-1])) < 0) + 1
     pieces = []
     for sel in np.split(np.arange(len(w)), turns):
@@ -193,7 +191,7 @@ def _monotone_pieces(k, b, w, um, un, st, located):
             continue
         if len(sel) > 1 and w[sel[-1]] < w[sel[0]]:
             sel = sel[::-1]
-        pieces.append(_Run(k, w[sel], um[sel], un[sel], st[sel], b.model, b.period))
+        pieces.append(_Run(w[sel], um[sel], un[sel], st[sel], b.model, b.period))
     for t in turns:
         if not located[t]:
             apex = w[t] + np.sign(w[t] - w[t - 1]) * np.ptp(w[t - 1:t + 2])
@@ -206,9 +204,9 @@ def _reach(pieces, end, to):
     """The piece ending at Ω = ``end`` reaches on to ``to`` (probed beyond its end)."""
     for r in pieces:
         if r.hi == end and to > end:
-            r.reach_hi = max(to, np.nan_to_num(r.reach_hi, nan=-math.inf))
+            r.reach_hi = max(to, r.reach_hi)
         elif r.lo == end and to < end:
-            r.reach_lo = min(to, np.nan_to_num(r.reach_lo, nan=math.inf))
+            r.reach_lo = min(to, r.reach_lo)
 
 
 def _settled_extremes(model, omega, state):
@@ -282,11 +280,9 @@ def peaks(branches, readings) -> tuple[float, float]:
 def _crowns_a_stable_run(b, p):
     """A fold or period doubling at the end of a stable run of ``b``, or a stable peak."""
     if p.kind == "peak":
-        return bool(np.all(np.abs(p.multipliers) < 1.0))
-    if p.kind not in ("fold", "period-doubling"):
-        return False
-    return bool(b.stable[p.index - 1] if p.index > 0 else False) or \
-        bool(b.stable[p.index] if p.index < len(b) else False)
+        return is_stable(p.multipliers)
+    return p.kind in ("fold", "period-doubling") and any(
+        bool(b.stable[i]) for i in (p.index - 1, p.index) if 0 <= i < len(b))
 
 
 def speed_readings(branches, omega, force=True) -> Readings:
@@ -297,10 +293,10 @@ def speed_readings(branches, omega, force=True) -> Readings:
     leaves the mesh forces NaN (no integration of the orbits)."""
     omega = np.asarray(omega, dtype=float)
     runs = []
-    for k, b in enumerate(branches):
+    for b in branches:
         if b.parameter != "omega" or not b.stable.any():
             continue
-        runs += _runs_of(k, b)
+        runs += _runs_of(b)
     n = len(omega)
     dte, umax, umin, fmax = (np.full(n, np.nan) for _ in range(4))
     count = np.zeros(n, dtype=int)
@@ -312,7 +308,7 @@ def speed_readings(branches, omega, force=True) -> Readings:
         key = (id(r.model), r.period)
         if key not in problems:
             problems[key] = ShootingProblem(r.model, r.period)
-        lo, hi = np.nanmin([r.lo, r.reach_lo]), np.nanmax([r.hi, r.reach_hi])
+        lo, hi = min(r.lo, r.reach_lo), max(r.hi, r.reach_hi)
         read = []
         for j in np.flatnonzero((omega >= lo) & (omega <= hi)):
             inside = r.lo <= omega[j] <= r.hi

@@ -123,15 +123,21 @@ class LimitGrowth:
         return math.log(self.factor) * self.omega / (2 * math.pi)
 
 
-def _maps(lm, omega, directions, periods):
-    """Φ^periods(x̂) of each unit direction x̂ (rows), integrated at |x| = SCALE."""
+def _period_maps(lm, omegas, directions, periods):
+    """(Φ^periods(x̂), its Jacobian M) of each unit direction x̂ (rows) at its Ω
+    (``omegas``, one per row), integrated at |x| = SCALE in one parallel kernel call."""
     n = len(directions)
-    N = steps_for(lm, omega)
-    P = kernel_params(lm, omega)
-    end, _, _, _ = parallel(period_maps_kernel, np.full(n, float(omega)), np.zeros(n),
-                            np.ascontiguousarray(SCALE * directions), int(periods),
-                            np.full(n, N, dtype=np.int64), lm.harmonic_table(), P)
-    return end / SCALE
+    end, mono, _, _ = parallel(period_maps_kernel, np.asarray(omegas, dtype=float),
+                               np.zeros(n), np.ascontiguousarray(SCALE * directions),
+                               int(periods),
+                               np.array([steps_for(lm, w) for w in omegas], dtype=np.int64),
+                               lm.harmonic_table(), kernel_params(lm, 1.0))
+    return end / SCALE, mono
+
+
+def _maps(lm, omega, directions, periods):
+    """Φ^periods(x̂) of each unit direction x̂ (rows) at Ω = ``omega``."""
+    return _period_maps(lm, np.full(len(directions), float(omega)), directions, periods)[0]
 
 
 def _one(lm, omega, x, periods):
@@ -165,11 +171,7 @@ def _scan_growth(lm, grid) -> np.ndarray:
     and numbers as one at a time)."""
     if lm.coast_ratio != 1.0:
         return np.array([_log_growth(lm, w, SCAN_DIRECTIONS) for w in grid])
-    n = len(grid)
-    _, mono, _, _ = parallel(period_maps_kernel, np.asarray(grid, dtype=float), np.zeros(n),
-                             np.tile([SCALE, 0.0], (n, 1)), 1,
-                             np.array([steps_for(lm, w) for w in grid], dtype=np.int64),
-                             lm.harmonic_table(), kernel_params(lm, 1.0))
+    _, mono = _period_maps(lm, grid, np.tile([1.0, 0.0], (len(grid), 1)), 1)
     return np.array([math.log(_hill_growth(w, M).factor) for w, M in zip(grid, mono)])
 
 

@@ -43,8 +43,8 @@ from ._rk_stages import NODES, g2, region_of, rk2, rk8, rk8_switching
 
 __all__ = ["flow", "flow_many", "default_steps", "Flow", "FlowBatch", "region_of",
            "KernelParams", "kernel_params", "PeriodMap", "period_map", "PeriodMapBatch",
-           "period_map_many", "orbit_forces", "default_start", "steps_for", "phase_table", "MeshMap",
-           "shooting_map",
+           "period_map_many", "orbit_forces", "default_start", "steps_for", "phase_table",
+           "MeshMap", "shooting_map",
            "STATE", "MONODROMY", "SENSITIVITY", "H_MAX", "SWEEP_H_MAX"]
 
 # ---------------------------------------------------------------------------------------
@@ -1002,7 +1002,13 @@ def orbit_forces(model, omega, states, periods=1) -> np.ndarray:
     ``analysis.branch.orbit_mesh_force`` (the same integration and samples)."""
     states, om, Ns = _batch(model, omega, states, None)
     periods = check.count("periods", periods, 1, check.MAX_PERIODS)
-    return parallel(orbit_forces_kernel, om, states, int(periods), Ns,
+    return orbit_forces_unchecked(model, om, states, periods, Ns)
+
+
+def orbit_forces_unchecked(model, omega, states, periods, Ns) -> np.ndarray:
+    """``orbit_forces`` of checked arrays (Ω, states, grid steps per item): the inner
+    call of the analyses."""
+    return parallel(orbit_forces_kernel, omega, states, int(periods), Ns,
                     model.harmonic_table(), kernel_params(model))
 
 

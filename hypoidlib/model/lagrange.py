@@ -104,30 +104,47 @@ class LagrangeEquations:
     values: dict
     symbols: dict
 
-    def engaged(self):
-        """The equations with every mesh in drive contact (f(x) = x − 1), at its mean
+    def engaged(self, flanks=None):
+        """The equations with every mesh in contact on its flank of ``flanks`` ("drive":
+        f(x) = x − 1, "coast": f(x) = κ_c (x + 1); default all "drive"), at its mean
         stiffness (κ = 1) and without TE: linear in θ."""
+        flanks = self._flanks(flanks)
+        contact = {}
+        for j, (delta, flank) in enumerate(zip(self.deflection, flanks)):
+            x = sp.expand(delta / self.symbols[("half_backlash", j)])
+            kappa = self.symbols[("coast_ratio", j)]
+            contact[dead_zone(x, kappa)] = x - 1 if flank == "drive" else kappa * (x + 1)
         out = []
         for eq in self.equations:
-            eq = eq.replace(dead_zone, lambda x, kappa: x - 1)
+            eq = eq.subs(contact)
+            if eq.has(dead_zone):
+                raise ArithmeticError("a mesh's dead zone was not matched to its flank")
             for kf, e in zip(self.stiffness_factor, self.te):
                 eq = eq.subs(kf, 1).subs(e, 0)
             out.append(sp.expand(eq.doit()))
         return out
 
-    def linear_matrices(self):
-        """(M, C, K): the Jacobians of the engaged equations in θ̈, θ̇ and θ (SI); computed
-        once."""
-        cached = self.__dict__.get("_matrices")
-        if cached is not None:
-            return cached
-        eqs = sp.Matrix(self.engaged())
+    def _flanks(self, flanks):
+        n = len(self.system.meshes)
+        flanks = ("drive",) * n if flanks is None else tuple(flanks)
+        if len(flanks) != n or not set(flanks) <= {"drive", "coast"}:
+            raise ValueError(f"flanks must give 'drive' or 'coast' for each of the {n} "
+                             f"meshes, got {flanks!r}")
+        return flanks
+
+    def linear_matrices(self, flanks=None):
+        """(M, C, K): the Jacobians of the engaged equations (``engaged(flanks)``) in θ̈,
+        θ̇ and θ (SI); computed once per choice of flanks."""
+        flanks = self._flanks(flanks)
+        cache = self.__dict__.setdefault("_matrices", {})
+        if flanks in cache:
+            return cache[flanks]
+        eqs = sp.Matrix(self.engaged(flanks))
         acc = [sp.diff(q, self.t, 2) for q in self.theta]
         vel = [sp.diff(q, self.t) for q in self.theta]
         mats = [eqs.jacobian(v) for v in (acc, vel, self.theta)]
-        out = tuple(np.array(m.subs(self.values), dtype=float) for m in mats)
-        self.__dict__["_matrices"] = out
-        return out
+        cache[flanks] = tuple(np.array(m.subs(self.values), dtype=float) for m in mats)
+        return cache[flanks]
 
     def mesh_equation(self):
         """(m_eq, F_eq, equation) of a two-body, one-mesh system: the combination

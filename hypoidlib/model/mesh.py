@@ -81,7 +81,9 @@ def _finite(name: str, value) -> float:
     return check.real(name, value)
 
 
-def _series(name: str, values) -> tuple:
+def harmonic_series(name: str, values) -> tuple:
+    """The amplitudes of a harmonic list as a tuple of floats (a scalar is one harmonic);
+    a string, a set or a dict is refused (their order is not the harmonics')."""
     if values is None:
         return ()
     if isinstance(values, (str, bytes)):
@@ -105,10 +107,11 @@ def _nonnegative(name: str, values):
     return a
 
 
-def _phases(name: str, values, n: int, amp_name: str) -> tuple:
+def harmonic_phases(name: str, values, n: int, amp_name: str) -> tuple:
+    """The phases of the n harmonics of ``amp_name`` (default all 0), one per harmonic."""
     if values is None:
         return (0.0,) * n
-    out = _series(name, values)
+    out = harmonic_series(name, values)
     if len(out) != n:
         raise ValueError(f"{name} must have one phase per harmonic of {amp_name} "
                          f"(length {n}), got length {len(out)}")
@@ -157,12 +160,12 @@ class Model:
         load = _finite("load", self.load)
         if load < 0:
             raise ValueError(f"load (mean load F_mean/(k_mean b)) must be ≥ 0, got {load!r}")
-        alpha = _series("stiffness", self.stiffness)
+        alpha = harmonic_series("stiffness", self.stiffness)
         if sum(abs(a) for a in alpha) >= 1.0:
             raise ValueError("stiffness: the sum of |alpha_r| must be < 1 so that the mesh "
                              f"stiffness stays positive, got sum {sum(abs(a) for a in alpha)!r}")
-        eps = _series("te", self.te)
-        fa = _series("external_force", self.external_force)
+        eps = harmonic_series("te", self.te)
+        fa = harmonic_series("external_force", self.external_force)
         kc = _finite("coast_ratio", self.coast_ratio)
         if not check.COAST_MIN <= kc <= check.COAST_MAX:
             raise ValueError(f"coast_ratio (coast/drive stiffness) must be in "
@@ -176,10 +179,10 @@ class Model:
         s(self, "te", eps)
         s(self, "external_force", fa)
         s(self, "coast_ratio", kc)
-        s(self, "stiffness_phase", _phases("stiffness_phase", self.stiffness_phase,
+        s(self, "stiffness_phase", harmonic_phases("stiffness_phase", self.stiffness_phase,
                                            len(alpha), "stiffness"))
-        s(self, "te_phase", _phases("te_phase", self.te_phase, len(eps), "te"))
-        s(self, "external_force_phase", _phases("external_force_phase",
+        s(self, "te_phase", harmonic_phases("te_phase", self.te_phase, len(eps), "te"))
+        s(self, "external_force_phase", harmonic_phases("external_force_phase",
                                                 self.external_force_phase, len(fa),
                                                 "external_force"))
 
@@ -191,7 +194,7 @@ class Model:
         for amp, ph in (("stiffness", "stiffness_phase"), ("te", "te_phase"),
                         ("external_force", "external_force_phase")):
             if amp in changes and ph not in changes:
-                n = len(_series(amp, changes[amp]))
+                n = len(harmonic_series(amp, changes[amp]))
                 old = tuple(getattr(self, ph))
                 changes[ph] = (old + (0.0,) * n)[:n]
         return replace(self, **changes)
@@ -251,14 +254,34 @@ class Model:
                                  float(self.coast_ratio)).reshape(shape)
 
 
-_MAGNITUDES = (
-    ("inertia_pinion", "inertia", "inertias are in kg m²"),
-    ("inertia_gear", "inertia", "inertias are in kg m²"),
-    ("radius_pinion", "radius", "radii are in metres: 16 mm is 0.016"),
-    ("radius_gear", "radius", "radii are in metres: 16 mm is 0.016"),
-    ("mesh_stiffness", "mesh_stiffness", "mesh_stiffness is in N/m: 250 N/µm is 2.5e8"),
-    ("backlash", "backlash", "backlash is the total backlash 2b in metres: 20 µm is 2e-05"),
-)
+# field -> (kind of validation.PLAUSIBLE, the hint a refusal gives); GearPair's fields and
+# a GearSystem's parts (system.py) are checked by the same table
+MAGNITUDES = {
+    "inertia_pinion": ("inertia", "inertias are in kg m²"),
+    "inertia_gear": ("inertia", "inertias are in kg m²"),
+    "radius_pinion": ("radius", "radii are in metres: 16 mm is 0.016"),
+    "radius_gear": ("radius", "radii are in metres: 16 mm is 0.016"),
+    "mesh_stiffness": ("mesh_stiffness", "mesh_stiffness is in N/m: 250 N/µm is 2.5e8"),
+    "backlash": ("backlash", "backlash is the total backlash 2b in metres: 20 µm is 2e-05"),
+}
+
+
+def te_amplitudes(name, values, backlash) -> tuple:
+    """The static-TE amplitudes [m] of ``values`` (``harmonic_series``), each checked
+    against the plausible range, with an ``ImplausibleInputWarning`` when together they
+    exceed the total ``backlash`` 2b [m]."""
+    te = harmonic_series(name, values)
+    for i, e in enumerate(te):
+        if e != 0.0:
+            check.magnitude(f"{name}[{i}]", e, "te", "te amplitudes are in metres: 1 µm is "
+                            "1e-06")
+    if sum(abs(e) for e in te) > backlash:
+        import warnings
+        warnings.warn(f"{name}: the TE amplitudes (sum {sum(abs(e) for e in te) * 1e6:g} µm) "
+                      f"exceed the total backlash 2b = {backlash * 1e6:g} µm: the teeth hit "
+                      "the back flank at almost every speed (both are in metres)",
+                      check.ImplausibleInputWarning, stacklevel=4)
+    return te
 
 
 @dataclass(frozen=True)
@@ -304,7 +327,7 @@ class GearPair:
             if not isinstance(getattr(self, n), str):
                 raise TypeError(f"{n} must be a str, got {getattr(self, n)!r} "
                                 f"({type(getattr(self, n)).__name__})")
-        for n, kind, hint in _MAGNITUDES:
+        for n, (kind, hint) in MAGNITUDES.items():
             s(self, n, check.magnitude(n, _positive(n, getattr(self, n)), kind, hint))
         s(self, "torque_pinion", check.magnitude(
             "torque_pinion", _positive("torque_pinion", self.torque_pinion, allow_zero=True),
@@ -323,19 +346,8 @@ class GearPair:
             s(self, "damping_ratio", z)
         else:
             s(self, "damping", _positive("damping", self.damping, allow_zero=True))
-        te = _series("te", self.te)
-        for i, e in enumerate(te):
-            if e != 0.0:
-                check.magnitude(f"te[{i}]", e, "te", "te amplitudes are in metres: 1 µm is "
-                                "1e-06")
-        if sum(abs(e) for e in te) > self.backlash:
-            import warnings
-            warnings.warn(f"te: the TE amplitudes (sum {sum(abs(e) for e in te) * 1e6:g} µm) "
-                          f"exceed the total backlash 2b = {self.backlash * 1e6:g} µm: the "
-                          "teeth hit the back flank at almost every speed (both are in "
-                          "metres)", check.ImplausibleInputWarning, stacklevel=3)
-        s(self, "te", te)
-        s(self, "stiffness_variation", _series("stiffness_variation",
+        s(self, "te", te_amplitudes("te", self.te, self.backlash))
+        s(self, "stiffness_variation", harmonic_series("stiffness_variation",
                                                self.stiffness_variation))
         self.model()  # validates the nondimensional groups (e.g. Σ|α| < 1, ζ < 1)
 

@@ -29,6 +29,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import validation as check
+from ._generated import equivalent_mass
+from .mesh import MAGNITUDES, harmonic_phases, harmonic_series, te_amplitudes
 
 __all__ = ["Body", "Shaft", "Mesh", "Torque", "GearSystem", "Modes", "Campbell"]
 
@@ -37,20 +39,6 @@ def _name(kind, value):
     if not isinstance(value, str) or not value.strip():
         raise ValueError(f"{kind}: name must be a non-empty string, got {value!r}")
     return value
-
-
-def _series(label, values):
-    if values is None:
-        return ()
-    if isinstance(values, (str, bytes, set, frozenset, dict)):
-        raise ValueError(f"{label} must be a sequence of real numbers in harmonic order (a "
-                         f"list or tuple), got {type(values).__name__} {values!r}")
-    try:
-        out = tuple(check.real(f"{label}[{i}]", v) for i, v in enumerate(values))
-    except TypeError:
-        raise ValueError(f"{label} must be a sequence of real numbers, got {values!r}") \
-            from None
-    return out
 
 
 @dataclass(frozen=True)
@@ -64,8 +52,8 @@ class Body:
         _name("body", self.name)
         label = f"body {self.name!r}: inertia"
         object.__setattr__(self, "inertia", check.magnitude(label, check.real(
-            label, self.inertia, 0.0, None, lo_open=True, what="kg m²"), "inertia",
-            "inertias are in kg m²"))
+            label, self.inertia, 0.0, None, lo_open=True, what="kg m²"),
+            *MAGNITUDES["inertia_pinion"]))
 
 
 @dataclass(frozen=True)
@@ -125,45 +113,27 @@ class Mesh:
         if self.pinion == self.gear:
             raise ValueError(f"{part}: pinion and gear must be two bodies, got "
                              f"{self.pinion!r} for both")
-        for f, unit, kind, hint in (
-                ("radius_pinion", "m", "radius", "radii are in metres: 16 mm is 0.016"),
-                ("radius_gear", "m", "radius", "radii are in metres: 16 mm is 0.016"),
-                ("mesh_stiffness", "N/m", "mesh_stiffness",
-                 "mesh_stiffness is in N/m: 250 N/µm is 2.5e8"),
-                ("backlash", "m, the total 2b", "backlash",
-                 "backlash is the total backlash 2b in metres: 20 µm is 2e-05")):
+        for f, unit in (("radius_pinion", "m"), ("radius_gear", "m"),
+                        ("mesh_stiffness", "N/m"), ("backlash", "m, the total 2b")):
             label = f"{part}: {f}"
             s(self, f, check.magnitude(label, check.real(label, getattr(self, f), 0.0, None,
-                                                         lo_open=True, what=unit), kind, hint))
+                                                         lo_open=True, what=unit),
+                                       *MAGNITUDES[f]))
         s(self, "damping", check.real(f"{part}: damping", self.damping, 0.0, what="N s/m"))
         for f in ("teeth_pinion", "teeth_gear"):
             s(self, f, check.count(f"{part}: {f}", getattr(self, f), 1, 10_000))
-        s(self, "te", _series(f"{part}: te", self.te))
-        for i, e in enumerate(self.te):
-            check.magnitude(f"{part}: te[{i}]", e, "te", "te amplitudes are in metres: 1 µm "
-                            "is 1e-06")
-        if sum(abs(e) for e in self.te) > self.backlash:
-            import warnings
-            warnings.warn(f"{part}: the TE amplitudes (sum {1e6 * sum(map(abs, self.te)):g} "
-                          f"µm) exceed the total backlash 2b = {1e6 * self.backlash:g} µm: "
-                          "the teeth hit the back flank at almost every speed (both are in "
-                          "metres)", check.ImplausibleInputWarning, stacklevel=3)
-        s(self, "stiffness_variation", _series(f"{part}: stiffness_variation",
-                                               self.stiffness_variation))
+        s(self, "te", te_amplitudes(f"{part}: te", self.te, self.backlash))
+        s(self, "stiffness_variation", harmonic_series(f"{part}: stiffness_variation",
+                                                       self.stiffness_variation))
         if sum(abs(a) for a in self.stiffness_variation) >= 1.0:
             raise ValueError(f"{part}: stiffness_variation must have Σ|α_r| < 1 (the mesh "
                              f"stiffness must stay positive), got {self.stiffness_variation}")
         for f, ref in (("te_phase", "te"), ("stiffness_phase", "stiffness_variation")):
-            v = getattr(self, f)
-            if v is not None:
-                v = tuple(check.real(f"{part}: {f}[{i}]", x, -1e3, 1e3, what="rad")
-                          for i, x in enumerate(_series(f"{part}: {f}", v)))
-                if len(v) != len(getattr(self, ref)):
-                    raise ValueError(f"{part}: {f} needs one phase per {ref} harmonic "
-                                     f"({len(getattr(self, ref))}), got {len(v)}")
-                s(self, f, v)
-        s(self, "coast_ratio", check.real(f"{part}: coast_ratio", self.coast_ratio, 1e-3,
-                                          1e3))
+            v = harmonic_phases(f"{part}: {f}", getattr(self, f), len(getattr(self, ref)), ref)
+            s(self, f, tuple(check.real(f"{part}: {f}[{i}]", x, -1e3, 1e3, what="rad")
+                             for i, x in enumerate(v)))
+        s(self, "coast_ratio", check.real(f"{part}: coast_ratio", self.coast_ratio,
+                                          check.COAST_MIN, check.COAST_MAX))
 
     @property
     def half_backlash(self) -> float:
@@ -296,17 +266,14 @@ class GearSystem:
             if t.body not in known:
                 raise ValueError(f"torque on {t.body!r}: not a body of the system "
                                  f"({', '.join(names)})")
-        loose = self._pieces()
-        if len(loose) > 1:
-            raise ValueError("the system falls apart: no shaft or mesh joins "
-                             + " to ".join("{" + ", ".join(sorted(p)) + "}" for p in loose))
-        self.rigid_rotation()  # refuses a locked loop
+        self.rigid_rotation()  # refuses a system that falls apart or a locked loop
 
     def rigid_rotation(self) -> np.ndarray:
         """The rotation of each body when the whole system turns rigidly (the first body by
         1 rad): a shaft turns both its ends alike, a mesh its gear by λ_p/λ_g of its
-        pinion.  A loop of shafts and meshes whose ratios disagree locks the system: a
-        ValueError names the part that closes it."""
+        pinion.  A ValueError where no part joins some bodies to the first (the system
+        falls apart) or a loop of shafts and meshes whose ratios disagree locks it (naming
+        the part that closes the loop)."""
         ratio = {self.bodies[0].name: 1.0}
         links = [(p.a, p.b, 1.0, f"shaft {p.name!r}") for p in self.shafts] + \
             [(m.pinion, m.gear, m.radius_pinion / m.radius_gear, f"mesh {m.name!r}")
@@ -325,6 +292,10 @@ class GearSystem:
                             f"as a whole needs {y!r} at {ratio[x] * q:.6g} rad and at "
                             f"{ratio[y]:.6g} rad at once, so the loop locks (every motion "
                             "would strain it); remove a part of the loop or match its ratios")
+        loose = sorted(b.name for b in self.bodies if b.name not in ratio)
+        if loose:
+            raise ValueError(f"the system falls apart: no shaft or mesh joins "
+                             f"{{{', '.join(sorted(ratio))}}} to {{{', '.join(loose)}}}")
         return np.array([ratio[b.name] for b in self.bodies])
 
     def mean_mesh_forces(self) -> np.ndarray:
@@ -343,21 +314,6 @@ class GearSystem:
                                              - m.radius_gear * theta[self.index(m.gear)])
                          for m in self.meshes])
 
-    def _pieces(self):
-        """The connected groups of bodies (shafts and meshes join them)."""
-        group = {b.name: {b.name} for b in self.bodies}
-        for a, b in [(p.a, p.b) for p in self.shafts] + [(m.pinion, m.gear)
-                                                         for m in self.meshes]:
-            if group[a] is not group[b]:
-                joined = group[a] | group[b]
-                for n in joined:
-                    group[n] = joined
-        out = []
-        for g in group.values():
-            if all(g is not h for h in out):
-                out.append(g)
-        return out
-
     def index(self, body) -> int:
         """The row of ``body`` (a name) in the state and the matrices."""
         for i, b in enumerate(self.bodies):
@@ -372,26 +328,20 @@ class GearSystem:
         from .lagrange import equations_of_motion
         return equations_of_motion(self)
 
-    def linear_matrices(self):
-        """(M, C, K) [SI] of the engaged system (drive contact, mean mesh stiffness, no
-        TE), from the Lagrange equations: M θ̈ + C θ̇ + K θ = const (copies)."""
-        return tuple(a.copy() for a in self.equations().linear_matrices())
+    def linear_matrices(self, flanks=None):
+        """(M, C, K) [SI] of the engaged system (each mesh in contact on its flank of
+        ``flanks``, default the drive flank of every mesh; mean mesh stiffness, no TE),
+        from the Lagrange equations: M θ̈ + C θ̇ + K θ = const (copies)."""
+        return tuple(a.copy() for a in self.equations().linear_matrices(flanks))
 
     def modes(self) -> Modes:
         """The torsional modes of the engaged system: K v = ω² M v, the rigid-body
         motion (ω = 0) left out; each mesh on the flank its mean force loads
         (``mean_mesh_forces``: the coast flank, stiffness κ_c k_m, where it is negative;
         the drive flank where it is positive or zero), named in ``Modes.flanks``."""
-        M, _, K = self.linear_matrices()
-        flanks = []
-        for m, force in zip(self.meshes, self.mean_mesh_forces()):
-            coast = force < -1e-12 * m.mesh_stiffness * m.half_backlash
-            flanks.append("coast" if coast else "drive")
-            if coast:
-                lam = np.zeros(len(self.bodies))
-                lam[self.index(m.pinion)] += m.radius_pinion
-                lam[self.index(m.gear)] -= m.radius_gear
-                K = K + (m.coast_ratio - 1.0) * m.mesh_stiffness * np.outer(lam, lam)
+        flanks = tuple("coast" if force < -1e-12 * m.mesh_stiffness * m.half_backlash
+                       else "drive" for m, force in zip(self.meshes, self.mean_mesh_forces()))
+        M, _, K = self.linear_matrices(flanks)
         # symmetric form: M^(-1/2) K M^(-1/2) (M is diagonal: body inertias)
         m = np.sqrt(np.diag(M))
         lam, vec = np.linalg.eigh(K / np.outer(m, m))
@@ -404,7 +354,7 @@ class GearSystem:
                              f"for the eigen-solve (K/M eigenvalues {lam.min():.3g} to "
                              f"{lam.max():.3g} 1/s²)")
         return Modes(np.sqrt(lam[elastic]) / (2 * np.pi), vec[:, elastic] / m[:, None],
-                     tuple(b.name for b in self.bodies), tuple(flanks))
+                     tuple(b.name for b in self.bodies), flanks)
 
     def campbell(self, rpm=(0.0, 30_000.0), orders=(1, 2, 3), mesh=None, n=301) -> Campbell:
         """The Campbell diagram: the torsional natural frequencies against the pinion
@@ -448,13 +398,6 @@ class GearSystem:
                              f"{len(self.meshes)} meshes")
         return self.equations().mesh_model()
 
-    def __hash__(self):  # the parts are frozen: hash once, as the equations' cache key
-        h = self.__dict__.get("_hash")
-        if h is None:
-            h = hash((self.bodies, self.shafts, self.meshes, self.torques, self.name))
-            object.__setattr__(self, "_hash", h)
-        return h
-
     @classmethod
     def from_pair(cls, gear_pair, name=None) -> "GearSystem":
         """The two-body system of a ``GearPair``: pinion and gear joined by its mesh, the
@@ -479,7 +422,7 @@ class GearSystem:
         """f_n = √(k_m/m_eq)/2π of the mesh between its two bodies alone,
         m_eq = 1/(λ_p²/I_p + λ_g²/I_g): the frequency the mesh model is scaled by."""
         m = self.meshes[0] if mesh is None else self._mesh(mesh)
-        ip = self.bodies[self.index(m.pinion)].inertia
-        ig = self.bodies[self.index(m.gear)].inertia
-        m_eq = 1.0 / (m.radius_pinion ** 2 / ip + m.radius_gear ** 2 / ig)
+        m_eq = equivalent_mass(self.bodies[self.index(m.pinion)].inertia,
+                               self.bodies[self.index(m.gear)].inertia, m.radius_pinion,
+                               m.radius_gear)
         return math.sqrt(m.mesh_stiffness / m_eq) / (2 * math.pi)

@@ -18,7 +18,8 @@ from .continuation import Evaluation, bordered_newton
 from ..engine.integrator import default_start, flow, shooting_map, steps_for
 from ..model.mesh import regime_of
 
-__all__ = ["Orbit", "ShootingError", "ShootingProblem", "periodic_orbit", "multipliers_of"]
+__all__ = ["Orbit", "ShootingError", "ShootingProblem", "periodic_orbit", "multipliers_of",
+           "is_stable"]
 
 # |μ| within this of 1 is neutral (a bifurcation point itself), not asymptotically stable
 NEUTRAL = 1e-9
@@ -116,6 +117,11 @@ def multipliers_of(M: np.ndarray) -> np.ndarray:
     return mu if abs(mu[0]) >= abs(mu[1]) else mu[::-1]
 
 
+def is_stable(multipliers) -> bool:
+    """max |μ| < 1 − NEUTRAL: a point at a bifurcation, |μ| = 1, is not stable."""
+    return bool(np.max(np.abs(multipliers)) < 1.0 - NEUTRAL)
+
+
 @dataclass
 class Orbit:
     """A periodic orbit of period ``period``·T at frequency ratio ``omega``.
@@ -137,8 +143,8 @@ class Orbit:
 
     @property
     def stable(self) -> bool:
-        """max |μ| < 1 − NEUTRAL (a point at a bifurcation, |μ| = 1, is not stable)."""
-        return bool(np.max(np.abs(self.multipliers)) < 1.0 - NEUTRAL)
+        """``is_stable(multipliers)``."""
+        return is_stable(self.multipliers)
 
     @property
     def regime(self) -> str:

@@ -22,7 +22,8 @@ from scipy import stats
 from ..analysis.intervals import runs
 from ..model import validation as check
 
-__all__ = ["Exceedance", "Sensitivity", "exceedance", "quantile_curves", "sensitivity"]
+__all__ = ["Exceedance", "Sensitivity", "exceedance", "quantile_curves", "sample_quantiles",
+           "sensitivity", "check_quantiles"]
 
 
 _LABELS = {"dte_pp_um": "peak-to-peak DTE [µm]", "force_max_n": "mesh force [N]",
@@ -150,18 +151,23 @@ def check_quantiles(q) -> np.ndarray:
     return q
 
 
+def sample_quantiles(values, q) -> np.ndarray:
+    """The quantiles ``q`` (checked) of the values that are not NaN: interpolated, or —
+    with an unbounded (+∞) value among them — the empirical quantile; NaN for none."""
+    v = np.asarray(values, dtype=float)
+    v = v[~np.isnan(v)]
+    if not v.size:
+        return np.full(len(q), np.nan)
+    return np.quantile(v, q, method="linear" if np.all(np.isfinite(v)) else "inverted_cdf")
+
+
 def quantile_curves(values, unbounded, q) -> np.ndarray:
     """(len(q), speeds): per speed the quantiles ``q`` of ``values`` over the samples
     known there (unbounded: +∞); NaN where none is known."""
     q = check_quantiles(q)
     v = np.where(unbounded, np.inf, values)
-    out = np.full((len(q), v.shape[1]), np.nan)
-    for j in range(v.shape[1]):
-        col = v[:, j][~np.isnan(v[:, j])]
-        if col.size:
-            out[:, j] = np.quantile(col, q, method="linear" if np.all(np.isfinite(col))
-                                    else "inverted_cdf")
-    return out
+    return np.array([sample_quantiles(v[:, j], q) for j in range(v.shape[1])]).T.reshape(
+        len(q), v.shape[1])
 
 
 def sensitivity(parameters, values, unbounded, rpm, bands, quantity, reading) -> Sensitivity:

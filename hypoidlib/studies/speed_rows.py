@@ -49,16 +49,17 @@ def flags_of(per) -> np.ndarray:
     return out
 
 
-def speed_columns(values, per, mean_force_n, rpm, ok, first=0) -> dict:
+def speed_columns(values, per, mean_force_n, rpm, ok, first=0, flags=None) -> dict:
     """{column: (samples × speeds,) array} of the samples ``first``, ``first`` + 1, … with
     drawn ``values`` {parameter: (samples,)}, readings ``per`` (samples, ROWS, speeds),
     mean mesh forces [N], the speeds [rpm] and ``ok`` (samples,) False where the sample
-    failed; rows ordered by sample, then speed."""
+    failed (``flags``: ``flags_of(per)`` when already known); rows ordered by sample,
+    then speed."""
     n, s = per.shape[0], per.shape[2]
     cols = {k: np.repeat(np.asarray(v, dtype=float), s) for k, v in values.items()}
     cols["sample"] = np.repeat(np.arange(first, first + n), s)
     cols["rpm"] = np.tile(np.asarray(rpm, dtype=float), n)
-    flags = flags_of(per)
+    flags = flags_of(per) if flags is None else flags
     cols["covered"] = flags[:, FLAGS.index("covered")].ravel()
     for k in _READINGS:
         cols[k] = _rows(per, k).ravel()

@@ -48,9 +48,6 @@ SAMPLES_PER_TASK = 8
 MAX_SAMPLES = 100_000
 MAX_BYTES = 1 << 30  # the per-speed arrays of one study in memory
 READINGS = ("any", "run-up")
-_ROWS = ROWS  # the per-speed readings of a sample (studies.speed_rows)
-
-
 def _draw(name, spec, n, rng):
     """``n`` draws of ``spec``: ("normal", mean, sd), ("uniform", low, high),
     ("lognormal", median, sigma) or an object with ``rvs(size, random_state)``."""
@@ -114,10 +111,6 @@ class ToleranceStudy:
     values: dict
     peak_dte_um: np.ndarray
     peak_force_n: np.ndarray
-    jump: np.ndarray
-    contact_loss: np.ndarray
-    back_flank: np.ndarray
-    covered: np.ndarray
     seed: int
     failed: list = field(default_factory=list)
     notes: list = field(default_factory=list)
@@ -131,16 +124,41 @@ class ToleranceStudy:
 
     def _row(self, name):
         if self.per_speed is None:
+            reader = "read_csv" if str(self.rows_file).lower().endswith(".csv") else \
+                "read_parquet"
             raise ValueError(f"the per-speed readings of these {len(self)} samples were "
                              f"streamed to {self.rows_file} and not kept (beyond the "
                              f"memory bound of {MAX_BYTES / 2**30:g} GiB): read them from "
-                             f"that file (e.g. pandas.read_"
-                             f"{'csv' if str(self.rows_file).lower().endswith('.csv') else 'parquet'}"
-                             "), or study fewer samples or speeds")
-        return self.per_speed[:, _ROWS.index(name), :]
+                             f"that file (e.g. pandas.{reader}), or study fewer samples or "
+                             "speeds")
+        return self.per_speed[:, ROWS.index(name), :]
 
     def _flag(self, name):
         return self.flags[:, FLAGS.index(name), :]
+
+    @property
+    def jump(self) -> np.ndarray:
+        """(samples, speeds): two stable attractors or more coexist."""
+        return self._flag("jump")
+
+    @property
+    def contact_loss(self) -> np.ndarray:
+        """(samples, speeds): u_min < 1 on any stable attractor."""
+        return self._flag("contact_loss")
+
+    @property
+    def back_flank(self) -> np.ndarray:
+        """(samples, speeds): u_min < −1 on any stable attractor."""
+        return self._flag("back_flank")
+
+    @property
+    def covered(self) -> np.ndarray:
+        """(samples, speeds): the sample's response is known there."""
+        return self._flag("covered")
+
+    def _known(self):
+        """(samples, speeds): computed samples where the response is known."""
+        return self.covered & self._ok()[:, None]
 
     def reading(self, quantity, reading="any"):
         """(samples, speeds) of ``quantity`` ("dte_pp_um", "force_max_n",
@@ -179,7 +197,7 @@ class ToleranceStudy:
             raise ValueError(f"event must be one of {', '.join(map(repr, events))}, got "
                              f"{event!r}")
         reading = check.choice("reading", reading, READINGS)
-        known = self.covered & self._ok()[:, None]
+        known = self._known()
         if event == "unbounded":
             hit = self.unbounded_at(reading)
         elif reading == "any" or event == "jump":
@@ -202,7 +220,7 @@ class ToleranceStudy:
         q, unit, target, name = (
             ("dte_pp_um", "µm", target_dte_um, "target_dte_um") if target_force_n is None
             else ("force_max_n", "N", target_force_n, "target_force_n"))
-        ok = self._ok()[:, None] & self.covered
+        ok = self._known()
         v = np.where(ok, self.reading(q, reading), np.nan)
         return population.exceedance(v, self.unbounded_at(reading) & ok, target,
                                      "peak-to-peak DTE" if unit == "µm" else
@@ -212,7 +230,7 @@ class ToleranceStudy:
     def quantile_curves(self, q=(0.05, 0.5, 0.95), reading="any") -> dict:
         """{"dte_pp_um", "dynamic_factor"}: (len(q), speeds) per speed the quantiles ``q``
         over the samples known there (an unbounded response is +∞)."""
-        ok = self._ok()[:, None] & self.covered
+        ok = self._known()
         unb = self.unbounded_at(reading) & ok
         return {k: population.quantile_curves(np.where(ok, self.reading(k, reading),
                                                        np.nan), unb, q)
@@ -222,7 +240,7 @@ class ToleranceStudy:
                     ) -> population.Sensitivity:
         """Spearman's ρ of each varied parameter with the sample's peak ``quantity`` per
         speed band (``bands``: a count of equal bands, or the edges in rpm)."""
-        ok = self._ok()[:, None] & self.covered
+        ok = self._known()
         return population.sensitivity(self.values, np.where(ok, self.reading(quantity,
                                                                              reading),
                                                             np.nan),
@@ -232,19 +250,10 @@ class ToleranceStudy:
     def quantiles(self, q=(0.05, 0.5, 0.95)):
         """{"peak_dte_um": …, "peak_force_n": …} at the quantiles ``q`` (each in [0, 1]);
         inf where unbounded peaks reach the quantile; NaN when no sample was computed."""
-        q = np.atleast_1d(np.asarray(q, dtype=float))
-        if q.ndim != 1 or not np.all((q >= 0) & (q <= 1)):
-            raise ValueError(f"q must be quantiles in [0, 1], got {q!r}")
+        q = population.check_quantiles(q)
         ok = self._ok()
-        out = {}
-        for k in ("peak_dte_um", "peak_force_n"):
-            v = getattr(self, k)[ok]
-            if not v.size:
-                out[k] = np.full(len(q), np.nan)
-            else:  # with unbounded (+inf) peaks: the empirical quantile, no interpolation
-                out[k] = np.quantile(v, q, method="linear" if np.all(np.isfinite(v))
-                                     else "inverted_cdf")
-        return out
+        return {k: population.sample_quantiles(getattr(self, k)[ok], q)
+                for k in ("peak_dte_um", "peak_force_n")}
 
     def rows(self):
         out = []
@@ -263,9 +272,9 @@ class ToleranceStudy:
 
     def speed_columns(self) -> dict:
         """The per-speed rows as columns {name: array} (``studies.speed_rows``)."""
-        self._row("covered")  # the readings must be here
+        self._row("covered")  # raises where the readings were streamed, not kept
         return speed_columns(self.values, self.per_speed, self.mean_force_n, self.rpm,
-                             self._ok())
+                             self._ok(), flags=self.flags)
 
     def speed_rows(self):
         """One row per sample and speed: the sample's parameters, the speed [rpm] and its
@@ -370,8 +379,8 @@ class ToleranceStudy:
         ex.plot(axes[0])
         qc = self.quantile_curves(q, reading)
         pre = "runup_" if reading == "run-up" else ""
-        nominal = {"dte_pp_um": self.nominal[_ROWS.index(pre + "dte_pp_um")],
-                   "dynamic_factor": self.nominal[_ROWS.index(pre + "force_max_n")]
+        nominal = {"dte_pp_um": self.nominal[ROWS.index(pre + "dte_pp_um")],
+                   "dynamic_factor": self.nominal[ROWS.index(pre + "force_max_n")]
                    / self.gear_pair.mean_force}
         labels = {"dte_pp_um": "peak-to-peak DTE [µm]", "dynamic_factor":
                   "dynamic factor [-]\n(peak / mean mesh force)"}
@@ -420,19 +429,17 @@ def _covered(branches, omega):
 
 
 def _per_speed(pair, branches, readings, band):
-    """The rows ``_ROWS`` (len(_ROWS), speeds) of one sample from its ``readings`` at the
+    """The rows ``ROWS`` (len(ROWS), speeds) of one sample from its ``readings`` at the
     grid speeds: in engineering units (µm, N), the unbounded band and the coverage."""
-    r, grid = readings, readings.omega
-    out = np.empty((len(_ROWS), len(grid)))
-    scale = pair.force_scale
-    out[0], out[1], out[2] = pair.dte_um(r.dte_pp), scale * r.force_max, r.u_min
-    out[3] = r.attractors
-    out[4], out[5], out[6] = pair.dte_um(r.runup_dte_pp), scale * r.runup_force_max, \
-        r.runup_u_min
-    out[7], out[8] = r.diverging, r.runup_diverging
-    out[9] = band.contains(grid) | np.isin(grid, band.edges)
-    out[10] = _covered(branches, grid)
-    return out
+    r, grid, scale = readings, readings.omega, pair.force_scale
+    rows = dict(dte_pp_um=pair.dte_um(r.dte_pp), force_max_n=scale * r.force_max,
+                u_min=r.u_min, attractors=r.attractors,
+                runup_dte_pp_um=pair.dte_um(r.runup_dte_pp),
+                runup_force_max_n=scale * r.runup_force_max, runup_u_min=r.runup_u_min,
+                diverging=r.diverging, runup_diverging=r.runup_diverging,
+                escape=band.contains(grid) | np.isin(grid, band.edges),
+                covered=_covered(branches, grid))
+    return np.array([rows[k] for k in ROWS], dtype=float)
 
 
 class _NotComputed(Exception):
@@ -510,14 +517,13 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
     w_lo, w_hi = check.omega_interval(omega)
     samples = check.count("samples", samples, 1, MAX_SAMPLES)
     speeds = check.count("speeds", speeds, 2, 10_000)
-    stream = None if rows_to is None else RowStream(rows_to)
-    keep = samples * speeds * len(_ROWS) * 8 <= MAX_BYTES
-    if not keep and stream is None:
+    keep = samples * speeds * len(ROWS) * 8 <= MAX_BYTES
+    if not keep and rows_to is None:
         raise ValueError(f"samples = {samples} at speeds = {speeds} would keep "
-                         f"{samples * speeds * len(_ROWS) * 8 / 2**30:.2f} GiB of per-speed "
+                         f"{samples * speeds * len(ROWS) * 8 / 2**30:.2f} GiB of per-speed "
                          f"readings, more than the bound of {MAX_BYTES / 2**30:g} GiB: fewer "
                          f"samples or speeds (samples × speeds ≤ "
-                         f"{MAX_BYTES // (len(_ROWS) * 8)}), or stream the rows to disk "
+                         f"{MAX_BYTES // (len(ROWS) * 8)}), or stream the rows to disk "
                          "with rows_to='rows.parquet' (or .csv)")
     seed = check.count("seed", seed, 0, 2**63 - 1)
     for name, flag in (("progress", progress), ("diagram", diagram), ("search", search)):
@@ -526,13 +532,14 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
     settings_per_level(settings, 2 if diagram or search else 1)  # checked here, not in a task
     check_client(client)
     names, table = _draws(gear_pair, vary, samples, seed)
+    stream = None if rows_to is None else RowStream(rows_to)  # checked: no sample yet
     values = {n: table[:, j] for j, n in enumerate(names)}
     mean_force = np.array([_sample_pair(gear_pair, dict(zip(names, row))).mean_force
                            for row in table])
     grid = np.linspace(w_lo, w_hi, speeds)
     rpm = gear_pair.pinion_rpm(grid)
     chunks = np.array_split(np.arange(samples), max(1, math.ceil(samples / SAMPLES_PER_TASK)))
-    per = np.full((samples, len(_ROWS), speeds), np.nan) if keep else None
+    per = np.full((samples, len(ROWS), speeds), np.nan) if keep else None
     flags = np.zeros((samples, len(FLAGS), speeds), dtype=bool)
     peaks = np.full((samples, 2), np.nan)
     failed, notes, cut = [], [], []
@@ -541,12 +548,12 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
                         progress=progress, desc="tolerance study")
     try:
         for index, part in zip(chunks, parts):
-            rows = np.full((len(index), len(_ROWS), speeds), np.nan)
+            rows = np.full((len(index), len(ROWS), speeds), np.nan)
             for k, (i, r) in enumerate(zip(index, part)):
                 peaks[i] = r[0], r[1]
                 if r[2] is None:
                     failed.append(int(i))
-                    rows[k, _ROWS.index("covered")] = 0.0
+                    rows[k, ROWS.index("covered")] = 0.0
                 else:
                     rows[k] = r[2]
                 notes += [r[3]] if r[3] else []
@@ -557,7 +564,8 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
             if stream is not None:
                 stream.write(speed_columns({n: v[index] for n, v in values.items()}, rows,
                                            mean_force[index], rpm,
-                                           [r[2] is not None for r in part], int(index[0])))
+                                           [r[2] is not None for r in part], int(index[0]),
+                                           flags[index]))
     finally:
         if stream is not None:
             stream.close()
@@ -565,11 +573,9 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
                                  max_amplitude, settings)
     nominal = _per_speed(gear_pair, nominal_branches, speed_readings(nominal_branches, grid),
                          unbounded_band(gear_pair.model(), (w_lo, w_hi)))
-    f = {name: flags[:, FLAGS.index(name)] for name in ("jump", "contact_loss", "back_flank",
-                                                         "covered")}
     return ToleranceStudy(
         gear_pair=gear_pair, omega=grid, rpm=rpm, values=values,
-        peak_dte_um=peaks[:, 0], peak_force_n=peaks[:, 1], **f, seed=seed, failed=failed,
+        peak_dte_um=peaks[:, 0], peak_force_n=peaks[:, 1], seed=seed, failed=failed,
         notes=notes, per_speed=per, beyond_bound=cut, mean_force_n=mean_force,
         nominal=nominal, flags=flags, rows_file=None if stream is None else stream.path)
 
