@@ -28,6 +28,7 @@ from .engine.integrator import (Flow, FlowBatch, PeriodMap, PeriodMapBatch, defa
 from .model.mesh import GearPair, Model, regime_of
 from .model.system import Body, Campbell, GearSystem, Mesh, Modes, Shaft, Torque
 from .engine.uncoupled import UncoupledMeshes
+from .engine.coupled import SystemModel
 from .model.validation import ImplausibleInputWarning
 from .analysis.response import (continue_orbit, frequency_response, load_response,
                        period_doubling_branch, rattle_response, switch)
@@ -54,7 +55,7 @@ from .ui.widgets import Explorer, explore
 
 __all__ = [
     "Model", "GearPair", "GearSystem", "Body", "Shaft", "Mesh", "Torque", "Modes", "Campbell",
-    "UncoupledMeshes", "ImplausibleInputWarning", "presets", "plotting", "widgets",
+    "UncoupledMeshes", "SystemModel", "ImplausibleInputWarning", "presets", "plotting", "widgets",
     "flow", "flow_many", "Flow", "FlowBatch", "PeriodMap", "PeriodMapBatch", "period_map_many",
     "default_steps",
     "periodic_orbit", "Orbit", "ShootingError", "ShootingProblem", "multipliers_of",

@@ -35,12 +35,13 @@ class Divergence(NamedTuple):
 
 class PointKind(str, enum.Enum):
     """The kind of a special point, as data: it equals, prints and exports as its name
-    ("fold", "period-doubling", "grazing", "peak")."""
+    ("fold", "period-doubling", "grazing", "peak", "neimark-sacker")."""
 
     FOLD = "fold"                        # a multiplier passes +1 (a turning point in Ω)
     PERIOD_DOUBLING = "period-doubling"  # a multiplier passes −1
     GRAZING = "grazing"                  # an extreme of u crosses a flank boundary ±1
     PEAK = "peak"                        # a local maximum of u_max along the branch
+    NEIMARK_SACKER = "neimark-sacker"    # a complex pair of multipliers crosses |μ| = 1
 
     __str__ = str.__str__
     __format__ = str.__format__

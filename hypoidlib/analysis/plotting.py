@@ -17,8 +17,10 @@ _YLABEL = {"u_max": "max u [-]", "u_min": "min u [-]",
            "mesh_force_max": "max dynamic mesh force / (k_mean b) [-]"}
 
 
-SPECIAL_MARKERS = {"fold": "o", "period-doubling": "s", "grazing": "^", "peak": "*"}
-SPECIAL_SIZES = {"fold": 7, "period-doubling": 7, "grazing": 6, "peak": 9}
+SPECIAL_MARKERS = {"fold": "o", "period-doubling": "s", "grazing": "^", "peak": "*",
+                   "neimark-sacker": "D"}
+SPECIAL_SIZES = {"fold": 7, "period-doubling": 7, "grazing": 6, "peak": 9,
+                 "neimark-sacker": 7}
 
 
 def special_point_legend(ax, kinds=None, **kw):

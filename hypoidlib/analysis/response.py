@@ -44,6 +44,33 @@ _TESTS = {
     "grazing:u_max=1": lambda p: p.data.u_max - 1.0,
     "grazing:u_max=-1": lambda p: p.data.u_max + 1.0,
 }
+
+
+def neimark_sacker_test(M) -> float:
+    """Π_{i<j} (μ_i μ_j − 1) over the multipliers of M (real: the bialternate product's
+    determinant det(M ⊙ M − I)): it changes sign where a complex pair crosses the unit
+    circle (μ μ̄ = 1), and also where two real multipliers have product 1 (a neutral saddle,
+    no bifurcation: ``_to_branch`` tells them apart).  For two states it is det M − 1 < 0."""
+    mu = np.linalg.eigvals(M)
+    prod = 1.0 + 0.0j
+    for i in range(len(mu)):
+        for j in range(i + 1, len(mu)):
+            prod *= mu[i] * mu[j] - 1.0
+    return float(prod.real)
+
+
+# a system of more than two states: also a complex pair crossing the unit circle
+_TESTS_N = dict(_TESTS, **{
+    "neimark-sacker": lambda p: neimark_sacker_test(p.data.monodromy)})
+
+
+def tests_for(model):
+    """The test functions of a branch of ``model``: fold, period doubling and grazing;
+    with more than two states also the Neimark–Sacker test."""
+    return _TESTS_N if getattr(model, "n_states", 2) > 2 else _TESTS
+
+
+NS_UNIT_TOL = 1e-6  # a located Neimark–Sacker point: a complex pair this close to |μ| = 1
 # resonance peak: a local maximum of u_max along the branch
 _MAXIMA = {"peak": lambda p: p.data.u_max}
 
@@ -69,9 +96,14 @@ def _to_branch(model, period, parameter, omega_fixed, res, origin=""):
     # extremes located during the converged corrector evaluation at each point
     umax = np.array([p.data.u_max for p in pts])
     umin = np.array([p.data.u_min for p in pts])
-    sps = []
+    sps, notes = [], list(res.notes)
     for name, p, idx in special:
         kind, _, which = name.partition(":")
+        note = GRAZING_NOTES.get(which, "")
+        if kind == "neimark-sacker":
+            note = _torus_note(p.data.monodromy, p.lam, notes)
+            if note is None:
+                continue
         om_p = p.lam if parameter == "omega" else omega_fixed
         load_p = model.load if parameter == "omega" else p.lam
         sps.append(SpecialPoint(kind=PointKind(kind), omega=float(om_p),
@@ -79,7 +111,7 @@ def _to_branch(model, period, parameter, omega_fixed, res, origin=""):
                                 u_max=p.data.u_max, u_min=p.data.u_min,
                                 multipliers=multipliers_of(p.data.monodromy), state=p.x.copy(),
                                 period=period, index=idx,
-                                note=GRAZING_NOTES.get(which, ""),
+                                note=note,
                                 model=model if parameter == "omega"
                                 else model.replace(load=float(p.lam)),
                                 monodromy=np.array(p.data.monodromy)))
@@ -90,7 +122,24 @@ def _to_branch(model, period, parameter, omega_fixed, res, origin=""):
                   newton_iterations=np.array([p.newton_iterations for p in pts]),
                   steps=np.array([p.step for p in pts]), end_reason=res.message,
                   status=res.status, origin=origin, ends=res.ends or (res.status,),
-                  notes=list(res.notes), settings=res.settings)
+                  notes=notes, settings=res.settings)
+
+
+def _torus_note(M, lam, notes):
+    """The note of a located Neimark–Sacker point (the angle θ of its pair e^{±iθ}), or
+    None — and why in ``notes`` — when no complex pair lies on the unit circle there (two
+    real multipliers of product 1: a neutral saddle, not a bifurcation)."""
+    mu = multipliers_of(M)
+    pair = [m for m in mu if m.imag > 1e-8 and abs(abs(m) - 1.0) < NS_UNIT_TOL]
+    if not pair:
+        notes.append(f"the Neimark–Sacker test vanishes at λ = {lam:.10g} without a complex "
+                     "pair on the unit circle (two real multipliers of product 1: a neutral "
+                     "saddle, not a bifurcation): not reported")
+        return None
+    theta = float(np.angle(pair[0]))
+    return (f"a complex pair e^(±iθ), θ = {theta:.6f} rad, crosses the unit circle: a "
+            f"torus (quasi-periodic motion, a second frequency θ/2π = "
+            f"{theta / (2 * np.pi):.6f} of the orbit's, modulo 1) is born or dies")
 
 
 def _distinct(points):
@@ -149,7 +198,8 @@ def frequency_response(model, omega=(0.3, 2.5), period=1, start="low", guess=Non
         orb = periodic_orbit(model, end, period=period, guess=guess, tol=cfg.tol,
                              steps_per_period=steps_per_period)
         return pseudo_arclength(problem, orb.state0, end, (lo, hi), cfg,
-                                direction=1.0 if end == lo else -1.0, tests=_TESTS,
+                                direction=1.0 if end == lo else -1.0,
+                                tests=tests_for(model),
                                 maxima=_MAXIMA, stop=too_large, parameter="Ω")
 
     first, other = (lo, hi) if start == "low" else (hi, lo)
@@ -274,7 +324,8 @@ def load_response(model, omega, load=(0.05, 3.0), period=1, start="high", guess=
     problem = ShootingProblem(model, period, "load", omega=omega,
                                steps_per_period=steps_per_period)
     res = pseudo_arclength(problem, orb.state0, F0, (lo, hi), cfg,
-                           direction=-1.0 if start == "high" else 1.0, tests=_TESTS,
+                           direction=-1.0 if start == "high" else 1.0,
+                           tests=tests_for(model),
                            maxima=_MAXIMA, parameter="F")
     return _to_branch(model, period, "load", omega, res,
                       f"period-{period} against load at Ω = {omega:.6g}")
@@ -364,7 +415,8 @@ def switch(point: SpecialPoint, omega=(0.3, 2.5), steps_per_period=None, max_amp
         return closes_after_n(q.x, q.data, FALL_TOL * max(1.0, float(np.linalg.norm(q.x))))
 
     res = pseudo_arclength(problem, z[:-1].copy(), float(z[-1]), (lo, hi), cfg,
-                           direction=float(np.sign(t[-1]) or 1.0), tests=_TESTS,
+                           direction=float(np.sign(t[-1]) or 1.0),
+                           tests=tests_for(model),
                            maxima=_MAXIMA, initial_tangent=t, stop=merged, reject=fell_back,
                            partial=True, parameter="Ω")
     # the branch starts at the period-doubling point itself (the period-n orbit taken
@@ -583,7 +635,7 @@ def continue_orbit(orbit, omega=(0.3, 2.5), max_amplitude=None, origin=None, set
             return too_large(q)
 
         return pseudo_arclength(problem, orbit.state0, orbit.omega, (lo, hi), cfg,
-                                direction=direction, tests=_TESTS, maxima=_MAXIMA,
+                                direction=direction, tests=tests_for(model), maxima=_MAXIMA,
                                 stop=stop, partial=True, parameter="Ω")
 
     origin = origin or f"period-{n} orbit at Ω = {orbit.omega:.6f}"

@@ -6,7 +6,7 @@ notebook 02_excitations_and_time_response.ipynb §2): one step y -> y + h Σ_i b
 k_i = g(τ + c_i h, y + h Σ_{j<i} a_ij k_j), unrolled on tuples of scalars, the zero
 coefficients skipped.  The excitation at the stage nodes arrives as tuples (K, F, D) over
 the distinct nodes ``NODES``; stage i reads entry ``STAGE_NODE[i]``.  Part of the engine:
-only ``engine/integrator.py`` imports it.
+only the engine's integrators import it.
 
          0 |
        1/3 |    1/3
@@ -23,11 +23,25 @@ import numba
 from ..model._generated import (augmented_rhs, augmented_rhs_load, backlash_piece,
                                 backlash_piece_slope, state_rhs)
 
-INPUT_HASH = "c72ef71bb0d4fd1fb80ed50a0e2b4dc4fb9aa2759faf31b3b35597a7b185891a"
+INPUT_HASH = "2be5b5e75912b83104acb733ae58e352ec296322606da40f72e6050242c433a5"
 
 # the distinct nodes c_i in order of first use; stage i is at NODES[STAGE_NODE[i]]
 NODES = (0.0, 0.3333333333333333, 0.6666666666666666, 0.5, 1.0)
 STAGE_NODE = (0, 1, 2, 1, 3, 3, 4)
+# the tableau in floats, for the loop-based stages of several states (engine.coupled_kernel)
+TABLEAU_A = ((0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+             (0.3333333333333333, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+             (0.0, 0.6666666666666666, 0.0, 0.0, 0.0, 0.0, 0.0),
+             (0.08333333333333333, 0.3333333333333333, -0.08333333333333333, 0.0, 0.0,
+              0.0, 0.0),
+             (-0.0625, 1.125, -0.1875, -0.375, 0.0, 0.0, 0.0),
+             (0.0, 1.125, -0.375, -0.75, 0.5, 0.0, 0.0),
+             (0.20454545454545456, -0.8181818181818182, 1.4318181818181819,
+              1.6363636363636365, 0.0, -1.4545454545454546, 0.0))
+TABLEAU_B = (0.09166666666666666, 0.0, 0.675, 0.675, -0.26666666666666666,
+             -0.26666666666666666, 0.09166666666666666)
+TABLEAU_C = (0.0, 0.3333333333333333, 0.6666666666666666, 0.3333333333333333, 0.5, 0.5,
+             1.0)
 
 
 @numba.njit(cache=True)

@@ -478,6 +478,15 @@ RK_STAGES_PATH = Path(__file__).parent.parent / "engine" / "_rk_stages.py"
 RK_TEMPLATE_PATH = Path(__file__).parent.parent / "engine" / "_rk_stages.py.tmpl"
 
 
+def _float_tuple(values, indent) -> str:
+    """A tuple literal of the doubles of ``values``, wrapped to 88 columns after ``indent``
+    characters."""
+    import textwrap
+    body = textwrap.fill(", ".join(_float(x) for x in values), 88 - indent,
+                         subsequent_indent=" " * indent, break_long_words=False)
+    return "(" + body + ")"
+
+
 def _float(a) -> str:
     """A rational tableau entry as the literal of its nearest double (p/q in Python)."""
     a = sp.Rational(a)
@@ -608,6 +617,10 @@ def generate_rk_source() -> str:
         input_hash=_rk_input_hash(rk_tableau),
         nodes="(" + ", ".join(_float(x) for x in nodes) + ")",
         stage_node=repr(stage_node),
+        tableau_a="(" + ",\n             ".join(
+            _float_tuple([A[i, j] for j in range(A.cols)], 14) for i in range(A.rows)) + ")",
+        tableau_b=_float_tuple(b, 13),
+        tableau_c=_float_tuple(c, 13),
         combinations="\n\n\n".join(_combination(n, 8) for n in counts),
         rk8=_rk8_body(A, b, stage_node, switching=False),
         rk2=_rk2_body(A, b, stage_node),

@@ -28,7 +28,8 @@ from functools import lru_cache
 import numpy as np
 import sympy as sp
 
-__all__ = ["dead_zone", "dead_zone_potential", "LagrangeEquations", "equations_of_motion"]
+__all__ = ["dead_zone", "dead_zone_potential", "LagrangeEquations", "equations_of_motion",
+           "ReducedEquations", "reduced_equations"]
 
 
 class dead_zone(sp.Function):
@@ -233,3 +234,100 @@ def equations_of_motion(system) -> LagrangeEquations:
         eqs.append(sp.expand(eq))
     return LagrangeEquations(system, t, theta, T, V, D, eqs, deflections, factors, tes, val,
                              sym)
+
+
+@dataclass
+class ReducedEquations:
+    """The equations of a tree-shaped ``GearSystem`` with one mesh in its deformation
+    coordinates (the rigid rotation removed; notebook 11): with q = E θ the n − 1 edge
+    coordinates (the mesh's δ + e = λ_p θ_p − λ_g θ_g first, then each shaft's twist
+    θ_a − θ_b), Lagrange's equations are M θ̈ + Eᵀ F_e = Q with the edge forces F_e (the
+    mesh force c_m δ̇ + k_m κ b f(δ/b), the shaft torques c q̇ + k q), so that
+
+        q̈ + A F_e(q, q̇, t) = E M⁻¹ Q − e₀ ë,   A = E M⁻¹ Eᵀ
+
+    (checked against the derived equations symbolically).  On the mesh mode
+    (ω_n² = k_m A₀₀, the pinion and gear alone: A₀₀ = λ_p²/I_p + λ_g²/I_g) with
+    x_i = q_i/L_i (L₀ = b, L_s = b √(A_ss/A₀₀)) and τ = ω_n t,
+
+        x'' + C̃ x' + K̃ x + a κ(τ) f(x₀) = F ĝ + e₀ (−ε''(τ)),
+
+    C̃ = D⁻¹AĈD/ω_n, K̃ = D⁻¹AK̂D/ω_n² (shafts only), a = D⁻¹A e₀ k_m b/ω_n² (a₀ = 1);
+    F = the mean mesh force/(k_m b) and ĝ the direction of D⁻¹E M⁻¹Q/ω_n² per unit F.
+    ``E``, ``A`` are SymPy matrices in the parts' symbols; the other fields floats."""
+
+    E: sp.Matrix
+    A: sp.Matrix
+    coordinates: tuple      # names of q_i
+    lengths: np.ndarray     # L_i [m or rad]
+    omega_n: float          # [rad/s]
+    damping: np.ndarray     # C̃
+    stiffness: np.ndarray   # K̃
+    mesh_column: np.ndarray  # a
+    load: float             # F
+    load_direction: np.ndarray  # ĝ
+    zeta: float             # of the mesh mode: c_m A₀₀/(2 ω_n)
+
+
+def reduced_equations(system) -> ReducedEquations:
+    """``ReducedEquations`` of ``system`` (a ``GearSystem`` whose parts form a tree — as
+    many shafts and meshes as bodies less one — with one mesh); a ValueError otherwise."""
+    if len(system.meshes) != 1:
+        raise ValueError(f"meshes: the reduced (nonlinear) equations take one mesh, got "
+                         f"{len(system.meshes)}: several meshes excite at different mesh "
+                         "frequencies, so the forcing is not periodic in one Ω")
+    edges = len(system.shafts) + len(system.meshes)
+    if edges != len(system.bodies) - 1:
+        raise ValueError(f"shafts: the parts must form a tree (shafts + meshes = bodies − 1 "
+                         f"= {len(system.bodies) - 1}), got {edges}: a loop of parts has no "
+                         "independent deformation coordinates")
+    return _reduced(system)
+
+
+@lru_cache(maxsize=64)
+def _reduced(system):
+    le = equations_of_motion(system)
+    s, t, th = le.symbols, le.t, le.theta
+    n = len(th)
+    M = sp.diag(*[s[("I", i)] for i in range(n)])
+    delta = le.deflection[0] + le.te[0]  # λ_p θ_p − λ_g θ_g
+    rows = [[sp.diff(delta, q) for q in th]]
+    names = [f"mesh {system.meshes[0].name!r} (δ/b)"]
+    for j, sh in enumerate(system.shafts):
+        a, b = system.index(sh.a), system.index(sh.b)
+        rows.append([1 if i == a else (-1 if i == b else 0) for i in range(n)])
+        names.append(f"shaft {sh.name!r} twist")
+    E = sp.Matrix(rows)
+    q = E * sp.Matrix(th)
+    qd = q.diff(t)
+    b_, km, cm = s[("half_backlash", 0)], s[("mesh_stiffness", 0)], s[("damping", 0)]
+    fe = [cm * sp.diff(le.deflection[0], t) + km * le.stiffness_factor[0] * b_
+          * dead_zone(le.deflection[0] / b_, s[("coast_ratio", 0)])]
+    fe += [s[("c", j)] * qd[j + 1] + s[("k", j)] * q[j + 1] for j in range(len(system.shafts))]
+    Q = sp.Matrix([s.get(("Q", i), 0) for i in range(n)])
+    acc = sp.Matrix([sp.diff(x, t, 2) for x in th])
+    residual = M * acc + E.T * sp.Matrix(fe) - Q - sp.Matrix(le.equations)
+    if any(sp.expand(sp.expand_func(r).doit()) != 0 for r in residual):
+        raise ArithmeticError("the edge form M θ̈ + Eᵀ F_e = Q differs from the derived "
+                              "Lagrange equations")
+    A = sp.simplify(E * M.inv() * E.T)
+    val = le.values
+    An = np.array(A.subs(val), dtype=float)
+    En = np.array(E.subs(val), dtype=float)
+    Mi = np.diag(1.0 / np.array([val[s[("I", i)]] for i in range(n)]))
+    Qn = np.array(Q.subs(val), dtype=float).ravel()
+    omega_n = float(np.sqrt(val[km] * An[0, 0]))
+    L = val[b_] * np.sqrt(np.diag(An) / An[0, 0])
+    D, Di = np.diag(L), np.diag(1.0 / L)
+    Ch = np.diag([val[cm]] + [val[s[("c", j)]] for j in range(len(system.shafts))])
+    Kh = np.diag([0.0] + [val[s[("k", j)]] for j in range(len(system.shafts))])
+    g = Di @ En @ Mi @ Qn / omega_n ** 2
+    a = Di @ An[:, 0] * val[km] * val[b_] / omega_n ** 2
+    Kt = Di @ An @ Kh @ D / omega_n ** 2
+    # the static state: K̃ x + a (x₀ − 1) = g, so F = x₀ − 1 (the mean mesh force / k_m b)
+    F = float(np.linalg.solve(Kt + np.outer(a, np.eye(len(a))[0]), g + a)[0] - 1.0)
+    return ReducedEquations(
+        E=E, A=A, coordinates=tuple(names), lengths=L, omega_n=omega_n,
+        damping=Di @ An @ Ch @ D / omega_n, stiffness=Kt, mesh_column=a, load=F,
+        load_direction=g / F if F != 0 else np.zeros_like(g),
+        zeta=float(val[cm] * An[0, 0] / (2 * omega_n)))

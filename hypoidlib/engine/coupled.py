@@ -1,0 +1,214 @@
+"""A gear system of several degrees of freedom as a nonlinear model for the engine: the
+reduced, nondimensional equations of a ``GearSystem`` (``model.lagrange.reduced_equations``,
+notebook 11)
+
+    x'' + C̃ x' + K̃ x + a k(τ) f(x₀) = F ĝ − e₀ ε''(τ),
+
+integrated by the compiled kernel of ``coupled_kernel``.  The state is
+y = (u, u', x₁, x₁', …): the mesh deflection u = δ/b first, then each shaft's twist
+(scaled by L_s = b √(A_ss/A₀₀), see ``ReducedEquations``) and their τ-derivatives.  Ω is the
+mesh frequency over the mesh mode's ω_n = √(k_m A₀₀) (the pinion and gear alone: the Ω of
+``GearPair.model()``), F the mean mesh force over k_m b.  ``SystemModel`` brings what
+docs/architecture.md §6 asks of a system: ``shooting_map``, ``flow``, ``default_start``,
+``harmonics``, ``load``/``replace(load=…)`` and ``response_mesh`` (the pinion–gear mesh
+``Model``: its ζ, series and κ_c, for the mesh force w = k(τ) f(u) + 2ζu').
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..model import validation as check
+from ..model.mesh import Model
+from ..model.system import GearSystem
+from .coupled_kernel import CoupledParams, coupled_integrate
+from .integrator import H_MAX, Flow, PeriodMap, default_steps
+
+__all__ = ["SystemModel"]
+
+
+@dataclass(frozen=True, eq=False)
+class SystemModel:
+    """The nonlinear model of a ``GearSystem`` with one mesh whose parts form a tree
+    (``SystemModel(system)``; ``load`` overrides the torques' mean mesh force F = F̄/(k_m b),
+    the torques scaled alike).  ``n_states`` = 2 (bodies − 1)."""
+
+    system: object
+    load: float = None
+    reduced: object = field(init=False, repr=False)
+    response_mesh: Model = field(init=False, repr=False)
+
+    def __post_init__(self):
+        from ..model.lagrange import reduced_equations  # SymPy: only when a system is built
+        if not isinstance(self.system, GearSystem):
+            raise TypeError(f"SystemModel.system must be a hypoidlib.GearSystem, got "
+                            f"{type(self.system).__name__}")
+        red = reduced_equations(self.system)
+        if not red.load > 0:
+            raise ValueError(f"torques: the applied torques load the mesh with F = "
+                             f"{red.load:.6g} (mean mesh force / k_m b); the model carries "
+                             "its mean load on the drive flank (F > 0): reverse the torques "
+                             "(and use coast_ratio for the other flank's stiffness)")
+        if not red.zeta < 1.0:
+            raise ValueError(f"mesh {self.system.meshes[0].name!r}: damping gives ζ = "
+                             f"{red.zeta:.4g} ≥ 1 on the mesh mode (overdamped)")
+        load = red.load if self.load is None else check.real("load", self.load, 0.0)
+        object.__setattr__(self, "load", float(load))
+        object.__setattr__(self, "reduced", red)
+        m = self.system.meshes[0]
+        b = m.half_backlash
+        object.__setattr__(self, "response_mesh", Model(
+            zeta=red.zeta, load=float(load), stiffness=m.stiffness_variation,
+            te=[e / b for e in m.te], stiffness_phase=m.stiffness_phase,
+            te_phase=m.te_phase, coast_ratio=m.coast_ratio))
+
+    @property
+    def n_states(self) -> int:
+        return 2 * len(self.reduced.coordinates)
+
+    @property
+    def coordinates(self) -> tuple:
+        """Names of the coordinates x_i (the state holds each and its τ-derivative)."""
+        return self.reduced.coordinates
+
+    @property
+    def zeta(self) -> float:
+        """The damping ratio of the mesh mode (the pinion and gear alone)."""
+        return self.reduced.zeta
+
+    @property
+    def harmonics(self) -> int:
+        return self.response_mesh.harmonics
+
+    def harmonic_table(self):
+        return self.response_mesh.harmonic_table()
+
+    @property
+    def omega_max(self) -> float:
+        """The highest natural frequency of the engaged system over ω_n (the step policy
+        resolves it as the mesh model's resolves 1)."""
+        cache = self.__dict__.get("_omega_max")
+        if cache is None:
+            red = self.reduced
+            k = red.stiffness + np.outer(red.mesh_column, np.eye(len(red.mesh_column))[0])
+            cache = float(np.sqrt(np.max(np.abs(np.linalg.eigvals(k)))))
+            object.__setattr__(self, "_omega_max", cache)
+        return cache
+
+    @property
+    def trace(self) -> float:
+        """tr ∂g/∂y = −tr C̃ (Liouville: det M = exp(tr · n T) over n periods)."""
+        return -float(np.trace(self.reduced.damping))
+
+    def steps(self, omega, steps_per_period=None) -> int:
+        """The step policy: the mesh model's, with h_max divided by max(1, ω_max)."""
+        if steps_per_period is not None:
+            return int(steps_per_period)
+        return default_steps(omega, self.harmonics, H_MAX / max(1.0, self.omega_max))
+
+    def params(self, omega, load=None, sensitivity_to="omega") -> CoupledParams:
+        red = self.reduced
+        return CoupledParams(red.damping, red.stiffness, red.mesh_column,
+                             red.load_direction, float(self.load if load is None else load),
+                             float(self.response_mesh.coast_ratio), float(omega),
+                             sensitivity_to == "load")
+
+    def replace(self, **changes) -> "SystemModel":
+        """The model at another mean load (``load``; every torque scaled alike)."""
+        if set(changes) - {"load"}:
+            raise ValueError(f"SystemModel.replace changes only the load (change the parts "
+                             f"of the GearSystem for the rest), got "
+                             f"{', '.join(sorted(changes))}")
+        return SystemModel(self.system, changes.get("load", self.load))
+
+    def default_start(self) -> np.ndarray:
+        """The static equilibrium: (K̃ + a e₀ᵀ) x = F ĝ + a, x' = 0 (u = 1 + F)."""
+        red = self.reduced
+        nq = len(red.coordinates)
+        x = np.linalg.solve(red.stiffness + np.outer(red.mesh_column, np.eye(nq)[0]),
+                            self.load * red.load_direction + red.mesh_column)
+        y = np.zeros(2 * nq)
+        y[0::2] = x
+        return y
+
+    def shooting_map(self, period, in_load, omega, steps_per_period, phase):
+        return _CoupledMap(self, period, in_load, omega, steps_per_period, phase)
+
+    def integrate(self, omega, state, periods, nv, phase=0.0, record_from=0,
+                  history=False, steps_per_period=None, load=None, sensitivity_to="omega"):
+        """The kernel's raw result (no argument checks)."""
+        n = self.n_states
+        y0 = np.zeros(nv)
+        y0[:n] = state
+        if nv > n:
+            y0[n:n + n * n] = np.eye(n).ravel()
+        N = self.steps(omega, steps_per_period)
+        out = coupled_integrate(float(phase), int(periods), N, y0, nv, int(record_from),
+                                bool(history), self.harmonic_table(),
+                                self.params(omega, load, sensitivity_to))
+        return out, N
+
+    def flow(self, omega, state, periods=1, phase=0.0, variational=False, sensitivity=False,
+             steps_per_period=None, record_from=0, history=False, sensitivity_to="omega",
+             locate_events=True) -> Flow:
+        """``engine.flow`` of the system: ``state`` of ``n_states`` numbers at mesh phase
+        ``phase``; the extremes and history are of the mesh deflection u."""
+        omega = check.omega(omega)
+        periods = check.count("periods", periods, 1, check.MAX_PERIODS)
+        n = self.n_states
+        s0 = check.state("state", state, n=n)
+        phase = check.real("phase", phase, what="mesh phase [rad]")
+        record_from = check.count("record_from", record_from, 0, periods)
+        check.steps(steps_per_period, omega, self.harmonics)
+        sensitivity_to = check.choice("sensitivity_to", sensitivity_to, ("omega", "load"))
+        for name, v in (("variational", variational), ("sensitivity", sensitivity),
+                        ("history", history)):
+            check.flag(name, v)
+        if not locate_events:
+            raise ValueError("locate_events=False is the mesh model's accuracy study only; "
+                             "a SystemModel always locates the contact events")
+        nv = n + n * n + n if sensitivity else (n + n * n if variational else n)
+        (y, umax, umin, poinc, hist, nev), N = self.integrate(
+            omega, s0, periods, nv, phase, record_from, history, steps_per_period,
+            sensitivity_to=sensitivity_to)
+        return Flow(state=y[:n].copy(),
+                    monodromy=y[n:n + n * n].reshape(n, n).copy() if nv > n else None,
+                    sensitivity=y[n + n * n:].copy() if sensitivity else None,
+                    u_max=float(umax), u_min=float(umin), poincare=poinc,
+                    history=hist if history else None, events=int(nev), steps_per_period=N)
+
+    def __repr__(self):
+        return (f"SystemModel({self.system.name!r}, {self.n_states} states, F={self.load:.6g},"
+                f" ζ_mesh={self.zeta:.4g})")
+
+
+class _CoupledMap:
+    """The shooting map of a ``SystemModel`` (no compiled corrector: the generic bordered
+    Newton corrects it)."""
+
+    correct = None
+
+    def __init__(self, model, period, in_load, omega, steps_per_period, phase):
+        self.model, self.period, self.in_load = model, int(period), bool(in_load)
+        self.omega, self.phase, self.steps_per_period = omega, float(phase), steps_per_period
+        self.n_states = model.n_states
+        self.nv = self.n_states * (self.n_states + 2)
+
+    def __call__(self, s, lam, load=None):
+        if not ((lam >= 0 if self.in_load else lam > 0) and np.all(np.isfinite(s))):
+            return None
+        n = self.n_states
+        if self.in_load:
+            (y, umax, umin, pc, _, _), _ = self.model.integrate(
+                self.omega, s, self.period, self.nv, self.phase, 0, False,
+                self.steps_per_period, load=float(lam), sensitivity_to="load")
+        else:
+            (y, umax, umin, pc, _, _), _ = self.model.integrate(
+                float(lam), s, self.period, self.nv, self.phase, 0, False,
+                self.steps_per_period, load=load)
+        if not math.isfinite(umax):
+            return None
+        return PeriodMap(y[:n], y[n:n + n * n].reshape(n, n), y[n + n * n:], float(umax),
+                         float(umin), pc)

@@ -1,0 +1,322 @@
+"""The compiled engine of a coupled system of several degrees of freedom with one mesh
+(``engine.coupled``; the equations from ``model.lagrange.reduced_equations``, notebook 11):
+
+    x'' + C̃ x' + K̃ x + a k(τ) f(x₀) = F ĝ + e₀ (−ε''(τ)),   y = (x₀, x₀', x₁, x₁', …),
+
+the mesh deflection u = x₀ first (so (u, u') = y[0:2], as in the mesh model), with the
+variational equations Φ' = J Φ and the sensitivity S' = J S + ∂g/∂Ω|_θ − g/Ω (or + ĝ for
+the load F), J = ∂g/∂y on the contact region.
+
+The method is the mesh engine's (notebook 02): Butcher's 7-stage RK6 (the tableau
+generated into ``_rk_stages`` from ``model/rk_tableau.py``) on a fixed grid of N steps
+per period; on each step the contact region of the mesh is frozen, a crossing of u = ±1
+is located by safeguarded Newton on the sub-step length, the step cut there and resumed on
+the new region (f is continuous: the saltation matrix is the identity); extremes of u are
+located where u' = 0, and a step whose extremum lies in another region hides a crossing
+(a grazing excursion) and is cut there too.  The right-hand side is a loop over the
+SymPy-derived matrices: one compiled kernel serves every system (no compilation per
+system, so a tolerance study over shaft stiffnesses compiles nothing).
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from ..model._generated import excitation
+from ._rk_stages import TABLEAU_A, TABLEAU_B, TABLEAU_C, region_of
+
+__all__ = ["CoupledParams", "coupled_integrate"]
+
+_A = np.array(TABLEAU_A)
+_B = np.array(TABLEAU_B)
+_C = np.array(TABLEAU_C)
+_S = len(TABLEAU_B)
+MAX_EVENTS_PER_STEP = 8
+LOCATE_MAX_ITER = 60
+_Y, _YN, _KEEP = 0, 1, 2
+
+
+class CoupledParams(NamedTuple):
+    """What the compiled kernel needs (a typed record): the matrices of the reduced
+    equation, the load, the coast ratio, Ω and which sensitivity S carries."""
+
+    damping: np.ndarray        # C̃ (nq, nq)
+    stiffness: np.ndarray      # K̃ (nq, nq)
+    mesh_column: np.ndarray    # a (nq,)
+    load_direction: np.ndarray  # ĝ (nq,)
+    load: float                # F
+    coast_ratio: float         # κ_c
+    omega: float               # Ω
+    sensitivity_to_load: bool  # S = ∂y/∂F (else ∂y/∂Ω at fixed phase)
+
+
+@numba.njit(cache=True)
+def _rhs(Y, n, nv, reg, k, med, dmed, P, out):
+    """out[:nv] = the augmented right-hand side at Y on contact region ``reg`` with the
+    stiffness k(τ), −ε'' = ``med`` and its Ω-derivative at fixed phase ``dmed``."""
+    nq = n // 2
+    C, K, a, g = P.damping, P.stiffness, P.mesh_column, P.load_direction
+    if reg == 1:
+        f, fp = Y[0] - 1.0, 1.0
+    elif reg == -1:
+        f, fp = P.coast_ratio * (Y[0] + 1.0), P.coast_ratio
+    else:
+        f, fp = 0.0, 0.0
+    kf = k * fp
+    for i in range(nq):
+        acc = P.load * g[i] - a[i] * k * f
+        if i == 0:
+            acc += med
+        for j in range(nq):
+            acc -= C[i, j] * Y[2 * j + 1] + K[i, j] * Y[2 * j]
+        out[2 * i] = Y[2 * i + 1]
+        out[2 * i + 1] = acc
+    if nv == n:
+        return
+    for c in range(n):  # Φ row-major from offset n: Φ[r, c] at n + r n + c
+        for i in range(nq):
+            acc = -a[i] * kf * Y[n + c]
+            for j in range(nq):
+                acc -= C[i, j] * Y[n + (2 * j + 1) * n + c] + K[i, j] * Y[n + 2 * j * n + c]
+            out[n + 2 * i * n + c] = Y[n + (2 * i + 1) * n + c]
+            out[n + (2 * i + 1) * n + c] = acc
+    if nv == n + n * n:
+        return
+    base = n + n * n
+    for i in range(nq):
+        acc = -a[i] * kf * Y[base]
+        for j in range(nq):
+            acc -= C[i, j] * Y[base + 2 * j + 1] + K[i, j] * Y[base + 2 * j]
+        if P.sensitivity_to_load:
+            acc += g[i]
+        elif i == 0:
+            acc += dmed
+        out[base + 2 * i] = Y[base + 2 * i + 1]
+        out[base + 2 * i + 1] = acc
+    if not P.sensitivity_to_load:
+        for i in range(n):
+            out[base + i] -= out[i] / P.omega
+
+
+@numba.njit(cache=True)
+def _substep(tau, h, reg, n, nv, W, H, P, Ks, Yt):
+    """One RK6 step of length h from τ on region ``reg``: W[_Y] -> W[_YN] (nv entries)."""
+    om = P.omega
+    for s in range(_S):
+        for q in range(nv):
+            acc = W[_Y, q]
+            for j in range(s):
+                if _A[s, j] != 0.0:
+                    acc += h * _A[s, j] * Ks[j, q]
+            Yt[q] = acc
+        k, e, med, dmed, dk, ext = excitation(om * (tau + _C[s] * h), om, H)
+        _rhs(Yt, n, nv, reg, k, med, dmed, P, Ks[s])
+    for q in range(nv):
+        acc = W[_Y, q]
+        for s in range(_S):
+            if _B[s] != 0.0:
+                acc += h * _B[s] * Ks[s, q]
+        W[_YN, q] = acc
+
+
+@numba.njit(cache=True)
+def _acceleration(W, row, tau, reg, n, H, P, Ks, Yt):
+    """u'' of the state in W[row] at τ (the derivative of u' for locating extrema)."""
+    k, e, med, dmed, dk, ext = excitation(P.omega * tau, P.omega, H)
+    for q in range(n):
+        Yt[q] = W[row, q]
+    _rhs(Yt, n, n, reg, k, med, dmed, P, Ks[_S])
+    return Ks[_S, 1]
+
+
+@numba.njit(cache=True)
+def _hermite_root(f0, d0, f1, d1, h):
+    """Root in (0, h) of the cubic Hermite interpolant of (f0, d0, f1, d1) (f0, f1 of
+    opposite signs), by safeguarded Newton from the secant root."""
+    x = f0 / (f0 - f1)
+    if not (math.isfinite(d0) and math.isfinite(d1)):
+        return h * x
+    a0, a1 = h * d0, h * d1
+    lo, hi = 0.0, 1.0
+    for it in range(8):
+        x2 = x * x
+        x3 = x2 * x
+        p = ((2 * x3 - 3 * x2 + 1) * f0 + (x3 - 2 * x2 + x) * a0 + (-2 * x3 + 3 * x2) * f1
+             + (x3 - x2) * a1)
+        if (p > 0.0) == (f0 > 0.0):
+            lo = x
+        else:
+            hi = x
+        dp = ((6 * x2 - 6 * x) * f0 + (3 * x2 - 4 * x + 1) * a0 + (-6 * x2 + 6 * x) * f1
+              + (3 * x2 - 2 * x) * a1)
+        xn = x - p / dp if dp != 0.0 else 0.5 * (lo + hi)
+        if not (lo < xn < hi):
+            xn = 0.5 * (lo + hi)
+        if abs(xn - x) <= 1e-15:
+            x = xn
+            break
+        x = xn
+    return h * x
+
+
+@numba.njit(cache=True)
+def _locate(tau, h, reg, n, nv, W, H, P, Ks, Yt, comp, target, f0, f1, d0, d1):
+    """Sub-step length s in (0, h] where component ``comp`` (0: u, 1: u') of the step
+    solution equals ``target`` (f0, f1 = value − target at 0 and h, of opposite signs;
+    d0, d1 their derivatives): Hermite start, Newton inside a shrinking bracket; the first
+    ``nv`` components at s are left in W[_YN]."""
+    lo, hi = 0.0, h
+    flo = f0
+    s = _hermite_root(f0, d0, f1, d1, h)
+    for it in range(LOCATE_MAX_ITER):
+        _substep(tau, s, reg, n, n, W, H, P, Ks, Yt)
+        fs = W[_YN, comp] - target
+        if fs == 0.0:
+            break
+        if (fs > 0.0) == (flo > 0.0):
+            lo, flo = s, fs
+        else:
+            hi = s
+        if hi - lo <= 4e-16 * h:
+            break
+        d = W[_YN, 1] if comp == 0 else _acceleration(W, _YN, tau + s, reg, n, H, P, Ks, Yt)
+        snew = s - fs / d if d != 0.0 else 0.5 * (lo + hi)
+        if not (lo < snew < hi):
+            snew = 0.5 * (lo + hi)
+        if abs(snew - s) <= 1e-16 * h:
+            break
+        s = snew
+    if nv > n:
+        _substep(tau, s, reg, n, nv, W, H, P, Ks, Yt)
+    return s
+
+
+@numba.njit(cache=True)
+def _extremum_at(tau, h, reg, n, W, H, P, Ks, Yt):
+    """(sub-step length, u) at u' = 0 inside the step W[_Y] -> W[_YN] (u' changes sign);
+    W[_YN] is left as it was."""
+    nk = W.shape[1]
+    for i in range(nk):
+        W[_KEEP, i] = W[_YN, i]
+    a0 = _acceleration(W, _Y, tau, reg, n, H, P, Ks, Yt)
+    a1 = _acceleration(W, _YN, tau + h, reg, n, H, P, Ks, Yt)
+    s_e = _locate(tau, h, reg, n, n, W, H, P, Ks, Yt, 1, 0.0, W[_Y, 1], W[_YN, 1], a0, a1)
+    ue = W[_YN, 0]
+    for i in range(nk):
+        W[_YN, i] = W[_KEEP, i]
+    return s_e, ue
+
+
+@numba.njit(cache=True)
+def coupled_integrate(theta0, nper, N, y0, nv, rec_from, want_hist, H, P):
+    """``nper`` periods of N grid steps from mesh phase θ0 of the augmented state ``y0``
+    (its first ``nv`` entries: the state, Φ row-major, S).
+
+    Returns (y_end[nv], u_max, u_min, poincare[nper+1, n], history[(nper N + 1) or 1, 3]
+    of (τ, u, u'), n_events)."""
+    n = 2 * P.mesh_column.shape[0]
+    omega = P.omega
+    h = 2.0 * math.pi / omega / N
+    tau0 = theta0 / omega
+    W = np.zeros((3, nv))
+    Ks = np.zeros((_S + 1, nv))
+    Yt = np.zeros(nv)
+    for i in range(nv):
+        W[_Y, i] = y0[i]
+    reg = region_of(W[_Y, 0], W[_Y, 1])
+    poinc = np.empty((nper + 1, n))
+    for i in range(n):
+        poinc[0, i] = W[_Y, i]
+    nh = nper * N + 1 if want_hist else 1
+    hist = np.empty((nh, 3))
+    hist[0, 0] = tau0
+    hist[0, 1] = W[_Y, 0]
+    hist[0, 2] = W[_Y, 1]
+    umax, umin = -np.inf, np.inf
+    if rec_from == 0:
+        umax = umin = W[_Y, 0]
+    nev = 0
+    for per in range(nper):
+        record = per >= rec_from
+        for j in range(N):
+            t = tau0 + (per * N + j) * h
+            t_end = tau0 + (per * N + j + 1) * h
+            nloc = 0
+            while True:
+                hs = t_end - t
+                _substep(t, hs, reg, n, nv, W, H, P, Ks, Yt)
+                u1 = W[_YN, 0]
+                r1 = 1 if u1 > 1.0 else (-1 if u1 < -1.0 else 0)
+                c = 0.0
+                s_end, f1 = hs, 0.0
+                if r1 != reg and nloc < MAX_EVENTS_PER_STEP:  # crossed u = c in the step
+                    c = 1.0 if (reg == 1 or (reg == 0 and u1 > 1.0)) else -1.0
+                    s_end, f1 = hs, u1 - c
+                elif W[_Y, 1] != 0.0 and (W[_Y, 1] > 0.0) != (W[_YN, 1] > 0.0):
+                    # u' changes sign: the extremum; in another region it hides a crossing
+                    s_e, ue = _extremum_at(t, hs, reg, n, W, H, P, Ks, Yt)
+                    re = 1 if ue > 1.0 else (-1 if ue < -1.0 else 0)
+                    if re != reg and nloc < MAX_EVENTS_PER_STEP:
+                        c = 1.0 if (reg == 1 or (reg == 0 and ue > 1.0)) else -1.0
+                        s_end, f1 = s_e, ue - c
+                    elif record:
+                        umax = max(umax, ue)
+                        umin = min(umin, ue)
+                if c == 0.0:  # no crossing: accept the step
+                    if r1 != reg:
+                        reg = region_of(W[_YN, 0], W[_YN, 1])
+                    for i in range(nv):
+                        W[_Y, i] = W[_YN, i]
+                    break
+                f0 = W[_Y, 0] - c
+                if f0 == 0.0:  # starts on the boundary u = c and ends beyond it
+                    v0, v1 = W[_Y, 1], W[_YN, 1]
+                    if v0 != 0.0 and (v0 > 0.0) != (v1 > 0.0) and nloc < MAX_EVENTS_PER_STEP:
+                        # a short excursion that returns within the step: advance to its
+                        # extremum; the return crossing is located from there
+                        s_e, ue = _extremum_at(t, hs, reg, n, W, H, P, Ks, Yt)
+                        _substep(t, s_e, reg, n, nv, W, H, P, Ks, Yt)
+                        if record:
+                            umax = max(umax, W[_YN, 0])
+                            umin = min(umin, W[_YN, 0])
+                        for i in range(nv):
+                            W[_Y, i] = W[_YN, i]
+                        t = t + s_e
+                        nloc += 1
+                        continue
+                    reg = r1 if r1 != reg else (1 - abs(reg)) * (1 if c > 0 else -1)
+                    nloc += 1
+                    continue
+                d1 = W[_YN, 1] if s_end == hs else 0.0
+                s = _locate(t, s_end, reg, n, nv, W, H, P, Ks, Yt, 0, c, f0, f1, W[_Y, 1],
+                            d1)
+                if record:  # an extremum before the crossing
+                    v0, v1 = W[_Y, 1], W[_YN, 1]
+                    if v0 != 0.0 and (v0 > 0.0) != (v1 > 0.0):
+                        s_e, ue = _extremum_at(t, s, reg, n, W, H, P, Ks, Yt)
+                        umax = max(umax, ue)
+                        umin = min(umin, ue)
+                for i in range(nv):
+                    W[_Y, i] = W[_YN, i]
+                W[_Y, 0] = c
+                t = t + s
+                if c > 0.0:
+                    reg = 1 if W[_Y, 1] > 0.0 else 0
+                else:
+                    reg = -1 if W[_Y, 1] < 0.0 else 0
+                nev += 1
+                nloc += 1
+            if record:
+                umax = max(umax, W[_Y, 0])
+                umin = min(umin, W[_Y, 0])
+            if want_hist:
+                kk = per * N + j + 1
+                hist[kk, 0] = t_end
+                hist[kk, 1] = W[_Y, 0]
+                hist[kk, 2] = W[_Y, 1]
+        for i in range(n):
+            poinc[per + 1, i] = W[_Y, i]
+    return W[_Y].copy(), umax, umin, poinc, hist, nev

@@ -1,0 +1,291 @@
+"""The nonlinear model of a gear system of several degrees of freedom (``hl.SystemModel``,
+engine.coupled): its reduced equations, its period map and the continuation on it, each
+against an independent reference —
+
+* the two-body system is the workbook's mesh model: the same period map (1e-12) and the same
+  special points of the seed branch (folds, period doublings, grazings 1e-10 in Ω; peaks
+  1e-10 in u_max);
+* the reduced equations' engaged modes are the Lagrange equations' (1e-10);
+* a SciPy ``solve_ivp`` integration of the driveline written here in the body angles
+  (SI units, events at δ = ±b) closes the model's periodic orbit (1e-8);
+* Liouville: the product of the n multipliers is exp(−tr C̃ T) (1e-10);
+* the Neimark–Sacker points in continuous contact are the edges of the combination
+  resonance's instability tongue from Hill's method, computed here (1e-8);
+* stiff shafts: the driveline's special points converge to those of the lumped pair
+  (I₁ on the pinion, I₄ on the gear), the gap shrinking at least fivefold per decade.
+"""
+import dataclasses
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+import hypoidlib as hl
+
+GS = hl.presets.seed_driveline()
+DL = hl.SystemModel(GS)
+FN = GS.mesh_natural_frequency_hz()
+
+
+def test_the_two_body_system_is_the_mesh_model():
+    gp = hl.presets.seed_hypoid()
+    m, sm = gp.model(), hl.SystemModel(hl.GearSystem.from_pair(gp))
+    assert sm.n_states == 2 and sm.zeta == pytest.approx(m.zeta, rel=1e-14)
+    assert sm.load == pytest.approx(m.load, rel=1e-13)
+    for w in (0.5, 0.88, 1.2, 2.0):
+        o = hl.periodic_orbit(m, w)
+        a = hl.flow(m, w, o.state0, variational=True, sensitivity=True)
+        b = sm.flow(w, o.state0, variational=True, sensitivity=True)
+        for x, y in ((a.state, b.state), (a.monodromy, b.monodromy),
+                     (a.sensitivity, b.sensitivity), (a.u_max, b.u_max), (a.u_min, b.u_min)):
+            np.testing.assert_allclose(x, y, rtol=0, atol=1e-12)
+    ref, got = (hl.frequency_response(x, (0.3, 2.5)) for x in (m, sm))
+    assert [p.kind for p in ref.special_points] == [p.kind for p in got.special_points]
+    for p, q in zip(ref.special_points, got.special_points):
+        if p.kind == "peak":  # a flat maximum: its value is sharp, its Ω is not
+            assert abs(p.u_max - q.u_max) < 1e-10 and abs(p.omega - q.omega) < 1e-7
+        else:
+            assert abs(p.omega - q.omega) < 1e-10, (p.kind, p.omega, q.omega)
+
+
+def test_reduced_modes_are_the_lagrange_modes():
+    red = DL.reduced
+    nq = len(red.coordinates)
+    k = red.stiffness + np.outer(red.mesh_column, np.eye(nq)[0])
+    f = np.sort(np.sqrt(np.linalg.eigvals(k).real)) * red.omega_n / (2 * np.pi)
+    np.testing.assert_allclose(f, GS.modes().frequencies_hz, rtol=1e-10)
+    # the static state carries the mean mesh force: u = 1 + F, F = F̄/(k_m b)
+    m = GS.meshes[0]
+    assert DL.default_start()[0] == pytest.approx(
+        1 + GS.mean_mesh_forces()[0] / (m.mesh_stiffness * m.half_backlash), rel=1e-12)
+
+
+def _angles_rhs(system, omega):
+    """The driveline in body angles and SI units, written from the parts: I θ̈ = Q − shaft
+    torques − λ F_m, F_m = c_m δ̇ + k_m κ(t) b f(δ/b), δ = λ_p θ_p − λ_g θ_g − e(t)."""
+    m = system.meshes[0]
+    idx = {b.name: i for i, b in enumerate(system.bodies)}
+    inertia = np.array([b.inertia for b in system.bodies])
+    Q = np.zeros(len(inertia))
+    for t in system.torques:
+        Q[idx[t.body]] += t.value
+    wm = omega * 2 * np.pi * system.mesh_natural_frequency_hz()  # mesh frequency [rad/s]
+    alpha, te = np.atleast_1d(m.stiffness_variation), np.atleast_1d(m.te)
+    phi = np.zeros_like(alpha) if m.stiffness_phase is None else np.array(m.stiffness_phase)
+    psi = np.zeros_like(te) if m.te_phase is None else np.array(m.te_phase)
+    r = np.arange(1, len(te) + 1)
+    b, p, g = m.half_backlash, idx[m.pinion], idx[m.gear]
+
+    def te_of(t):
+        return (np.sum(te * np.cos(r * wm * t + psi)),
+                np.sum(-te * r * wm * np.sin(r * wm * t + psi)))
+
+    def delta(t, y):
+        n = len(inertia)
+        e, de = te_of(t)
+        return (m.radius_pinion * y[p] - m.radius_gear * y[g] - e,
+                m.radius_pinion * y[n + p] - m.radius_gear * y[n + g] - de)
+
+    def rhs(t, y):
+        n = len(inertia)
+        th, om = y[:n], y[n:]
+        d, dd = delta(t, y)
+        x = d / b
+        f = x - 1 if x > 1 else (m.coast_ratio * (x + 1) if x < -1 else 0.0)
+        kappa = 1 + np.sum(alpha * np.cos(np.arange(1, len(alpha) + 1) * wm * t + phi))
+        fm = m.damping * dd + m.mesh_stiffness * kappa * b * f
+        torque = Q.copy()
+        torque[p] -= m.radius_pinion * fm
+        torque[g] += m.radius_gear * fm
+        for s in system.shafts:
+            a_, c_ = idx[s.a], idx[s.b]
+            ts = s.stiffness * (th[a_] - th[c_]) + s.damping * (om[a_] - om[c_])
+            torque[a_] -= ts
+            torque[c_] += ts
+        return np.concatenate((om, torque / inertia))
+    return rhs, delta, wm
+
+
+def _edges(system):
+    """E (rows: the mesh's λ_p θ_p − λ_g θ_g, then each shaft's θ_a − θ_b) and the
+    coordinate scales L (L₀ = b, L_s = b √(A_ss/A₀₀), A = E I⁻¹ Eᵀ)."""
+    idx = {b.name: i for i, b in enumerate(system.bodies)}
+    n = len(idx)
+    m = system.meshes[0]
+    rows = [np.zeros(n)]
+    rows[0][idx[m.pinion]], rows[0][idx[m.gear]] = m.radius_pinion, -m.radius_gear
+    for s in system.shafts:
+        row = np.zeros(n)
+        row[idx[s.a]], row[idx[s.b]] = 1.0, -1.0
+        rows.append(row)
+    E = np.array(rows)
+    A = E @ np.diag(1 / np.array([b.inertia for b in system.bodies])) @ E.T
+    return E, m.half_backlash * np.sqrt(np.diag(A) / A[0, 0])
+
+
+def test_an_independent_integration_closes_the_orbit():
+    # Ω = 1.2: the orbit loses contact twice a period (two located events)
+    omega = 1.2
+    orbit = hl.periodic_orbit(DL, omega)
+    assert orbit.u_min < 1 < orbit.u_max
+    rhs, delta, wm = _angles_rhs(GS, omega)
+    E, L = _edges(GS)
+    wn = 2 * np.pi * FN
+    m = GS.meshes[0]
+
+    def to_angles(x, t):
+        q, dq = L * x[0::2], wn * L * x[1::2]
+        e = np.sum(np.atleast_1d(m.te) * np.cos(np.arange(1, len(m.te) + 1) * wm * t))
+        de = np.sum(-np.atleast_1d(m.te) * np.arange(1, len(m.te) + 1) * wm
+                    * np.sin(np.arange(1, len(m.te) + 1) * wm * t))
+        q[0] += e
+        dq[0] += de
+        pinv = np.linalg.pinv(E)
+        return np.concatenate((pinv @ q, pinv @ dq))
+
+    def to_state(y, t):
+        n = E.shape[1]
+        d, dd = delta(t, y)
+        q, dq = E @ y[:n], E @ y[n:]
+        q[0], dq[0] = d, dd
+        x = np.empty(2 * len(L))
+        x[0::2], x[1::2] = q / L, dq / (wn * L)
+        return x
+
+    T = 2 * np.pi / wm
+    events = [lambda t, y, c=c: delta(t, y)[0] - c * m.half_backlash for c in (1.0, -1.0)]
+    for ev in events:
+        ev.terminal = True
+    t, y = 0.0, to_angles(orbit.state0, 0.0)
+    crossings = 0
+    while t < T:
+        sol = solve_ivp(rhs, (t, T), y, method="DOP853", rtol=1e-13, atol=1e-16, events=events)
+        t, y = sol.t[-1], sol.y[:, -1]
+        if sol.status == 1:  # stopped on a flank: step over the kink and go on
+            crossings += 1
+            y = sol.y_events[[len(e) > 0 for e in sol.y_events].index(True)][0]
+            t = sol.t_events[[len(e) > 0 for e in sol.t_events].index(True)][0]
+            nxt = solve_ivp(rhs, (t, min(T, t + 1e-9 * T)), y, method="DOP853", rtol=1e-13,
+                            atol=1e-16)
+            t, y = nxt.t[-1], nxt.y[:, -1]
+    assert crossings == 2
+    np.testing.assert_allclose(to_state(y, T), orbit.state0, rtol=0, atol=1e-8)
+
+
+def test_liouville_along_the_driveline_branch():
+    br = hl.frequency_response(DL, (1.0, 1.6))
+    for w, mu in zip(br.omega[::10], br.multipliers[::10]):
+        T = 2 * np.pi / w
+        assert abs(np.prod(mu).real - np.exp(DL.trace * T)) < 1e-10
+    assert br.multipliers.shape[1] == 6
+
+
+def _hill_growth(model, omega, harmonics=16):
+    """The largest real part of the Floquet exponents of the engaged driveline's
+    homogeneous equations x'' + C̃x' + (K̃ + a e₀ᵀ κ(τ))x = 0 at Ω, by Hill's method: the
+    eigenvalues s of the truncated Hill matrix (blocks A₀ − i m Ω for m = −R … R, coupled
+    by the stiffness harmonics), those with |Im s| ≤ Ω/2 (the converged copy)."""
+    red = model.reduced
+    nq = len(red.coordinates)
+    n = 2 * nq
+    A0 = np.zeros((n, n))
+    A0[:nq, nq:] = np.eye(nq)
+    A0[nq:, :nq] = -(red.stiffness + np.outer(red.mesh_column, np.eye(nq)[0]))
+    A0[nq:, nq:] = -red.damping
+    Bk = np.zeros((n, n))
+    Bk[nq:, :nq] = -np.outer(red.mesh_column, np.eye(nq)[0])
+    mesh = model.response_mesh
+    R = harmonics
+    H = np.zeros((n * (2 * R + 1),) * 2, dtype=complex)
+    for i, m in enumerate(range(-R, R + 1)):
+        H[i * n:(i + 1) * n, i * n:(i + 1) * n] = A0 - 1j * m * omega * np.eye(n)
+        for r, (al, ph) in enumerate(zip(mesh.stiffness, mesh.stiffness_phase), start=1):
+            for sgn in (1, -1):
+                j = i + sgn * r
+                if 0 <= j <= 2 * R:
+                    H[i * n:(i + 1) * n, j * n:(j + 1) * n] += 0.5 * al * np.exp(
+                        -1j * sgn * ph) * Bk
+    s = np.linalg.eigvals(H)
+    s = s[np.abs(s.imag) <= 0.5 * omega + 1e-9]
+    return float(np.max(s.real))
+
+
+def test_neimark_sacker_points_are_the_hill_tongue_edges():
+    # at a heavy load the orbit never leaves drive contact: its variational equation is
+    # the engaged system's, whose instability tongue the Hill matrix gives independently
+    heavy = DL.replace(load=10.0)
+    br = hl.frequency_response(heavy, (1.3, 1.7))
+    assert br.u_min.min() > 1
+    ns = [p for p in br.special_points if p.kind == "neimark-sacker"]
+    assert len(ns) == 2
+    for p in ns:
+        edge = brentq(lambda w: _hill_growth(heavy, w), p.omega - 0.02, p.omega + 0.02,
+                      xtol=1e-13)
+        assert abs(edge - p.omega) < 1e-8, (edge, p.omega)
+        pair = [m for m in p.multipliers if m.imag > 1e-8 and abs(abs(m) - 1) < 1e-6]
+        assert pair and "torus" in p.note
+    # between the edges the orbit is unstable through a complex pair (a torus tongue)
+    mid = 0.5 * sum(p.omega for p in ns)
+    o = hl.periodic_orbit(heavy, mid)
+    big = [m for m in o.multipliers if abs(m) > 1]
+    assert len(big) == 2 and abs(big[0].imag) > 1e-3 and _hill_growth(heavy, mid) > 0
+
+
+def _stiffer(system, factor):
+    """The system with both shafts ``factor`` times stiffer (each shaft's damping ratio
+    kept: c ∝ √k)."""
+    return dataclasses.replace(system, shafts=tuple(
+        dataclasses.replace(s, stiffness=s.stiffness * factor,
+                            damping=s.damping * np.sqrt(factor)) for s in system.shafts))
+
+
+def test_stiff_shafts_converge_to_the_lumped_pair():
+    B = {b.name: b.inertia for b in GS.bodies}
+    lumped = hl.GearSystem(
+        (hl.Body("pinion", B["pinion"] + B["input"]), hl.Body("gear", B["gear"] + B["output"])),
+        (), GS.meshes, (hl.Torque("pinion", GS.torques[0].value),
+                        hl.Torque("gear", GS.torques[1].value)))
+    m, fl = lumped.mesh_model(), lumped.mesh_natural_frequency_hz()
+    ref = hl.frequency_response(m, (0.3, 2.5))
+
+    def first(points, scale, kind, lo, hi, pick):  # of one kind in [lo, hi] Hz
+        f = [p.omega * scale for p in points if p.kind == kind]
+        f = [x for x in f if lo <= x <= hi]
+        return pick(f) if f else None
+    # the first period doubling, and the upper fold of the pair near 650 Hz
+    cases = [("period-doubling", min, np.inf), ("fold", max, 700.0)]
+    refs = [first(ref.special_points, fl, kind, 0.0, top, pick) for kind, pick, top in cases]
+    gaps = {kind: [] for kind, _, _ in cases}
+    for k, factor in enumerate((10, 100, 1000)):
+        w = 0.1 / 5 ** k  # the window shrinks as fast as the claimed convergence
+        dl = hl.SystemModel(_stiffer(GS, factor))
+        for (kind, pick, _), f_ref in zip(cases, refs):
+            lo, hi = f_ref * (1 - w), f_ref * (1 + w)
+            br = hl.frequency_response(dl, (lo / FN, hi / FN))
+            got = first(br.special_points, FN, kind, lo, hi, pick)
+            assert got is not None, (kind, factor)
+            gaps[kind].append(abs(got - f_ref))
+    for kind, g in gaps.items():
+        assert g[0] / g[1] >= 5 and g[1] / g[2] >= 5, (kind, g)
+
+
+@pytest.mark.parametrize("build, error, match", [
+    (lambda: hl.SystemModel("driveline"), TypeError, "GearSystem"),
+    (lambda: hl.SystemModel(dataclasses.replace(GS, torques=tuple(
+        dataclasses.replace(t, value=-t.value) for t in GS.torques))), ValueError, "torques"),
+    (lambda: DL.replace(zeta=0.1), ValueError, "only the load"),
+    (lambda: DL.replace(load=-1.0), ValueError, "load"),
+    (lambda: DL.flow(1.2, (1.0, 0.0)), ValueError, "state"),
+    (lambda: hl.periodic_orbit(DL, 1.2, guess=(1.0, 0.0)), ValueError, "guess"),
+])
+def test_bad_driveline_inputs(build, error, match):
+    with pytest.raises(error, match=match):
+        build()
+
+
+def test_loops_and_several_meshes_are_refused_by_name():
+    m = GS.meshes[0]
+    second = dataclasses.replace(m, name="second", pinion="input", gear="output")
+    with pytest.raises(ValueError, match="meshes: the reduced"):
+        hl.SystemModel(dataclasses.replace(GS, meshes=(m, second)))
