@@ -289,3 +289,83 @@ def test_loops_and_several_meshes_are_refused_by_name():
     second = dataclasses.replace(m, name="second", pinion="input", gear="output")
     with pytest.raises(ValueError, match="meshes: the reduced"):
         hl.SystemModel(dataclasses.replace(GS, meshes=(m, second)))
+
+
+def test_the_unbounded_band_is_the_engaged_systems_tongues():
+    # κ_c = 1: a response large against the backlash sees the engaged linear system, whose
+    # instability tongues (parametric at 2ω₁, 2ω₃ and the combination ω₁ + ω₃) are the
+    # band; in contact the branch's period doublings and Neimark–Sacker points are their
+    # edges (the same variational equation)
+    band = hl.unbounded_band(DL, (0.3, 2.5))
+    br = hl.frequency_response(DL.replace(load=10.0), (0.3, 2.5))
+    edges = sorted(p.omega for p in br.special_points
+                   if p.kind in ("period-doubling", "neimark-sacker"))
+    np.testing.assert_allclose(band.edges, edges, rtol=0, atol=1e-9)
+    assert band.locked == (2, 0, 2)  # −1, a complex pair, −1
+    for (a, b), w in zip(band.intervals, band.peak_omega):
+        assert a < w < b and _hill_growth(DL, w) > 0 > _hill_growth(DL, a - 1e-4)
+
+
+def test_what_the_motion_settles_on_between_the_neimark_sacker_points():
+    from hypoidlib.analysis.motion import classify_motion
+    ns = [p for p in hl.frequency_response(DL, (1.3, 1.7)).special_points
+          if p.kind == "neimark-sacker"]
+
+    def kicked(w):
+        o = hl.periodic_orbit(DL, w)
+        assert not o.stable
+        mu, vec = np.linalg.eig(o.monodromy)
+        v = np.real(vec[:, np.argmax(np.abs(mu))])
+        return o.state0 + 0.05 * v / np.linalg.norm(v)
+    # near the upper edge: a small torus, its rotation number that of the critical pair
+    w = ns[1].omega - 0.003
+    m = classify_motion(DL, w, kicked(w))
+    assert m.kind == "quasi-periodic" and m.period == 0
+    theta = abs(np.angle([mu for mu in ns[1].multipliers if mu.imag > 0][0]))
+    assert abs(m.rotation - theta / (2 * np.pi)) < 3e-3
+    assert abs(m.lyapunov[0]) <= max(2 * m.error, 0.1 * abs(m.lyapunov[1]))
+    assert m.lyapunov[1] < 0 and m.line_power > 0.99
+    # inside: locked on the torus at 1:5, a stable period-5 orbit (Newton confirms)
+    m = classify_motion(DL, 1.45, kicked(1.45))
+    assert (m.kind, m.period) == ("periodic", 5)
+    o5 = hl.periodic_orbit(DL, 1.45, period=5, guess=m.samples[-1])
+    assert o5.stable and np.max(np.abs(o5.state0 - m.samples[-1])) < 1e-5
+    # near the lower edge the run leaves the orbit and grows without bound (the band)
+    assert classify_motion(DL, 1.415, kicked(1.415)).kind == "unbounded"
+    assert hl.unbounded_band(DL, (1.3, 1.7)).contains(1.415)
+
+
+def test_response_diagram_of_the_driveline_classifies_the_tongue():
+    d = hl.response_diagram(DL, (1.3, 1.7), max_period=2, progress=False,
+                            probe_frequencies=21)
+    kinds = [p.kind for p in d.special_points]
+    assert kinds.count("neimark-sacker") == 2
+    lo, hi = sorted(p.omega for p in d.special_points if p.kind == "neimark-sacker")
+    verdicts = {p.verdict for p in d.nonperiodic}
+    assert "quasi-periodic" in verdicts and 5 in {p.period for p in d.nonperiodic}
+    assert all(lo < p.omega < hi for p in d.nonperiodic)  # only where nothing is stable
+    assert d.unbounded_intervals() == [(lo, hi)] or np.allclose(d.unbounded_intervals(),
+                                                                [(lo, hi)], atol=1e-9)
+    text = d.summary()
+    assert "quasi-periodic" in text and "period 5" in text and "neimark-sacker" in text
+
+
+def test_orbit_loads_balance_the_applied_torques():
+    # over a periodic orbit every body's mean acceleration is zero, so the mean input-shaft
+    # torque is T₁, the mean mesh force T₁/λ_p and the mean output-shaft torque T₄.  The
+    # means are over the grid points: 1e-10 in contact (found 8e-12); with contact loss
+    # (Ω = 1.2) the mesh force has kinks and its grid mean is good to 1e-4 (found 1.4e-5),
+    # the smoother shaft torques to 1e-8 (found 5e-9)
+    t1, t4 = GS.torques[0].value, -GS.torques[1].value
+    m = GS.meshes[0]
+    for w, tol_shaft, tol_mesh in ((0.2, 1e-10, 1e-10), (0.9, 1e-10, 1e-10),
+                                   (1.2, 1e-8, 1e-4)):
+        o = hl.periodic_orbit(DL, w)
+        L = DL.loads(w, o.state0)
+        assert L.shaft_torque_nm["input shaft"][2] == pytest.approx(t1, rel=tol_shaft)
+        assert L.shaft_torque_nm["output shaft"][2] == pytest.approx(t4, rel=tol_shaft)
+        assert L.mesh_force_n[2] == pytest.approx(t1 / m.radius_pinion, rel=tol_mesh)
+        assert L.dynamic_factor == pytest.approx(L.mesh_force_n[0] / (t1 / m.radius_pinion),
+                                                 rel=1e-12)
+        assert L.dte_pp_um == pytest.approx(1e6 * m.half_backlash * (o.u_max - o.u_min),
+                                            rel=1e-9)

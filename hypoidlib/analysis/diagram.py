@@ -43,6 +43,7 @@ from .attractors import same_state, stable_attractors
 from .plotting import hatch_unbounded
 from .intervals import merged, runs
 from .lyapunov import lyapunov_runs
+from .motion import classify_motion
 from ..model.mesh import GearPair, Model
 from .response import (continue_orbit, frequency_response,
                        period_doubling_branch)
@@ -55,10 +56,11 @@ from .unbounded import UNBOUNDED_LABEL, escape_threshold, runs_escape, unbounded
 __all__ = ["Diagram", "Envelope", "NonPeriodic", "response_diagram"]
 
 SETTLED_RTOL = 1e-6  # stroboscopic samples repeat to this: a settled periodic attractor
+PROBE_KICK = 1e-2  # a system's probe starts this far (relative) from the unstable orbit
 SETTLE_DECAY = 25.0  # settle for ζτ ≥ this: a transient e^{−ζτ} is down by e^{−25} ≈ 1e-11
 LYAPUNOV_DECAY = 50.0  # average the exponents over ζτ ≥ this (their error ~ 1/τ ≪ ζ)
 MAX_RUN_PERIODS = 20_000  # at most this many periods per settling or Lyapunov run (work)
-VERDICTS = ("chaotic", "not chaotic", "not settled")
+VERDICTS = ("chaotic", "quasi-periodic", "not chaotic", "not settled")
 
 
 @dataclass
@@ -94,6 +96,8 @@ class NonPeriodic:
     state: np.ndarray
     force_max: float = float("nan")
     confirmation: tuple | None = None
+    rotation: float = float("nan")  # quasi-periodic: the second frequency over the forcing's
+    period: int = 0                 # a period longer than max_period, when one was found
 
     @property
     def chaotic(self) -> bool:
@@ -449,6 +453,12 @@ class Diagram:
         if not self.nonperiodic:
             lines.append("(none)")
         for lo, hi, verdict, pts in self._np_intervals():
+            periods = sorted({p.period for p in pts})
+            if verdict == "not chaotic" and 0 not in periods:  # periodic, period > max_period
+                rng = f"Ω {lo:.4f}–{hi:.4f}"
+                lines.append(f"  {rng}: periodic of period {'/'.join(map(str, periods))}, "
+                             f"longer than max_period, {len(pts)} samples")
+                continue
             l1 = np.array([p.lyapunov[0] for p in pts])
             err = max(p.error for p in pts)
             rng = f"Ω {lo:.4f}–{hi:.4f}"
@@ -456,9 +466,11 @@ class Diagram:
                 r0, r1 = gear_pair.pinion_rpm(np.array([lo, hi]))
                 rng += f" ({r0:.0f}–{r1:.0f} rpm)"
             verdict = {"chaotic": "chaotic",
+                       "quasi-periodic": "quasi-periodic (λ₁ = 0 within its error, a second "
+                                         "frequency in the stroboscopic samples)",
                        "not chaotic": "not chaotic (long period or not yet settled)",
                        "not settled": "not settled (λ₁ > 0 not confirmed by a run twice as "
-                                      "long)"}[verdict]
+                                      "long, or still changing)"}[verdict]
             lines.append(f"  {rng}: {verdict}, λ₁ from {l1.min():+.4f} to {l1.max():+.4f} "
                          f"(error ≤ {err:.1e}), {len(pts)} samples")
         lines += ["", "unbounded response (parametric instability of the engaged mesh)"]
@@ -527,6 +539,7 @@ class Diagram:
                    nonperiodic=[dict(omega=p.omega, u_max=p.u_max, u_min=p.u_min,
                                      lambda1=p.lyapunov[0], lambda2=p.lyapunov[1],
                                      error=p.error, verdict=p.verdict, source=p.source,
+                                     rotation=p.rotation, period=p.period,
                                      confirmation=(None if p.confirmation is None
                                                    else list(p.confirmation)))
                                 for p in self.nonperiodic],
@@ -813,7 +826,7 @@ def response_diagram(model, omega=(0.3, 2.5), max_period=8, search=True, progres
     _follow_doublings(d, 0, opts, bar)
     if search:
         stage("period doublings", d)
-        _search(d, model, o, add, bar, level)
+        (_search if isinstance(model, Model) else _search_system)(d, model, o, add, bar, level)
     _note_divergences(d)
     if d.escapes:
         w = np.array([e.omega for e in d.escapes])
@@ -849,7 +862,7 @@ class _SearchOptions:
         if system and not (hasattr(model, "shooting_map") and hasattr(model, "flow")):
             raise ValueError(f"model must be a Model, GearPair or a system of several states "
                              f"(e.g. UncoupledMeshes), got {type(model).__name__}")
-        if system and search:
+        if system and search and not hasattr(model, "engaged_monodromy"):
             raise ValueError(f"search=True (the sweeps, the multi-start probe and Lyapunov "
                              f"exponents) runs the mesh model's compiled batch kernels; for a "
                              f"{type(model).__name__} use search=False (the branches of period "
@@ -965,6 +978,58 @@ def _search(d, model, o, add, bar, level):
     if settled:
         bar(f"checking {len(settled)} attractors that settled on a longer run")
         _adopt_periodic(d, model, settled, add, o.max_amplitude, level)
+
+
+def _stable_at(d, w):
+    """Some branch of ``d`` has a stable orbit at Ω = ``w``."""
+    return any(o.stable for b in d.branches for o in b.at(w))
+
+
+def _search_system(d, model, o, add, bar, level):
+    """The search stage for a system of several degrees of freedom (``SystemModel``): at
+    each of ``probe_frequencies`` speeds where no branch has a stable orbit, the motion
+    from the period-1 orbit there, perturbed along its most unstable direction, is
+    classified (``motion.classify_motion``): a periodic attractor of period ≤
+    ``max_period`` is refined and continued; a quasi-periodic, chaotic, longer-period or
+    unsettled one goes to ``d.nonperiodic``, an escape to ``d.escapes``."""
+    grid = np.linspace(o.lo, o.hi, o.probe_frequencies) if o.probe_frequencies else \
+        np.empty(0)
+    d.tested_omega = grid
+    periodic = []
+    todo = [w for w in grid if not _stable_at(d, w)]
+    bar(f"classifying the motion at {len(todo)} speeds without a stable orbit")
+    for w in todo:
+        try:
+            orb = periodic_orbit(model, w, guess=d.branches[0].at(w)[0].state)
+        except (ShootingError, IndexError) as e:
+            d.notes.append(f"Ω = {w:.5f}: no period-1 orbit to start the probe from ({e})")
+            continue
+        if orb.stable:  # stable there (the branch points around it were not both)
+            continue
+        mu, vec = np.linalg.eig(orb.monodromy)
+        v = np.real(vec[:, int(np.argmax(np.abs(mu)))])
+        start = orb.state0 + PROBE_KICK * max(1.0, float(np.abs(orb.state0).max())) * v \
+            / np.linalg.norm(v)
+        m = classify_motion(model, w, start, settle=o.periods, periods=o.lyapunov_periods,
+                            record=o.record)
+        src = "probe from the unstable period-1 orbit"
+        if m.kind == "unbounded":
+            d.escapes.append(Escape(float(w), src, "exceeded"))
+        elif m.kind == "periodic" and m.period <= o.max_period:
+            periodic.append((float(w), m.period, m.samples, src))
+        else:
+            verdict = {"periodic": "not chaotic"}.get(m.kind, m.kind)
+            tr = flow(model, w, m.state, periods=o.record, history=True)
+            tau, u, du = tr.history.T
+            mesh = model.response_mesh
+            force = float(np.max(mesh.mesh_force(u, du, mesh.stiffness_at(tau, w))))
+            d.nonperiodic.append(NonPeriodic(
+                omega=float(w), u_max=float(tr.u_max), u_min=float(tr.u_min),
+                lyapunov=tuple(float(x) for x in m.lyapunov[:2]), error=float(m.error),
+                verdict=verdict, source=src, state=m.state.copy(), force_max=force,
+                rotation=float(m.rotation), period=int(m.period)))
+    if periodic:
+        _adopt_periodic(d, model, periodic, add, o.max_amplitude, level)
 
 
 def _note_divergences(d):

@@ -404,6 +404,8 @@ def unbounded_band(model, omega=(check.OMEGA_MIN, check.OMEGA_MAX)) -> Unbounded
     meshes = getattr(model, "meshes", None)
     if meshes is not None:
         return _union([unbounded_band(m, omega) for m in meshes])
+    if hasattr(model, "engaged_monodromy"):
+        return _system_band(model, omega)
     lm = limit_model(model)
     lo, hi = check.omega_interval(omega)
     full = _band(lm, check.OMEGA_MIN, check.OMEGA_MAX)
@@ -435,3 +437,65 @@ def _union(bands) -> UnboundedBand:
                          peak_omega=tuple(j[2] for j in joined),
                          locked=tuple(j[3] for j in joined),
                          omega_range=bands[0].omega_range)
+
+
+SYSTEM_GRID = 0.002  # Ω lattice of the scan for a system's tongues (a multiple of it: fixed)
+
+
+def _system_band(model, omega) -> UnboundedBand:
+    """The band of a system of several degrees of freedom (``SystemModel``) with κ_c = 1:
+    where its engaged homogeneous system (``engaged_monodromy``: its limit for responses
+    large against the backlash) has a multiplier outside the unit circle.  ln ρ(Ω) is
+    scanned on the lattice of ``SYSTEM_GRID`` (parametric and combination tongues alike);
+    each sign change, and each local maximum of the scan within 0.05 of 0 (a tongue
+    narrower than the lattice), is resolved: the maximum by bounded Brent, the edges by
+    Brent's root finder to 1e-12 in Ω.  ``locked`` is 1 or 2 for a real multiplier
+    (+ or −) and 0 for a complex pair (the growth turns: a torus-like escape)."""
+    if model.response_mesh.coast_ratio != 1.0:
+        raise ValueError(f"coast_ratio = {model.response_mesh.coast_ratio:g}: the unbounded "
+                         "band of a system is computed for κ_c = 1 only (then the limit of "
+                         "a large response is the engaged linear system; with κ_c ≠ 1 it is "
+                         "bilinear, not yet built)")
+    lo, hi = check.omega_interval(omega)
+    from scipy.optimize import brentq, minimize_scalar
+
+    def growth(w):
+        return float(np.log(np.max(np.abs(np.linalg.eigvals(model.engaged_monodromy(w))))))
+
+    grid = np.arange(math.floor(lo / SYSTEM_GRID), math.ceil(hi / SYSTEM_GRID) + 1) \
+        * SYSTEM_GRID
+    grid = grid[(grid >= check.OMEGA_MIN)]
+    g = np.array([growth(w) for w in grid])
+    tongues = []
+    for i in range(1, len(grid) - 1):  # local maxima: the tongues' crowns
+        if g[i] >= g[i - 1] and g[i] >= g[i + 1] and g[i] > -0.05:
+            res = minimize_scalar(lambda w: -growth(w), bounds=(grid[i - 1], grid[i + 1]),
+                                  method="bounded", options=dict(xatol=1e-10))
+            if -res.fun > 0:
+                tongues.append((float(res.x), float(-res.fun)))
+    intervals, peaks, where, locked = [], [], [], []
+    for w_top, g_top in tongues:
+        edges = []
+        for step in (-SYSTEM_GRID, SYSTEM_GRID):
+            a = w_top
+            b = a + step
+            while growth(b) > 0 and check.OMEGA_MIN < b < check.OMEGA_MAX:
+                a, b = b, b + step
+            edges.append(brentq(growth, min(a, b), max(a, b), xtol=1e-12))
+        a, b = sorted(edges)
+        if intervals and a <= intervals[-1][1]:
+            continue  # the same tongue reached from another crown
+        mu = np.linalg.eigvals(model.engaged_monodromy(w_top))
+        top = mu[np.argmax(np.abs(mu))]
+        intervals.append((a, b))
+        peaks.append(float(np.exp(g_top)))
+        where.append(w_top)
+        locked.append(0 if abs(top.imag) > 1e-9 else (1 if top.real > 0 else 2))
+    keep = [k for k, (a, b) in enumerate(intervals) if b > lo and a < hi]
+    return UnboundedBand(model=model, intervals=tuple((max(intervals[k][0], lo),
+                                                       min(intervals[k][1], hi))
+                                                      for k in keep),
+                         peak_growth=tuple(peaks[k] for k in keep),
+                         peak_omega=tuple(where[k] for k in keep),
+                         locked=tuple(locked[k] for k in keep),
+                         omega_range=(float(lo), float(hi)))

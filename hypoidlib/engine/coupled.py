@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -26,10 +27,22 @@ from ..model.system import GearSystem
 from .coupled_kernel import CoupledParams, coupled_integrate
 from .integrator import H_MAX, Flow, PeriodMap, default_steps
 
-__all__ = ["SystemModel"]
+__all__ = ["SystemModel", "OrbitLoads"]
 
 
-@dataclass(frozen=True, eq=False)
+class OrbitLoads(NamedTuple):
+    """An orbit's loads in engineering units (``SystemModel.loads``): the peak-to-peak DTE
+    [µm], the (max, min, mean) dynamic mesh force [N], the dynamic factor (peak mesh force
+    over the mean load) and per shaft name its (max, min, mean) torque [N m] (means over the
+    grid points of the orbit's periods)."""
+
+    dte_pp_um: float
+    mesh_force_n: tuple
+    dynamic_factor: float
+    shaft_torque_nm: dict
+
+
+@dataclass(frozen=True)
 class SystemModel:
     """The nonlinear model of a ``GearSystem`` with one mesh whose parts form a tree
     (``SystemModel(system)``; ``load`` overrides the torques' mean mesh force F = F̄/(k_m b),
@@ -37,8 +50,9 @@ class SystemModel:
 
     system: object
     load: float = None
-    reduced: object = field(init=False, repr=False)
-    response_mesh: Model = field(init=False, repr=False)
+    # derived from (system, load): not compared (two models are equal when these are)
+    reduced: object = field(init=False, repr=False, compare=False)
+    response_mesh: Model = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         from ..model.lagrange import reduced_equations  # SymPy: only when a system is built
@@ -108,12 +122,25 @@ class SystemModel:
             return int(steps_per_period)
         return default_steps(omega, self.harmonics, H_MAX / max(1.0, self.omega_max))
 
-    def params(self, omega, load=None, sensitivity_to="omega") -> CoupledParams:
+    def params(self, omega, load=None, sensitivity_to="omega", engaged=False
+               ) -> CoupledParams:
         red = self.reduced
         return CoupledParams(red.damping, red.stiffness, red.mesh_column,
                              red.load_direction, float(self.load if load is None else load),
                              float(self.response_mesh.coast_ratio), float(omega),
-                             sensitivity_to == "load")
+                             sensitivity_to == "load", bool(engaged))
+
+    def engaged_monodromy(self, omega) -> np.ndarray:
+        """The monodromy over one forcing period of the engaged homogeneous system
+        x'' + C̃x' + (K̃ + a e₀ᵀ k(τ))x = 0 (the mesh always on its drive flank): with
+        κ_c = 1 the limit of a response large against the backlash, so where it has a
+        multiplier outside the unit circle a large enough run grows without bound."""
+        n = self.n_states
+        y0 = np.zeros(n + n * n)
+        y0[n:] = np.eye(n).ravel()
+        out = coupled_integrate(0.0, 1, self.steps(omega), y0, n + n * n, 0, False,
+                                self.harmonic_table(), self.params(omega, engaged=True))
+        return out[0][n:].reshape(n, n)
 
     def replace(self, **changes) -> "SystemModel":
         """The model at another mean load (``load``; every torque scaled alike)."""
@@ -177,7 +204,33 @@ class SystemModel:
                     monodromy=y[n:n + n * n].reshape(n, n).copy() if nv > n else None,
                     sensitivity=y[n + n * n:].copy() if sensitivity else None,
                     u_max=float(umax), u_min=float(umin), poincare=poinc,
-                    history=hist if history else None, events=int(nev), steps_per_period=N)
+                    history=hist[:, :3] if history else None, events=int(nev),
+                    steps_per_period=N)
+
+    def loads(self, omega, state, period=1) -> "OrbitLoads":
+        """What the orbit through ``state`` at ``omega`` (``period`` forcing periods) does
+        to the parts, in engineering units, from its history on the integration grid:
+        DTE peak-to-peak [µm] (δ = b u), the mesh force k_m b (k(τ) f(u) + 2ζu') [N] and
+        the dynamic factor (its peak over the mean mesh force F k_m b), and per shaft its
+        torque k_s q_s + c_s q̇_s [N m] (q_s = L_s x_s, q̇_s = ω_n L_s x_s')."""
+        (_, umax, umin, _, hist, _), _ = self.integrate(
+            omega, np.asarray(state, dtype=float), period, self.n_states, history=True)
+        m, red = self.system.meshes[0], self.reduced
+        scale = m.mesh_stiffness * m.half_backlash
+        mesh = self.response_mesh
+        tau = hist[:, 0]
+        w = scale * mesh.mesh_force(hist[:, 1], hist[:, 2], mesh.stiffness_at(tau, omega))
+        torques = {}
+        for j, s in enumerate(self.system.shafts, start=1):
+            L = red.lengths[j]
+            t = s.stiffness * L * hist[:, 1 + 2 * j] \
+                + s.damping * red.omega_n * L * hist[:, 2 + 2 * j]
+            torques[s.name] = (float(t.max()), float(t.min()), float(np.mean(t[:-1])))
+        return OrbitLoads(dte_pp_um=1e6 * m.half_backlash * float(umax - umin),
+                          mesh_force_n=(float(w.max()), float(w.min()),
+                                        float(np.mean(w[:-1]))),
+                          dynamic_factor=float(w.max()) / (self.load * scale),
+                          shaft_torque_nm=torques)
 
     def __repr__(self):
         return (f"SystemModel({self.system.name!r}, {self.n_states} states, F={self.load:.6g},"

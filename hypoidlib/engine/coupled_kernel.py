@@ -51,6 +51,7 @@ class CoupledParams(NamedTuple):
     coast_ratio: float         # κ_c
     omega: float               # Ω
     sensitivity_to_load: bool  # S = ∂y/∂F (else ∂y/∂Ω at fixed phase)
+    engaged: bool = False      # always on the drive flank (the engaged linear system)
 
 
 @numba.njit(cache=True)
@@ -215,8 +216,8 @@ def coupled_integrate(theta0, nper, N, y0, nv, rec_from, want_hist, H, P):
     """``nper`` periods of N grid steps from mesh phase θ0 of the augmented state ``y0``
     (its first ``nv`` entries: the state, Φ row-major, S).
 
-    Returns (y_end[nv], u_max, u_min, poincare[nper+1, n], history[(nper N + 1) or 1, 3]
-    of (τ, u, u'), n_events)."""
+    Returns (y_end[nv], u_max, u_min, poincare[nper+1, n], history[(nper N + 1) or 1,
+    1 + n] of (τ, state) at the grid points, n_events)."""
     n = 2 * P.mesh_column.shape[0]
     omega = P.omega
     h = 2.0 * math.pi / omega / N
@@ -226,15 +227,15 @@ def coupled_integrate(theta0, nper, N, y0, nv, rec_from, want_hist, H, P):
     Yt = np.zeros(nv)
     for i in range(nv):
         W[_Y, i] = y0[i]
-    reg = region_of(W[_Y, 0], W[_Y, 1])
+    reg = 1 if P.engaged else region_of(W[_Y, 0], W[_Y, 1])
     poinc = np.empty((nper + 1, n))
     for i in range(n):
         poinc[0, i] = W[_Y, i]
     nh = nper * N + 1 if want_hist else 1
-    hist = np.empty((nh, 3))
+    hist = np.empty((nh, 1 + n))
     hist[0, 0] = tau0
-    hist[0, 1] = W[_Y, 0]
-    hist[0, 2] = W[_Y, 1]
+    for i in range(n):
+        hist[0, 1 + i] = W[_Y, i]
     umax, umin = -np.inf, np.inf
     if rec_from == 0:
         umax = umin = W[_Y, 0]
@@ -249,6 +250,10 @@ def coupled_integrate(theta0, nper, N, y0, nv, rec_from, want_hist, H, P):
                 hs = t_end - t
                 _substep(t, hs, reg, n, nv, W, H, P, Ks, Yt)
                 u1 = W[_YN, 0]
+                if P.engaged:  # no contact boundary: accept the step
+                    for i in range(nv):
+                        W[_Y, i] = W[_YN, i]
+                    break
                 r1 = 1 if u1 > 1.0 else (-1 if u1 < -1.0 else 0)
                 c = 0.0
                 s_end, f1 = hs, 0.0
@@ -315,8 +320,8 @@ def coupled_integrate(theta0, nper, N, y0, nv, rec_from, want_hist, H, P):
             if want_hist:
                 kk = per * N + j + 1
                 hist[kk, 0] = t_end
-                hist[kk, 1] = W[_Y, 0]
-                hist[kk, 2] = W[_Y, 1]
+                for i in range(n):
+                    hist[kk, 1 + i] = W[_Y, i]
         for i in range(n):
             poinc[per + 1, i] = W[_Y, i]
     return W[_Y].copy(), umax, umin, poinc, hist, nev
