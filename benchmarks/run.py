@@ -87,6 +87,22 @@ def seed_branch():
     return ours, theirs, len(br), len(pts)
 
 
+def driveline_branch():
+    """The seed driveline (4 bodies, 6 states): its period-1 branch over Ω 1.0–1.6 from
+    the orbit at Ω = 1 (the contact-loss folds, grazings and the Neimark–Sacker points
+    located, n multipliers at every point) against the plain-SciPy shooting + arclength of
+    the same reduced equations (solve_ivp with events, 6×6 variational equations, the
+    Ω-derivative by central differences; special points not located)."""
+    dl = hl.SystemModel(hl.presets.seed_driveline())
+    orb = hl.periodic_orbit(dl, 1.0)
+    br = hl.frequency_response(dl, (1.0, 1.6), guess=orb.state0)
+    ours = best(lambda: hl.frequency_response(dl, (1.0, 1.6), guess=orb.state0), repeat=5)
+    t0 = time.perf_counter()
+    pts = ref.system_frequency_response(dl, (1.0, 1.6), orb.state0)
+    theirs = time.perf_counter() - t0
+    return ours, theirs, len(br), len(pts), len(br.special_points)
+
+
 def seed_operating_map():
     """The seed pair's operating map over 5–200 N·m (fold, period-doubling and grazing
     curves continued to the continuation tolerance, about 1e-8 in Ω) against the brute-force
@@ -174,13 +190,20 @@ def machine():
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", type=Path, help="write the figures and the machine here")
-    ap.add_argument("--only", choices=("population",),
+    ap.add_argument("--only", choices=("population", "driveline"),
                     help="run only this benchmark (the tolerance study of the seed "
-                         "population) and print its lines with the machine")
+                         "population, or the driveline branch) and print its lines with "
+                         "the machine")
     a = ap.parse_args(argv)
     if a.only == "population":
         mach = machine()
         print("\n".join(population_lines() + [_machine_line(mach)]))
+        return
+    if a.only == "driveline":
+        ours, theirs, n_ours, n_ref, n_sp = driveline_branch()
+        print(f"driveline branch Ω 1–1.6 ({n_ours} pts, {n_sp} located; SciPy {n_ref})"
+              f"{ours * 1e3:>10.2f}ms{theirs * 1e3:>10.0f}ms{theirs / ours:>8.0f}x")
+        print(_machine_line(machine()))
         return
     rows = []
     ours, theirs = one_period_with_monodromy()
@@ -194,6 +217,9 @@ def main(argv=None):
     ours, theirs, n_ours, n_ref = seed_branch()
     rows.append(dict(name=f"branch Ω 0.3–2.5 ({n_ours} points; SciPy {n_ref})",
                      hypoidlib_s=ours, scipy_s=theirs))
+    ours, theirs, n_ours, n_ref, n_sp = driveline_branch()
+    rows.append(dict(name=f"driveline branch Ω 1–1.6 ({n_ours} pts, {n_sp} located; "
+                          f"SciPy {n_ref})", hypoidlib_s=ours, scipy_s=theirs))
     for r in rows:
         r["ratio"] = r["scipy_s"] / r["hypoidlib_s"]
     ours, brute, n_curves = seed_operating_map()

@@ -135,3 +135,122 @@ def frequency_response(model, omega=(0.3, 2.5), ds=0.02, ds_max=0.05, max_points
         pts.append((z.copy(), M, bool(np.max(np.abs(mu)) < 1)))
         h = min(ds_max, 1.5 * h) if it <= 3 and angle < 0.5 * max_angle else h
     return pts
+
+
+# ---------------------------------------------------------------------------------------
+# The same plain-SciPy method on a system of several degrees of freedom (hl.SystemModel):
+# x'' + C̃x' + K̃x + a k(τ) f(x₀) = F ĝ − e₀ε''(τ), the state (x₀, x₀', x₁, x₁', …).
+# ---------------------------------------------------------------------------------------
+
+
+def system_rhs_factory(model, omega, variational):
+    red, mesh = model.reduced, model.response_mesh
+    C, K, a, g = red.damping, red.stiffness, red.mesh_column, red.load_direction
+    nq = len(a)
+    n = 2 * nq
+    kc = mesh.coast_ratio
+
+    def rhs(t, y, reg):
+        th = omega * t
+        k = 1.0 + sum(al * np.cos(r * th + p) for r, (al, p) in
+                      enumerate(zip(mesh.stiffness, mesh.stiffness_phase), start=1))
+        med = sum(e * (r * omega) ** 2 * np.cos(r * th + p) for r, (e, p) in
+                  enumerate(zip(mesh.te, mesh.te_phase), start=1))
+        x, v = y[0:n:2], y[1:n:2]
+        fu = (x[0] - 1.0) if reg == 1 else (kc * (x[0] + 1.0) if reg == -1 else 0.0)
+        acc = model.load * g - C @ v - K @ x - a * k * fu
+        acc[0] += med
+        d = np.empty(len(y))
+        d[0:n:2], d[1:n:2] = v, acc
+        if variational:
+            df = 1.0 if reg == 1 else (kc if reg == -1 else 0.0)
+            J = np.zeros((n, n))
+            J[0:n:2, 1:n:2] = np.eye(nq)
+            J[1:n:2, 0:n:2] = -K
+            J[1:n:2, 0] -= a * k * df
+            J[1:n:2, 1:n:2] = -C
+            d[n:] = (J @ y[n:].reshape(n, n)).ravel()
+        return d
+    return rhs
+
+
+def system_flow(model, omega, state, variational=False, rtol=1e-12, atol=1e-13):
+    """One forcing period of ``model`` (a SystemModel), events located by solve_ivp."""
+    n = model.n_states
+    rhs = system_rhs_factory(model, omega, variational)
+    t, t_end = 0.0, 2 * np.pi / omega
+    y = np.concatenate([np.asarray(state, float), np.eye(n).ravel() if variational else []])
+    reg = _region(y[0], y[1])
+    while t < t_end:
+        bounds = {1: [(1.0, -1)], 0: [(1.0, 1), (-1.0, -1)], -1: [(-1.0, 1)]}[reg]
+        events = []
+        for c, direction in bounds:
+            ev = (lambda c: (lambda tt, yy, rr: yy[0] - c))(c)
+            ev.terminal = True
+            ev.direction = direction
+            events.append(ev)
+        sol = solve_ivp(rhs, (t, t_end), y, method="DOP853", rtol=rtol, atol=atol,
+                        events=events, args=(reg,))
+        y = sol.y[:, -1].copy()
+        t = sol.t[-1]
+        if sol.status == 1:
+            c = 1.0 if abs(y[0] - 1.0) < abs(y[0] + 1.0) else -1.0
+            y[0] = c
+            reg = (1 if y[1] > 0 else 0) if c > 0 else (-1 if y[1] < 0 else 0)
+    if variational:
+        return y[:n], y[n:].reshape(n, n)
+    return y[:n]
+
+
+def system_frequency_response(model, omega, guess, ds=0.02, ds_max=0.05, max_points=2000,
+                              max_angle=0.15):
+    """Pseudo-arclength continuation of the period-1 branch of a SystemModel from the
+    orbit near ``guess`` at Ω = omega[0] (Newton shooting with M − I; the Ω-derivative by
+    central differences; the same step control as ``frequency_response`` above), with the
+    multipliers of every point; special points are not located."""
+    lo, hi = omega
+    n = model.n_states
+    s = np.asarray(guess, float)
+    for _ in range(30):
+        y, M = system_flow(model, lo, s, variational=True)
+        if np.linalg.norm(y - s) < 1e-10 * max(1, np.linalg.norm(s)):
+            break
+        s = s - np.linalg.solve(M - np.eye(n), y - s)
+    z = np.append(s, lo)
+
+    def G(z):
+        y, M = system_flow(model, z[n], z[:n], variational=True)
+        d = 1e-6
+        dG = (system_flow(model, z[n] + d, z[:n]) - system_flow(model, z[n] - d, z[:n])) \
+            / (2 * d)
+        return y - z[:n], np.column_stack([M - np.eye(n), dG]), M
+
+    g, J, M = G(z)
+    t = np.linalg.svd(J)[2][-1]
+    t *= np.sign(t[n])
+    pts = [(z.copy(), np.linalg.eigvals(M))]
+    h = ds
+    while len(pts) < max_points and lo <= z[n] <= hi:
+        zp = z + h * t
+        zz = zp.copy()
+        for it in range(8):
+            g, J, M = G(zz)
+            c = t @ (zz - zp)
+            if np.linalg.norm(g) < 1e-10 and abs(c) < 1e-10:
+                break
+            zz = zz + np.linalg.solve(np.vstack([J, t]), -np.append(g, c))
+        else:
+            h /= 2
+            if h < 1e-6:
+                raise RuntimeError("reference continuation stalled")
+            continue
+        tn = np.linalg.svd(J)[2][-1]
+        tn *= np.sign(tn @ t)
+        angle = np.arccos(min(1.0, abs(float(tn @ t))))
+        if angle > max_angle and h > 1e-6:
+            h /= 2
+            continue
+        z, t = zz, tn
+        pts.append((z.copy(), np.linalg.eigvals(M)))
+        h = min(ds_max, 1.5 * h) if it <= 3 and angle < 0.5 * max_angle else h
+    return pts

@@ -54,7 +54,7 @@ class CoupledParams(NamedTuple):
     engaged: bool = False      # always on the drive flank (the engaged linear system)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _rhs(Y, n, nv, reg, k, med, dmed, P, out):
     """out[:nv] = the augmented right-hand side at Y on contact region ``reg`` with the
     stiffness k(τ), −ε'' = ``med`` and its Ω-derivative at fixed phase ``dmed``."""
@@ -77,13 +77,17 @@ def _rhs(Y, n, nv, reg, k, med, dmed, P, out):
         out[2 * i + 1] = acc
     if nv == n:
         return
-    for c in range(n):  # Φ row-major from offset n: Φ[r, c] at n + r n + c
-        for i in range(nq):
-            acc = -a[i] * kf * Y[n + c]
-            for j in range(nq):
-                acc -= C[i, j] * Y[n + (2 * j + 1) * n + c] + K[i, j] * Y[n + 2 * j * n + c]
-            out[n + 2 * i * n + c] = Y[n + (2 * i + 1) * n + c]
-            out[n + (2 * i + 1) * n + c] = acc
+    for i in range(nq):  # Φ row-major from offset n: Φ[r, c] at n + r n + c (c innermost)
+        xi, vi = n + 2 * i * n, n + (2 * i + 1) * n
+        aik = a[i] * kf
+        for c in range(n):
+            out[xi + c] = Y[vi + c]
+            out[vi + c] = -aik * Y[n + c]
+        for j in range(nq):
+            cij, kij = C[i, j], K[i, j]
+            xj, vj = n + 2 * j * n, n + (2 * j + 1) * n
+            for c in range(n):
+                out[vi + c] -= cij * Y[vj + c] + kij * Y[xj + c]
     if nv == n + n * n:
         return
     base = n + n * n
@@ -106,21 +110,26 @@ def _rhs(Y, n, nv, reg, k, med, dmed, P, out):
 def _substep(tau, h, reg, n, nv, W, H, P, Ks, Yt):
     """One RK6 step of length h from τ on region ``reg``: W[_Y] -> W[_YN] (nv entries)."""
     om = P.omega
+    c_prev, k, med, dmed = -1.0, 0.0, 0.0, 0.0
     for s in range(_S):
         for q in range(nv):
-            acc = W[_Y, q]
-            for j in range(s):
-                if _A[s, j] != 0.0:
-                    acc += h * _A[s, j] * Ks[j, q]
-            Yt[q] = acc
-        k, e, med, dmed, dk, ext = excitation(om * (tau + _C[s] * h), om, H)
+            Yt[q] = W[_Y, q]
+        for j in range(s):  # the same sums, term by term in j, as y + h Σ_j a_sj k_j
+            coef = h * _A[s, j]
+            if coef != 0.0:
+                for q in range(nv):
+                    Yt[q] += coef * Ks[j, q]
+        if _C[s] != c_prev:  # stages at one node share its excitation
+            c_prev = _C[s]
+            k, e, med, dmed, dk, ext = excitation(om * (tau + c_prev * h), om, H)
         _rhs(Yt, n, nv, reg, k, med, dmed, P, Ks[s])
     for q in range(nv):
-        acc = W[_Y, q]
-        for s in range(_S):
-            if _B[s] != 0.0:
-                acc += h * _B[s] * Ks[s, q]
-        W[_YN, q] = acc
+        W[_YN, q] = W[_Y, q]
+    for s in range(_S):
+        coef = h * _B[s]
+        if coef != 0.0:
+            for q in range(nv):
+                W[_YN, q] += coef * Ks[s, q]
 
 
 @numba.njit(cache=True)
