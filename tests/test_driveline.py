@@ -369,3 +369,19 @@ def test_orbit_loads_balance_the_applied_torques():
                                                  rel=1e-12)
         assert L.dte_pp_um == pytest.approx(1e6 * m.half_backlash * (o.u_max - o.u_min),
                                             rel=1e-9)
+
+
+def test_curves_of_the_driveline():
+    # in contact the period doubling at 2ω₁ is the linear system's: its curve in the load
+    # is vertical, Ω = the tongue edge at every load (1e-10)
+    br = hl.frequency_response(DL, (0.5, 0.7))
+    pd = [p for p in br.special_points if p.kind == "period-doubling"][0]
+    c = hl.period_doubling_curve(DL, pd, bounds=(0.5, 3.0))
+    assert c.values.min() <= 0.5 + 1e-9 and c.values.max() >= 3.0 - 1e-9
+    assert np.ptp(c.omega) < 1e-10
+    # a fold curve that meets a grazing corner says why it cannot go on (the corner's
+    # extremum tracking runs the mesh kernel), never a curve from the wrong dynamics
+    f = [p for p in hl.frequency_response(DL, (1.0, 1.2)).special_points
+         if p.kind == "fold"][0]
+    with pytest.raises(TypeError, match="coupled"):
+        hl.fold_curve(DL, f, bounds=(0.5, 3.0))

@@ -81,6 +81,12 @@ class Setup:
     def history(self, z):
         """(model at p, kernel record, grid steps, history (τ, u, u') over the period) or
         None outside the parameter's domain."""
+        if self.mesh_states is None:
+            raise TypeError(f"{type(self.model).__name__}: its mesh deflection is coupled to "
+                            "the other states, so the mesh kernel cannot follow its extrema; "
+                            "the grazing corners of fold, period-doubling and grazing "
+                            "curves are not built for a coupled system (a curve that meets "
+                            "no corner is traced)")
         om, p = float(z[-2]), float(z[-1])
         if not (om > 0 and np.all(np.isfinite(z))):
             return None

@@ -50,6 +50,8 @@ class SystemModel:
 
     system: object
     load: float = None
+    # u is coupled to the other states: no mesh-kernel history of it (grazing curves)
+    response_states = None
     # derived from (system, load): not compared (two models are equal when these are)
     reduced: object = field(init=False, repr=False, compare=False)
     response_mesh: Model = field(init=False, repr=False, compare=False)

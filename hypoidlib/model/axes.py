@@ -217,6 +217,19 @@ def model_differs(a, b, except_axis=None):
             if inner:
                 return f"{f.name}.{inner}"
             continue
+        if isinstance(va, (tuple, list)) and any(dataclasses.is_dataclass(x) for x in va):
+            # parts of a system (bodies, shafts, meshes, torques): one by one
+            if len(va) != len(vb):
+                return f.name
+            for k, (pa, pb) in enumerate(zip(va, vb)):
+                inner = model_differs(pa, pb, except_axis)
+                if inner:
+                    return f"{f.name}[{k}].{inner}"
+            continue
+        if isinstance(va, str) or va is None or vb is None:
+            if va != vb:
+                return f.name
+            continue
         x, y = np.atleast_1d(va), np.atleast_1d(vb)
         if x.shape != y.shape or not np.allclose(x, y, rtol=1e-12, atol=1e-15):
             return f.name
