@@ -298,3 +298,10 @@ def test_state_space_keys_used_by_notebook_01():
     n = ss["y"].rows
     assert ss["augmented"].shape == (n + n * n + n, 1)
     assert sp.simplify(ss["dg_dF"] - sp.Matrix([0, 1])) == sp.zeros(2, 1)
+
+
+def test_preset_systems_derive():
+    # python -m hypoidlib.model.derivation --check re-derives every shipped GearSystem
+    lines = derivation.check_presets()
+    assert len(lines) == len(derivation.preset_systems()) == 2
+    assert "6 states" in lines[0] and "2 states" in lines[1]

@@ -649,6 +649,29 @@ def check(path=None) -> bool:
     return path.exists() and path.read_text() == GENERATORS[path.name]()
 
 
+def preset_systems() -> dict:
+    """{name: GearSystem} of the systems shipped in ``presets``: the seed driveline and the
+    seed pair's two-body system."""
+    from . import presets
+    from .system import GearSystem
+    return {"seed_driveline": presets.seed_driveline(),
+            "seed_hypoid (two bodies)": GearSystem.from_pair(presets.seed_hypoid())}
+
+
+def check_presets() -> list:
+    """Re-derive every preset system (``preset_systems``): Lagrange's equations, their edge
+    form checked term by term and the reduced, nondimensional equations
+    (``lagrange.reduced_equations``, which raises ArithmeticError on a mismatch).  Returns
+    one line per system; raises on the first that fails."""
+    from .lagrange import reduced_equations
+    lines = []
+    for name, system in preset_systems().items():
+        red = reduced_equations(system)
+        lines.append(f"preset {name}: derived, edge form = Lagrange equations, "
+                     f"{2 * len(red.coordinates)} states, F = {red.load:.6g}")
+    return lines
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--check", action="store_true",
@@ -663,6 +686,11 @@ def main(argv=None) -> int:
             state = "STALE: run python -m hypoidlib.model.derivation" if path in stale \
                 else "up to date"
             print(f"{path}: {state}")
+        try:
+            print("\n".join(check_presets()))
+        except (ArithmeticError, ValueError) as exc:
+            print(f"a preset system does not derive: {exc}")
+            return 1
         return 1 if stale else 0
     write(paths)
     for path in paths:
