@@ -27,6 +27,7 @@ from .engine.integrator import (Flow, FlowBatch, PeriodMap, PeriodMapBatch, defa
                      flow_many, period_map_many)
 from .model.mesh import GearPair, Model, regime_of
 from .model.system import Body, Campbell, GearSystem, Mesh, Modes, Shaft, Torque
+from .model.contact import ContactLaw
 from .engine.uncoupled import UncoupledMeshes
 from .engine.coupled import SystemModel
 from .model.validation import ImplausibleInputWarning
@@ -55,6 +56,7 @@ from .ui.widgets import Explorer, explore
 
 __all__ = [
     "Model", "GearPair", "GearSystem", "Body", "Shaft", "Mesh", "Torque", "Modes", "Campbell",
+    "ContactLaw",
     "UncoupledMeshes", "SystemModel", "ImplausibleInputWarning", "presets", "plotting", "widgets",
     "flow", "flow_many", "Flow", "FlowBatch", "PeriodMap", "PeriodMapBatch", "period_map_many",
     "default_steps",

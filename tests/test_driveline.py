@@ -385,3 +385,87 @@ def test_curves_of_the_driveline():
          if p.kind == "fold"][0]
     with pytest.raises(TypeError, match="coupled"):
         hl.fold_curve(DL, f, bounds=(0.5, 3.0))
+
+
+def _with_law(system, law):
+    m = system.meshes[0]
+    return dataclasses.replace(system, meshes=(dataclasses.replace(m, contact=law),))
+
+
+PAIR = hl.GearSystem.from_pair(hl.presets.seed_hypoid())
+
+
+def test_power_law_orbit_against_solve_ivp():
+    # the seed pair with a Hertzian-type law g(d) = d^1.5 (SI: F = k_m b (δ/b − 1)^1.5):
+    # written here as u'' + 2ζu' + k(τ) f(u) = F − ε''(τ) and integrated by DOP853 with
+    # events at u = ±1, the model's periodic orbit closes: in contact (Ω = 0.6) to 1e-8
+    # (found 8e-12).  With contact loss (Ω = 1.2) g'' is infinite at contact, so the
+    # fixed-grid RK6 loses order on the steps after each contact event: the default grid
+    # closes to 1e-6 (found 2e-8), four times the grid to 1e-8 (found 5e-10)
+    sm = hl.SystemModel(_with_law(PAIR, hl.ContactLaw.power(1.5)))
+    assert sm.default_start()[0] == pytest.approx(1 + sm.load ** (1 / 1.5), rel=1e-14)
+    m = hl.presets.seed_hypoid().model()
+    for omega, grid, tol in ((0.6, 1, 1e-8), (1.2, 1, 1e-6), (1.2, 4, 1e-8)):
+        o = hl.periodic_orbit(sm, omega, steps_per_period=grid * sm.steps(omega))
+
+        def rhs(t, y):
+            th = omega * t
+            k = 1 + sum(a * np.cos(r * th + p) for r, (a, p) in
+                        enumerate(zip(m.stiffness, m.stiffness_phase), start=1))
+            med = sum(e * (r * omega) ** 2 * np.cos(r * th + p) for r, (e, p) in
+                      enumerate(zip(m.te, m.te_phase), start=1))
+            u = y[0]
+            f = (u - 1) ** 1.5 if u > 1 else (-(-u - 1) ** 1.5 if u < -1 else 0.0)
+            return [y[1], m.load + med - 2 * m.zeta * y[1] - k * f]
+
+        events = [lambda t, y, c=c: y[0] - c for c in (1.0, -1.0)]
+        for ev in events:
+            ev.terminal = True
+        T, t, y, crossings = 2 * np.pi / omega, 0.0, o.state0.copy(), 0
+        while t < T:
+            sol = solve_ivp(rhs, (t, T), y, method="DOP853", rtol=1e-13, atol=1e-15,
+                            events=events)
+            t, y = sol.t[-1], sol.y[:, -1]
+            if sol.status == 1:
+                crossings += 1
+                nxt = solve_ivp(rhs, (t, min(T, t + 1e-9 * T)), y, method="DOP853",
+                                rtol=1e-13, atol=1e-15)
+                t, y = nxt.t[-1], nxt.y[:, -1]
+        assert crossings == (0 if omega == 0.6 else 2)
+        np.testing.assert_allclose(y, o.state0, rtol=0, atol=tol)
+
+
+def test_a_linear_table_is_the_linear_law_and_a_fine_table_the_power_law():
+    m = PAIR.meshes[0]
+    b, km = m.half_backlash, m.mesh_stiffness
+    d = np.linspace(0.0, 10 * b, 11)
+    lin = hl.SystemModel(_with_law(PAIR, hl.ContactLaw.table(d, km * d)))
+    ref = hl.SystemModel(PAIR)
+    o = hl.periodic_orbit(ref, 1.2)
+    a, c = ref.flow(1.2, o.state0, variational=True), lin.flow(1.2, o.state0, variational=True)
+    # the cubic Hermite interpolant of a straight line is that line (1e-12)
+    np.testing.assert_allclose(c.state, a.state, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(c.monodromy, a.monodromy, rtol=0, atol=1e-12)
+    # a table of d^1.5 on 401 points up to 20 b: the orbit within the interpolation error
+    # (1e-4; found 4e-5)
+    d = np.linspace(0.0, 20 * b, 401)
+    tab = hl.SystemModel(_with_law(PAIR, hl.ContactLaw.table(d, km * b * (d / b) ** 1.5)))
+    pw = hl.SystemModel(_with_law(PAIR, hl.ContactLaw.power(1.5)))
+    o1, o2 = hl.periodic_orbit(tab, 1.2), hl.periodic_orbit(pw, 1.2)
+    assert np.max(np.abs(o1.state0 - o2.state0)) < 1e-4
+
+
+def test_bad_contact_laws():
+    for build, match in (
+            (lambda: hl.ContactLaw.power(0.5), "exponent"),
+            (lambda: hl.ContactLaw.table([0, 1e-5], [0, 1.0]), "3 to"),
+            (lambda: hl.ContactLaw.table([0, 2e-5, 1e-5], [0, 1.0, 2.0]), "increase"),
+            (lambda: hl.ContactLaw.table([1e-6, 2e-5, 3e-5], [0, 1.0, 2.0]), "starts at"),
+            (lambda: hl.ContactLaw.table([0, 1e-5, 2e-5], [0, 2.0, 1.0]), "force_n"),
+            (lambda: hl.ContactLaw("cubic"), "kind"),
+            (lambda: dataclasses.replace(PAIR.meshes[0], contact="hertz"), "ContactLaw")):
+        with pytest.raises(ValueError, match=match):
+            build()
+    hertz = hl.SystemModel(_with_law(GS, hl.ContactLaw.power(1.5)))
+    with pytest.raises(ValueError, match="contact law"):
+        hl.unbounded_band(hertz)

@@ -451,6 +451,12 @@ def _system_band(model, omega) -> UnboundedBand:
     narrower than the lattice), is resolved: the maximum by bounded Brent, the edges by
     Brent's root finder to 1e-12 in Ω.  ``locked`` is 1 or 2 for a real multiplier
     (+ or −) and 0 for a complex pair (the growth turns: a torus-like escape)."""
+    law = model.system.meshes[0].contact
+    if law.kind != "linear":
+        raise ValueError(f"contact law {law.kind}: the unbounded band of a system is computed "
+                         "for the linear contact law only (its large-response limit is the "
+                         "engaged linear system); with a hardening law the limit depends on "
+                         "the amplitude: follow the branches instead")
     if model.response_mesh.coast_ratio != 1.0:
         raise ValueError(f"coast_ratio = {model.response_mesh.coast_ratio:g}: the unbounded "
                          "band of a system is computed for κ_c = 1 only (then the limit of "

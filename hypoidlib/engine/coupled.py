@@ -24,6 +24,7 @@ import numpy as np
 from ..model import validation as check
 from ..model.mesh import Model
 from ..model.system import GearSystem
+from ..model.contact import law_value
 from .coupled_kernel import CoupledParams, coupled_integrate
 from .integrator import H_MAX, Flow, PeriodMap, default_steps
 
@@ -75,10 +76,14 @@ class SystemModel:
         object.__setattr__(self, "reduced", red)
         m = self.system.meshes[0]
         b = m.half_backlash
-        object.__setattr__(self, "response_mesh", Model(
-            zeta=red.zeta, load=float(load), stiffness=m.stiffness_variation,
-            te=[e / b for e in m.te], stiffness_phase=m.stiffness_phase,
-            te_phase=m.te_phase, coast_ratio=m.coast_ratio))
+        mesh = Model(zeta=red.zeta, load=float(load), stiffness=m.stiffness_variation,
+                     te=[e / b for e in m.te], stiffness_phase=m.stiffness_phase,
+                     te_phase=m.te_phase, coast_ratio=m.coast_ratio)
+        knots = m.contact.knots(m.mesh_stiffness, b)
+        knots.setflags(write=False)
+        object.__setattr__(self, "_knots", knots)
+        object.__setattr__(self, "response_mesh", mesh if m.contact.kind == "linear" else
+                           LawMesh(mesh, m.contact, knots))
 
     @property
     def n_states(self) -> int:
@@ -104,11 +109,20 @@ class SystemModel:
     @property
     def omega_max(self) -> float:
         """The highest natural frequency of the engaged system over ω_n (the step policy
-        resolves it as the mesh model's resolves 1)."""
+        resolves it as the mesh model's resolves 1).  For a contact law other than the
+        linear one the mesh enters with its slope g' at d = 3 (1 + d_static), a response
+        three times the static deflection (at least the linear law's 1)."""
         cache = self.__dict__.get("_omega_max")
         if cache is None:
-            red = self.reduced
-            k = red.stiffness + np.outer(red.mesh_column, np.eye(len(red.mesh_column))[0])
+            red, m = self.reduced, self.system.meshes[0]
+            slope = 1.0
+            if m.contact.kind != "linear":
+                d = 3.0 * (1.0 + m.contact.inverse(self.load, m.mesh_stiffness,
+                                                   m.half_backlash))
+                slope = max(1.0, law_value(d, m.contact.code, float(m.contact.exponent),
+                                           self._knots)[1])
+            k = red.stiffness + slope * np.outer(red.mesh_column,
+                                                 np.eye(len(red.mesh_column))[0])
             cache = float(np.sqrt(np.max(np.abs(np.linalg.eigvals(k)))))
             object.__setattr__(self, "_omega_max", cache)
         return cache
@@ -126,17 +140,23 @@ class SystemModel:
 
     def params(self, omega, load=None, sensitivity_to="omega", engaged=False
                ) -> CoupledParams:
-        red = self.reduced
+        red, law = self.reduced, self.system.meshes[0].contact
         return CoupledParams(red.damping, red.stiffness, red.mesh_column,
                              red.load_direction, float(self.load if load is None else load),
                              float(self.response_mesh.coast_ratio), float(omega),
-                             sensitivity_to == "load", bool(engaged))
+                             sensitivity_to == "load", bool(engaged), law.code,
+                             float(law.exponent), self._knots)
 
     def engaged_monodromy(self, omega) -> np.ndarray:
         """The monodromy over one forcing period of the engaged homogeneous system
         x'' + C̃x' + (K̃ + a e₀ᵀ k(τ))x = 0 (the mesh always on its drive flank): with
         κ_c = 1 the limit of a response large against the backlash, so where it has a
         multiplier outside the unit circle a large enough run grows without bound."""
+        law = self.system.meshes[0].contact
+        if law.kind != "linear":
+            raise ValueError(f"the mesh's contact law is {law.kind}: the engaged system is "
+                             "linear only for the linear law (a response large against the "
+                             "backlash then sees an amplitude-dependent stiffness)")
         n = self.n_states
         y0 = np.zeros(n + n * n)
         y0[n:] = np.eye(n).ravel()
@@ -153,11 +173,16 @@ class SystemModel:
         return SystemModel(self.system, changes.get("load", self.load))
 
     def default_start(self) -> np.ndarray:
-        """The static equilibrium: (K̃ + a e₀ᵀ) x = F ĝ + a, x' = 0 (u = 1 + F)."""
-        red = self.reduced
+        """The static equilibrium, x' = 0: the mesh carries the mean load, g(u − 1) = F
+        (u = 1 + F for the linear law), and the shafts the rest, K̃ x = F ĝ − a F (K̃'s
+        first column is zero: the mesh deflection strains no shaft)."""
+        red, m = self.reduced, self.system.meshes[0]
         nq = len(red.coordinates)
-        x = np.linalg.solve(red.stiffness + np.outer(red.mesh_column, np.eye(nq)[0]),
-                            self.load * red.load_direction + red.mesh_column)
+        x = np.zeros(nq)
+        x[0] = 1.0 + m.contact.inverse(self.load, m.mesh_stiffness, m.half_backlash)
+        if nq > 1:
+            x[1:] = np.linalg.solve(red.stiffness[1:, 1:], (self.load * red.load_direction
+                                                            - red.mesh_column * self.load)[1:])
         y = np.zeros(2 * nq)
         y[0::2] = x
         return y
@@ -237,6 +262,30 @@ class SystemModel:
     def __repr__(self):
         return (f"SystemModel({self.system.name!r}, {self.n_states} states, F={self.load:.6g},"
                 f" ζ_mesh={self.zeta:.4g})")
+
+
+class LawMesh:
+    """The response mesh of a ``SystemModel`` whose contact law is not linear: the mesh
+    ``Model`` (its ζ, series, κ_c, load) with the mesh force k(τ) f(u) + 2ζu' of the law."""
+
+    def __init__(self, mesh, law, knots):
+        self._mesh, self.contact, self._knots = mesh, law, knots
+
+    def __getattr__(self, name):
+        return getattr(self._mesh, name)
+
+    def mesh_force(self, u, du, k):
+        """w = k(τ) f(u) + 2ζu' with f of the contact law (units of k_m b)."""
+        u, du, k = (np.asarray(x, dtype=float) for x in (u, du, k))
+        f = np.zeros(np.broadcast(u, du, k).shape)
+        uu = np.broadcast_to(u, f.shape)
+        c, e, kn, kc = self.contact.code, float(self.contact.exponent), self._knots, \
+            self._mesh.coast_ratio
+        for i in np.ndindex(f.shape):
+            x = float(uu[i])
+            f[i] = law_value(x - 1.0, c, e, kn)[0] if x > 1.0 else (
+                -kc * law_value(-x - 1.0, c, e, kn)[0] if x < -1.0 else 0.0)
+        return k * f + 2.0 * self._mesh.zeta * du
 
 
 class _CoupledMap:

@@ -3,6 +3,8 @@
 
     x'' + C̃ x' + K̃ x + a k(τ) f(x₀) = F ĝ + e₀ (−ε''(τ)),   y = (x₀, x₀', x₁, x₁', …),
 
+f the mesh's contact law on each flank (``model.contact``: linear, power or tabulated),
+
 the mesh deflection u = x₀ first (so (u, u') = y[0:2], as in the mesh model), with the
 variational equations Φ' = J Φ and the sensitivity S' = J S + ∂g/∂Ω|_θ − g/Ω (or + ĝ for
 the load F), J = ∂g/∂y on the contact region.
@@ -26,6 +28,7 @@ import numba
 import numpy as np
 
 from ..model._generated import excitation
+from ..model.contact import law_value
 from ._rk_stages import TABLEAU_A, TABLEAU_B, TABLEAU_C, region_of
 
 __all__ = ["CoupledParams", "coupled_integrate"]
@@ -52,6 +55,9 @@ class CoupledParams(NamedTuple):
     omega: float               # Ω
     sensitivity_to_load: bool  # S = ∂y/∂F (else ∂y/∂Ω at fixed phase)
     engaged: bool = False      # always on the drive flank (the engaged linear system)
+    law: int = 0               # the flanks' contact law (model.contact.LAW_CODES)
+    exponent: float = 1.0      # of the power law
+    knots: np.ndarray = None   # (m, 3) of the table law: (d, g, g')
 
 
 @numba.njit(cache=True, inline="always")
@@ -61,9 +67,10 @@ def _rhs(Y, n, nv, reg, k, med, dmed, P, out):
     nq = n // 2
     C, K, a, g = P.damping, P.stiffness, P.mesh_column, P.load_direction
     if reg == 1:
-        f, fp = Y[0] - 1.0, 1.0
+        f, fp = law_value(Y[0] - 1.0, P.law, P.exponent, P.knots)
     elif reg == -1:
-        f, fp = P.coast_ratio * (Y[0] + 1.0), P.coast_ratio
+        gc, gpc = law_value(-Y[0] - 1.0, P.law, P.exponent, P.knots)
+        f, fp = -P.coast_ratio * gc, P.coast_ratio * gpc
     else:
         f, fp = 0.0, 0.0
     kf = k * fp

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .contact import ContactLaw
 from . import validation as check
 from ._generated import equivalent_mass
 from .mesh import MAGNITUDES, harmonic_phases, harmonic_series, te_amplitudes
@@ -103,6 +104,7 @@ class Mesh:
     te_phase: tuple | None = None
     stiffness_phase: tuple | None = None
     coast_ratio: float = 1.0
+    contact: ContactLaw = ContactLaw()  # the flanks' force–deflection law (model.contact)
 
     def __post_init__(self):
         _name("mesh", self.name)
@@ -134,6 +136,10 @@ class Mesh:
                              for i, x in enumerate(v)))
         s(self, "coast_ratio", check.real(f"{part}: coast_ratio", self.coast_ratio,
                                           check.COAST_MIN, check.COAST_MAX))
+        if not isinstance(self.contact, ContactLaw):
+            raise ValueError(f"{part}: contact must be a ContactLaw (ContactLaw.linear(), "
+                             f".power(p) or .table(deflection_m, force_n)), got "
+                             f"{type(self.contact).__name__}")
 
     @property
     def half_backlash(self) -> float:
