@@ -330,6 +330,10 @@ def test_what_the_motion_settles_on_between_the_neimark_sacker_points():
     assert (m.kind, m.period) == ("periodic", 5)
     o5 = hl.periodic_orbit(DL, 1.45, period=5, guess=m.samples[-1])
     assert o5.stable and np.max(np.abs(o5.state0 - m.samples[-1])) < 1e-5
+    # a slowly contracting run from the static state (settling runs of 400 periods) is the
+    # period-5 orbit Newton finds, not a torus (both exponents negative)
+    m = classify_motion(DL, 1.5, DL.default_start(), settle=400)
+    assert (m.kind, m.period) == ("periodic", 5)
     # near the lower edge the run leaves the orbit and grows without bound (the band)
     assert classify_motion(DL, 1.415, kicked(1.415)).kind == "unbounded"
     assert hl.unbounded_band(DL, (1.3, 1.7)).contains(1.415)
@@ -469,3 +473,49 @@ def test_bad_contact_laws():
     hertz = hl.SystemModel(_with_law(GS, hl.ContactLaw.power(1.5)))
     with pytest.raises(ValueError, match="contact law"):
         hl.unbounded_band(hertz)
+
+
+def _with_shafts(system, **changes):
+    return dataclasses.replace(system, shafts=tuple(dataclasses.replace(s, **changes)
+                                                    for s in system.shafts))
+
+
+def test_heavy_shaft_damping_is_resolved_by_the_step_policy():
+    # the step policy resolves the engaged Jacobian's spectral radius, damping included:
+    # with c = 500 N m s/rad (a damping rate ~90 ω_n) the default grid gives what a grid
+    # of 20 000 steps gives (1e-10); it gave a wrong state before
+    heavy = hl.SystemModel(_with_shafts(GS, damping=500.0))
+    s0 = heavy.default_start()
+    a = heavy.flow(0.8, s0, periods=5)
+    b = heavy.flow(0.8, s0, periods=5, steps_per_period=20_000)
+    assert heavy.omega_max > 50
+    np.testing.assert_allclose(a.state, b.state, rtol=0, atol=1e-10)
+
+
+def test_what_classify_motion_and_loads_refuse():
+    from hypoidlib.analysis.motion import classify_motion
+    s0 = DL.default_start()
+    for kwargs, match in ((dict(escape=0), "escape"), (dict(max_settle=0), "max_settle"),
+                          (dict(record=1), "record"), (dict(periods=-10), "periods"),
+                          (dict(settle=0), "settle"), (dict(settle=10 ** 7), "settle")):
+        with pytest.raises(ValueError, match=match):
+            classify_motion(DL, 0.8, s0, **kwargs)
+    with pytest.raises(ValueError, match="omega"):
+        classify_motion(DL, 0.0, s0)
+    with pytest.raises(ValueError, match="state"):
+        classify_motion(DL, 0.8, s0[:2])
+    for call, match in ((lambda: DL.loads(0.8, [1.0, 0.0]), "state"),
+                        (lambda: DL.loads(0.0, s0), "omega"),
+                        (lambda: DL.loads(0.8, s0, period=0), "period"),
+                        (lambda: DL.engaged_monodromy(np.inf), "omega"),
+                        (lambda: hl.SystemModel(_with_shafts(GS, stiffness=1e12)).steps(1.0),
+                         "steps per period"),
+                        (lambda: hl.SystemModel(_with_shafts(GS, stiffness=1e-3)).default_start(),
+                         "too soft"),
+                        (lambda: hl.SystemModel(dataclasses.replace(GS, torques=())), "unloaded")):
+        with pytest.raises(ValueError, match=match):
+            call()
+    assert np.isnan(DL.replace(load=0.0).loads(0.8, s0).dynamic_factor)  # no mean force
+    band = hl.unbounded_band(DL, (1.3, 1.7))
+    assert "κ_c = 1" in repr(band) and "complex pair" in band.summary()
+    assert band.growth(band.peak_omega[0]) == pytest.approx(band.peak_growth[0], rel=1e-9)

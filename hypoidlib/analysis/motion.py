@@ -8,8 +8,10 @@ period) are recorded and its Lyapunov exponents of the stroboscopic map are aver
 orthonormal frame, re-orthonormalised by QR), with the error of λ₁ estimated as
 |λ₁(n) − λ₁(n/2)|.  The verdict:
 
-* **periodic** (period p ≤ ``record // 2``): the samples repeat after p periods;
-* **quasi-periodic**: no period, λ₁ zero within max(2·error, ``ZERO_SHARE``·|λ₂|), λ₂ < 0,
+* **periodic** (period p ≤ ``record // 2``): the samples repeat after p periods, or they
+  contract (λ₁ < −2·error) onto a stable orbit that Newton finds from the last sample;
+* **quasi-periodic**: no period, |λ₁| ≤ ``ZERO_SHARE``·|λ₂| (λ₁ is the torus' zero exponent,
+  ten times closer to 0 than the next), λ₂ < 0,
   and a discrete spectrum of the samples: at least ``LINE_POWER`` of the power of u lies in
   the lines k·ν (k = 1 … 4, folded into [0, ½]) of one frequency ν, the rotation number
   (a second frequency ν·Ω besides the forcing Ω, incommensurate with it: it is no p/q
@@ -28,6 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..engine.integrator import flow
+from ..model import validation as check
+from ..solvers.shooting import ShootingError, periodic_orbit
 from .sweep import detect_period
 from .unbounded import escape_threshold
 
@@ -40,6 +44,7 @@ SETTLED_RTOL = 1e-6
 SETTLED_SPREAD = 1e-2  # spread of the stroboscopic u over two settling runs' second halves
 SPREAD_FLOOR = 1e-9    # … or both spreads below this (relative): settled on a periodic orbit
 CHUNK = 4          # periods per monodromy product between re-orthonormalisations
+MAX_RUN = 200_000  # periods of one settling run or of the exponents' average (work)
 
 
 @dataclass
@@ -97,10 +102,17 @@ def classify_motion(model, omega, state, settle=1000, max_settle=20_000, periods
     ``max_settle`` periods: then the verdict is "not settled" unless it escaped); then
     ``record`` stroboscopic samples for the period and ``periods`` for the exponents and
     the spectrum."""
-    limit = escape_threshold(model) if escape is None else float(escape)
-    omega = float(omega)
+    check.model(model, systems=True)
+    omega = check.omega(omega)
+    n = getattr(model, "n_states", 2)
+    state = check.state("state", state, n=n)
+    settle = check.count("settle", settle, 1, MAX_RUN)
+    max_settle = check.count("max_settle", max_settle, settle, 50 * MAX_RUN)
+    periods = check.count("periods", periods, 2 * CHUNK, MAX_RUN)
+    record = check.count("record", record, 2, 4096)
+    limit = escape_threshold(model) if escape is None else check.real(
+        "escape", escape, 0.0, None, lo_open=True, what="|state| beyond which a run escaped")
     T = 2.0 * math.pi / omega
-    n = len(np.asarray(state))
 
     def out(kind, s, samples, le=None, err=math.nan, period=0, nu=math.nan, share=0.0,
             um=math.nan, un=math.nan):
@@ -145,14 +157,33 @@ def classify_motion(model, omega, state, settle=1000, max_settle=20_000, periods
     err = abs(le[0] - half)
     strobe = np.array(strobe)
     nu, share = _lines(strobe[:, 0])
+    if le[0] < -2 * err:  # contracting: a periodic orbit of a longer period, or not yet
+        orb = _periodic_nearby(model, omega, strobe, record)
+        if orb is not None:
+            return out("periodic", orb.state0, orb.stroboscopic(), period=orb.period,
+                       um=orb.u_max, un=orb.u_min)
     if not settled:
         kind = "not settled"
     elif le[0] > 0 and le[0] > 2 * err:
         kind = "chaotic"
-    elif n > 1 and le[1] < 0 and abs(le[0]) <= max(2 * err, ZERO_SHARE * abs(le[1])) \
+    elif n > 1 and le[1] < 0 and abs(le[0]) <= ZERO_SHARE * abs(le[1]) \
             and share >= LINE_POWER:
         kind = "quasi-periodic"
     else:
         kind = "not settled"
     return out(kind, s, strobe, le, err, nu=nu if kind == "quasi-periodic" else math.nan,
                share=share, um=umax, un=umin)
+
+
+def _periodic_nearby(model, omega, strobe, record):
+    """A stable periodic orbit (period ≤ record/2) that the contracting samples ``strobe``
+    approach: the period where the last ``record`` samples nearly repeat (1e-3), refined by
+    Newton from the last sample; None when there is none."""
+    p = detect_period(strobe[-record:], 1e-3, max_period=record // 2)
+    if not p:
+        return None
+    try:
+        orb = periodic_orbit(model, omega, period=p, guess=strobe[-1])
+    except (ShootingError, ValueError):
+        return None
+    return orb if orb.stable else None

@@ -286,7 +286,11 @@ class UnboundedBand:
         return None if e.size == 0 else float(e[np.argmin(np.abs(e - omega))])
 
     def growth(self, omega) -> float:
-        """ρ at ``omega`` (computed)."""
+        """ρ at ``omega`` (computed): of the homogeneous limit, or for a system the largest
+        |μ| of its engaged monodromy."""
+        if hasattr(self.model, "engaged_monodromy"):
+            return float(np.max(np.abs(np.linalg.eigvals(
+                self.model.engaged_monodromy(check.omega(omega))))))
         return limit_growth(self.model, omega).factor
 
     def in_rpm(self, gear_pair) -> list:
@@ -302,7 +306,7 @@ class UnboundedBand:
         for k, (lo, hi) in enumerate(self.intervals):
             row = (f"  Ω {lo:.6f}–{hi:.6f}, growth up to ×{self.peak_growth[k]:.4f} per "
                    f"period at Ω {self.peak_omega[k]:.4f} "
-                   f"({'period-2 growth' if self.locked[k] == 2 else 'period-1 growth'})")
+                   f"({_GROWTH_KIND[self.locked[k]]})")
             if gear_pair is not None:
                 r0, r1 = self.in_rpm(gear_pair)[k]
                 row += f"; {r0:.0f}–{r1:.0f} rpm"
@@ -310,8 +314,15 @@ class UnboundedBand:
         return "\n".join(lines)
 
     def __repr__(self):
+        kc = getattr(self.model, "coast_ratio", None)
+        kc = self.model.response_mesh.coast_ratio if kc is None else kc
         return (f"UnboundedBand({[(round(a, 6), round(b, 6)) for a, b in self.intervals]}, "
-                f"κ_c = {self.model.coast_ratio:g})")
+                f"κ_c = {kc:g})")
+
+
+# what grows in a tongue, by ``locked``: a fixed direction, a reversed one, or a turning one
+_GROWTH_KIND = {1: "period-1 growth", 2: "period-2 growth",
+                0: "a complex pair: growth that turns (quasi-periodic)"}
 
 
 def _bilinear_frequency(kc):

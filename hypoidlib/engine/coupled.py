@@ -26,7 +26,7 @@ from ..model.mesh import Model
 from ..model.system import GearSystem
 from ..model.contact import law_value
 from .coupled_kernel import CoupledParams, coupled_integrate
-from .integrator import H_MAX, Flow, PeriodMap, default_steps
+from .integrator import H_MAX, MAX_HISTORY, Flow, PeriodMap, default_steps
 
 __all__ = ["SystemModel", "OrbitLoads"]
 
@@ -63,6 +63,10 @@ class SystemModel:
             raise TypeError(f"SystemModel.system must be a hypoidlib.GearSystem, got "
                             f"{type(self.system).__name__}")
         red = reduced_equations(self.system)
+        if red.load == 0:
+            raise ValueError("torques: the applied torques leave the mesh unloaded (F = 0); "
+                             "the torques give the direction in which the load acts on the "
+                             "bodies, so apply them (load=… then rescales them, down to 0)")
         if not red.load > 0:
             raise ValueError(f"torques: the applied torques load the mesh with F = "
                              f"{red.load:.6g} (mean mesh force / k_m b); the model carries "
@@ -108,8 +112,9 @@ class SystemModel:
 
     @property
     def omega_max(self) -> float:
-        """The highest natural frequency of the engaged system over ω_n (the step policy
-        resolves it as the mesh model's resolves 1).  For a contact law other than the
+        """The spectral radius of the engaged system's Jacobian over ω_n — its highest
+        natural frequency, or a heavy damping's rate — which the step policy resolves as the
+        mesh model's resolves 1.  For a contact law other than the
         linear one the mesh enters with its slope g' at d = 3 (1 + d_static), a response
         three times the static deflection (at least the linear law's 1)."""
         cache = self.__dict__.get("_omega_max")
@@ -121,9 +126,13 @@ class SystemModel:
                                                    m.half_backlash))
                 slope = max(1.0, law_value(d, m.contact.code, float(m.contact.exponent),
                                            self._knots)[1])
-            k = red.stiffness + slope * np.outer(red.mesh_column,
-                                                 np.eye(len(red.mesh_column))[0])
-            cache = float(np.sqrt(np.max(np.abs(np.linalg.eigvals(k)))))
+            nq = len(red.mesh_column)
+            jac = np.zeros((2 * nq, 2 * nq))  # the engaged Jacobian: stiffness and damping
+            jac[:nq, nq:] = np.eye(nq)
+            jac[nq:, :nq] = -(red.stiffness + slope * np.outer(red.mesh_column,
+                                                                np.eye(nq)[0]))
+            jac[nq:, nq:] = -red.damping
+            cache = float(np.max(np.abs(np.linalg.eigvals(jac))))
             object.__setattr__(self, "_omega_max", cache)
         return cache
 
@@ -136,7 +145,16 @@ class SystemModel:
         """The step policy: the mesh model's, with h_max divided by max(1, ω_max)."""
         if steps_per_period is not None:
             return int(steps_per_period)
-        return default_steps(omega, self.harmonics, H_MAX / max(1.0, self.omega_max))
+        n = default_steps(omega, self.harmonics, H_MAX / max(1.0, self.omega_max))
+        if n > check.MAX_STEPS_PER_PERIOD:
+            raise ValueError(
+                f"Ω = {omega:g} needs {n} steps per period (more than "
+                f"{check.MAX_STEPS_PER_PERIOD}) to resolve the system's fastest mode "
+                f"({self.omega_max:.4g} ω_n): a shaft stiffness or damping "
+                f"({', '.join(f'{s.name}: k = {s.stiffness:g} N m/rad, c = {s.damping:g}' for s in self.system.shafts)}) "
+                "is too large for this mesh; stiffen the model less, or lump the bodies the "
+                "shaft joins")
+        return n
 
     def params(self, omega, load=None, sensitivity_to="omega", engaged=False
                ) -> CoupledParams:
@@ -152,6 +170,7 @@ class SystemModel:
         x'' + C̃x' + (K̃ + a e₀ᵀ k(τ))x = 0 (the mesh always on its drive flank): with
         κ_c = 1 the limit of a response large against the backlash, so where it has a
         multiplier outside the unit circle a large enough run grows without bound."""
+        omega = check.omega(omega)
         law = self.system.meshes[0].contact
         if law.kind != "linear":
             raise ValueError(f"the mesh's contact law is {law.kind}: the engaged system is "
@@ -183,6 +202,12 @@ class SystemModel:
         if nq > 1:
             x[1:] = np.linalg.solve(red.stiffness[1:, 1:], (self.load * red.load_direction
                                                             - red.mesh_column * self.load)[1:])
+        if not np.max(np.abs(x)) <= check.STATE_MAX:
+            j = int(np.argmax(np.abs(x)))
+            raise ValueError(f"the static state is beyond |x| ≤ {check.STATE_MAX:g}: "
+                             f"{red.coordinates[j]} = {x[j]:.4g} (in units of its scale "
+                             f"L = {red.lengths[j]:.4g}): the load F = {self.load:g} on too "
+                             "soft a shaft (raise its stiffness or lower the torques)")
         y = np.zeros(2 * nq)
         y[0::2] = x
         return y
@@ -238,10 +263,17 @@ class SystemModel:
         """What the orbit through ``state`` at ``omega`` (``period`` forcing periods) does
         to the parts, in engineering units, from its history on the integration grid:
         DTE peak-to-peak [µm] (δ = b u), the mesh force k_m b (k(τ) f(u) + 2ζu') [N] and
-        the dynamic factor (its peak over the mean mesh force F k_m b), and per shaft its
+        the dynamic factor (its peak over the mean mesh force F k_m b; NaN at F = 0, no
+        mean force), and per shaft its
         torque k_s q_s + c_s q̇_s [N m] (q_s = L_s x_s, q̇_s = ω_n L_s x_s')."""
+        omega = check.omega(omega)
+        state = check.state("state", state, n=self.n_states)
+        period = check.count("period", period, 1, 64)
+        if period * self.steps(omega) > MAX_HISTORY:
+            raise ValueError(f"period = {period}: the history would exceed {MAX_HISTORY} "
+                             "samples")
         (_, umax, umin, _, hist, _), _ = self.integrate(
-            omega, np.asarray(state, dtype=float), period, self.n_states, history=True)
+            omega, state, period, self.n_states, history=True)
         m, red = self.system.meshes[0], self.reduced
         scale = m.mesh_stiffness * m.half_backlash
         mesh = self.response_mesh
@@ -256,7 +288,8 @@ class SystemModel:
         return OrbitLoads(dte_pp_um=1e6 * m.half_backlash * float(umax - umin),
                           mesh_force_n=(float(w.max()), float(w.min()),
                                         float(np.mean(w[:-1]))),
-                          dynamic_factor=float(w.max()) / (self.load * scale),
+                          dynamic_factor=float(w.max()) / (self.load * scale)
+                          if self.load > 0 else math.nan,
                           shaft_torque_nm=torques)
 
     def __repr__(self):

@@ -238,7 +238,8 @@ def model(value, name="model", systems=False):
             f"function runs the mesh model's compiled kernels and takes a hypoidlib.Model; "
             f"a system goes through flow, periodic_orbit, frequency_response, "
             f"load_response, switch, continue_orbit, the fold/period-doubling/grazing "
-            f"curves and response_diagram(search=False)")
+            f"curves, unbounded_band and response_diagram (with search=True for a "
+            f"SystemModel, search=False otherwise)")
     hint = " (a GearPair gives one with .model())" if hasattr(value, "teeth_pinion") else ""
     raise TypeError(f"{name} must be a hypoidlib.Model{hint}, got {type(value).__name__}")
 
