@@ -52,10 +52,15 @@ def rhs_factory(model, omega, variational):
 
 def flow(model, omega, state, periods=1, variational=False, rtol=1e-12, atol=1e-13):
     """State (and monodromy) after ``periods`` periods, events located by solve_ivp."""
-    rhs = rhs_factory(model, omega, variational)
-    T = 2 * np.pi / omega
-    t, t_end = 0.0, periods * T
-    y = np.concatenate([np.asarray(state, float), np.eye(2).ravel() if variational else []])
+    return _event_flow(rhs_factory(model, omega, variational), state, 2,
+                       periods * 2 * np.pi / omega, variational, rtol, atol)
+
+
+def _event_flow(rhs, state, n, t_end, variational, rtol, atol):
+    """Integrate ``rhs(t, y, region)`` of n states (and its n×n variational block) to
+    ``t_end``, restarting at every crossing of u = y[0] = ±1 on the new region."""
+    t = 0.0
+    y = np.concatenate([np.asarray(state, float), np.eye(n).ravel() if variational else []])
     reg = _region(y[0], y[1])
     while t < t_end:
         # leaving drive contact downwards, the gap up or down, coast contact upwards
@@ -75,8 +80,8 @@ def flow(model, omega, state, periods=1, variational=False, rtol=1e-12, atol=1e-
             y[0] = c
             reg = (1 if y[1] > 0 else 0) if c > 0 else (-1 if y[1] < 0 else 0)
     if variational:
-        return y[:2], y[2:].reshape(2, 2)
-    return y[:2]
+        return y[:n], y[n:].reshape(n, n)
+    return y[:n]
 
 
 def periodic_orbit(model, omega, guess, tol=1e-10, max_iter=30):
@@ -105,12 +110,22 @@ def frequency_response(model, omega=(0.3, 2.5), ds=0.02, ds_max=0.05, max_points
         dG = (flow(model, z[2] + d, z[:2]) - flow(model, z[2] - d, z[:2])) / (2 * d)
         return y - z[:2], np.column_stack([M - np.eye(2), dG]), M
 
+    return _arclength(G, z, lo, hi, ds, ds_max, max_points, max_angle,
+                      first=lambda z, M: (z.copy(), M),
+                      record=lambda z, M: (z.copy(), M,
+                                           bool(np.max(np.abs(np.linalg.eigvals(M))) < 1)))
+
+
+def _arclength(G, z, lo, hi, ds, ds_max, max_points, max_angle, first, record):
+    """The pseudo-arclength loop of both references: ``G(z)`` -> (residual, [G_x G_λ],
+    monodromy), λ the last entry of z; ``first``/``record(z, M)`` the kept points."""
+    n = len(z) - 1
     g, J, M = G(z)
     t = np.linalg.svd(J)[2][-1]
-    t *= np.sign(t[2])
-    pts = [(z.copy(), M)]
+    t *= np.sign(t[n])
+    pts = [first(z, M)]
     h = ds
-    while len(pts) < max_points and lo <= z[2] <= hi:
+    while len(pts) < max_points and lo <= z[n] <= hi:
         zp = z + h * t
         zz = zp.copy()
         for it in range(8):
@@ -131,8 +146,7 @@ def frequency_response(model, omega=(0.3, 2.5), ds=0.02, ds_max=0.05, max_points
             h /= 2
             continue
         z, t = zz, tn
-        mu = np.linalg.eigvals(M)
-        pts.append((z.copy(), M, bool(np.max(np.abs(mu)) < 1)))
+        pts.append(record(z, M))
         h = min(ds_max, 1.5 * h) if it <= 3 and angle < 0.5 * max_angle else h
     return pts
 
@@ -176,30 +190,8 @@ def system_rhs_factory(model, omega, variational):
 
 def system_flow(model, omega, state, variational=False, rtol=1e-12, atol=1e-13):
     """One forcing period of ``model`` (a SystemModel), events located by solve_ivp."""
-    n = model.n_states
-    rhs = system_rhs_factory(model, omega, variational)
-    t, t_end = 0.0, 2 * np.pi / omega
-    y = np.concatenate([np.asarray(state, float), np.eye(n).ravel() if variational else []])
-    reg = _region(y[0], y[1])
-    while t < t_end:
-        bounds = {1: [(1.0, -1)], 0: [(1.0, 1), (-1.0, -1)], -1: [(-1.0, 1)]}[reg]
-        events = []
-        for c, direction in bounds:
-            ev = (lambda c: (lambda tt, yy, rr: yy[0] - c))(c)
-            ev.terminal = True
-            ev.direction = direction
-            events.append(ev)
-        sol = solve_ivp(rhs, (t, t_end), y, method="DOP853", rtol=rtol, atol=atol,
-                        events=events, args=(reg,))
-        y = sol.y[:, -1].copy()
-        t = sol.t[-1]
-        if sol.status == 1:
-            c = 1.0 if abs(y[0] - 1.0) < abs(y[0] + 1.0) else -1.0
-            y[0] = c
-            reg = (1 if y[1] > 0 else 0) if c > 0 else (-1 if y[1] < 0 else 0)
-    if variational:
-        return y[:n], y[n:].reshape(n, n)
-    return y[:n]
+    return _event_flow(system_rhs_factory(model, omega, variational), state, model.n_states,
+                       2 * np.pi / omega, variational, rtol, atol)
 
 
 def system_frequency_response(model, omega, guess, ds=0.02, ds_max=0.05, max_points=2000,
@@ -225,32 +217,6 @@ def system_frequency_response(model, omega, guess, ds=0.02, ds_max=0.05, max_poi
             / (2 * d)
         return y - z[:n], np.column_stack([M - np.eye(n), dG]), M
 
-    g, J, M = G(z)
-    t = np.linalg.svd(J)[2][-1]
-    t *= np.sign(t[n])
-    pts = [(z.copy(), np.linalg.eigvals(M))]
-    h = ds
-    while len(pts) < max_points and lo <= z[n] <= hi:
-        zp = z + h * t
-        zz = zp.copy()
-        for it in range(8):
-            g, J, M = G(zz)
-            c = t @ (zz - zp)
-            if np.linalg.norm(g) < 1e-10 and abs(c) < 1e-10:
-                break
-            zz = zz + np.linalg.solve(np.vstack([J, t]), -np.append(g, c))
-        else:
-            h /= 2
-            if h < 1e-6:
-                raise RuntimeError("reference continuation stalled")
-            continue
-        tn = np.linalg.svd(J)[2][-1]
-        tn *= np.sign(tn @ t)
-        angle = np.arccos(min(1.0, abs(float(tn @ t))))
-        if angle > max_angle and h > 1e-6:
-            h /= 2
-            continue
-        z, t = zz, tn
-        pts.append((z.copy(), np.linalg.eigvals(M)))
-        h = min(ds_max, 1.5 * h) if it <= 3 and angle < 0.5 * max_angle else h
-    return pts
+    return _arclength(G, z, lo, hi, ds, ds_max, max_points, max_angle,
+                      first=lambda z, M: (z.copy(), np.linalg.eigvals(M)),
+                      record=lambda z, M: (z.copy(), np.linalg.eigvals(M)))

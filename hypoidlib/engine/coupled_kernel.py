@@ -30,6 +30,7 @@ import numpy as np
 from ..model._generated import excitation
 from ..model.contact import law_value
 from ._rk_stages import TABLEAU_A, TABLEAU_B, TABLEAU_C, region_of
+from .integrator import _hermite_root  # the mesh engine's: one definition
 
 __all__ = ["CoupledParams", "coupled_integrate"]
 
@@ -147,36 +148,6 @@ def _acceleration(W, row, tau, reg, n, H, P, Ks, Yt):
         Yt[q] = W[row, q]
     _rhs(Yt, n, n, reg, k, med, dmed, P, Ks[_S])
     return Ks[_S, 1]
-
-
-@numba.njit(cache=True)
-def _hermite_root(f0, d0, f1, d1, h):
-    """Root in (0, h) of the cubic Hermite interpolant of (f0, d0, f1, d1) (f0, f1 of
-    opposite signs), by safeguarded Newton from the secant root."""
-    x = f0 / (f0 - f1)
-    if not (math.isfinite(d0) and math.isfinite(d1)):
-        return h * x
-    a0, a1 = h * d0, h * d1
-    lo, hi = 0.0, 1.0
-    for it in range(8):
-        x2 = x * x
-        x3 = x2 * x
-        p = ((2 * x3 - 3 * x2 + 1) * f0 + (x3 - 2 * x2 + x) * a0 + (-2 * x3 + 3 * x2) * f1
-             + (x3 - x2) * a1)
-        if (p > 0.0) == (f0 > 0.0):
-            lo = x
-        else:
-            hi = x
-        dp = ((6 * x2 - 6 * x) * f0 + (3 * x2 - 4 * x + 1) * a0 + (-6 * x2 + 6 * x) * f1
-              + (3 * x2 - 2 * x) * a1)
-        xn = x - p / dp if dp != 0.0 else 0.5 * (lo + hi)
-        if not (lo < xn < hi):
-            xn = 0.5 * (lo + hi)
-        if abs(xn - x) <= 1e-15:
-            x = xn
-            break
-        x = xn
-    return h * x
 
 
 @numba.njit(cache=True)
