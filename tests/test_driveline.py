@@ -519,3 +519,10 @@ def test_what_classify_motion_and_loads_refuse():
     band = hl.unbounded_band(DL, (1.3, 1.7))
     assert "κ_c = 1" in repr(band) and "complex pair" in band.summary()
     assert band.growth(band.peak_omega[0]) == pytest.approx(band.peak_growth[0], rel=1e-9)
+
+
+def test_what_is_not_built_for_a_system_says_so():
+    with pytest.raises(ValueError, match="not built yet"):
+        hl.explore(DL)
+    with pytest.raises(ValueError, match="not built yet"):
+        hl.tolerance_study(DL, vary={"te": ("normal", 1e-6, 1e-7)})

@@ -512,8 +512,10 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
     per-speed rows (``speed_rows``) to that file chunk by chunk as the samples are done;
     beyond the memory bound the study then keeps the events and peaks only."""
     if not isinstance(gear_pair, GearPair):
+        more = (" (a tolerance study of a system of several states is not built yet)"
+                if hasattr(gear_pair, "shooting_map") else "")
         raise ValueError(f"gear_pair must be a GearPair (tolerances are in SI units), got "
-                         f"{type(gear_pair).__name__}")
+                         f"{type(gear_pair).__name__}{more}")
     w_lo, w_hi = check.omega_interval(omega)
     samples = check.count("samples", samples, 1, MAX_SAMPLES)
     speeds = check.count("speeds", speeds, 2, 10_000)

@@ -129,8 +129,11 @@ class Explorer:
         self.settings = settings
         self.gear_pair = system if isinstance(system, GearPair) else None
         if self.gear_pair is None and not isinstance(system, Model):
+            more = (" (the explorer is not built yet for a system of several states: use "
+                    "frequency_response and response_diagram on it)"
+                    if hasattr(system, "shooting_map") else "")
             raise ValueError("explore() takes a Model or a GearPair, got "
-                             f"{type(system).__name__}")
+                             f"{type(system).__name__}{more}")
         self._base = system
         m = self.model_for(system)
         lo, hi = omega
