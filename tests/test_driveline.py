@@ -389,6 +389,10 @@ def test_curves_of_the_driveline():
          if p.kind == "fold"][0]
     with pytest.raises(TypeError, match="coupled"):
         hl.fold_curve(DL, f, bounds=(0.5, 3.0))
+    # a system's curves move the load only; the message says so (not the mesh model's axes)
+    for name in ("input shaft", "zeta"):
+        with pytest.raises(ValueError, match="only Ω and the common load"):
+            hl.period_doubling_curve(DL, pd, parameter=name, bounds=(0.5, 3.0))
 
 
 def _with_law(system, law):

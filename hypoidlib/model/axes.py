@@ -129,7 +129,13 @@ def axis(name) -> Axis:
 
 def model_axis(model, name) -> Axis:
     """``axis(name)`` checked against ``model``: a harmonic index must exist in it."""
-    a = axis(name)
+    try:
+        a = axis(name)
+    except ValueError:
+        if isinstance(model, Model):
+            raise
+        raise ValueError(f"parameter {name!r} is not an axis of a {type(model).__name__}: "
+                         "it moves only Ω and the common load (parameter='load')") from None
     if not isinstance(model, Model) and a.field not in (None, "load"):
         raise ValueError(f"parameter {a.name!r} is not an axis of a "
                          f"{type(model).__name__}: it moves only Ω and the common load")
