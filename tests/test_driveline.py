@@ -530,3 +530,18 @@ def test_what_is_not_built_for_a_system_says_so():
         hl.explore(DL)
     with pytest.raises(ValueError, match="not built yet"):
         hl.tolerance_study(DL, vary={"te": ("normal", 1e-6, 1e-7)})
+
+
+def test_the_generic_layers_use_the_systems_own_grid():
+    # steps_for defers to SystemModel.steps (its fastest mode resolved), so the mesh force
+    # of an orbit read by the generic layers (special points, readings) is the one loads()
+    # integrates on the system's grid (1e-12; on the mesh model's coarser grid they differed)
+    from hypoidlib.analysis.branch import orbit_mesh_force
+    from hypoidlib.engine.integrator import steps_for
+    assert steps_for(DL, 1.0) == DL.steps(1.0) > hl.default_steps(1.0)
+    m = GS.meshes[0]
+    o = hl.periodic_orbit(DL, 0.9)
+    hi, lo = orbit_mesh_force(DL, 0.9, o.state0, 1)
+    ref = DL.loads(0.9, o.state0).mesh_force_n
+    scale = m.mesh_stiffness * m.half_backlash
+    assert abs(hi * scale - ref[0]) < 1e-12 * ref[0] and abs(lo * scale - ref[1]) < 1e-12 * ref[0]

@@ -123,8 +123,13 @@ def default_steps(omega: float, harmonics: int = 1, h_max: float = H_MAX) -> int
 
 
 def steps_for(model, omega, steps_per_period=None, h_max=H_MAX) -> int:
-    """The step policy: ``steps_per_period`` when given, else ``default_steps``."""
+    """The step policy: ``steps_per_period`` when given, else ``default_steps``; a system
+    with a policy of its own (``model.steps(omega)``, e.g. ``SystemModel``: its fastest
+    mode resolved) decides itself."""
     if steps_per_period is None:
+        own = getattr(model, "steps", None)
+        if own is not None:
+            return own(omega)
         return default_steps(omega, model.harmonics, h_max)
     return int(steps_per_period)
 
