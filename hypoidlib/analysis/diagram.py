@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model.axes import model_fields
-from .branch import engineering_columns, write_rows_csv
+from .branch import engineering_columns, orbit_mesh_force, write_rows_csv
 from .readings import diverging as diverging_stretches
 from ..solvers.continuation import ContinuationError, settings_per_level
 from ..model import validation as check
@@ -1019,12 +1019,9 @@ def _search_system(d, model, o, add, bar, level):
             periodic.append((float(w), m.period, m.samples, src))
         else:
             verdict = {"periodic": "not chaotic"}.get(m.kind, m.kind)
-            tr = flow(model, w, m.state, periods=o.record, history=True)
-            tau, u, du = tr.history.T
-            mesh = model.response_mesh
-            force = float(np.max(mesh.mesh_force(u, du, mesh.stiffness_at(tau, w))))
+            force = orbit_mesh_force(model, w, m.state, o.record)[0]
             d.nonperiodic.append(NonPeriodic(
-                omega=float(w), u_max=float(tr.u_max), u_min=float(tr.u_min),
+                omega=float(w), u_max=float(m.u_max), u_min=float(m.u_min),
                 lyapunov=tuple(float(x) for x in m.lyapunov[:2]), error=float(m.error),
                 verdict=verdict, source=src, state=m.state.copy(), force_max=force,
                 rotation=float(m.rotation), period=int(m.period)))

@@ -104,7 +104,7 @@ def classify_motion(model, omega, state, settle=1000, max_settle=20_000, periods
     the spectrum."""
     check.model(model, systems=True)
     omega = check.omega(omega)
-    n = getattr(model, "n_states", 2)
+    n = model.n_states
     state = check.state("state", state, n=n)
     settle = check.count("settle", settle, 1, MAX_RUN)
     max_settle = check.count("max_settle", max_settle, settle, 50 * MAX_RUN)

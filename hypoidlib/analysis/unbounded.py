@@ -474,7 +474,13 @@ def _system_band(model, omega) -> UnboundedBand:
                          "a large response is the engaged linear system; with κ_c ≠ 1 it is "
                          "bilinear, not yet built)")
     lo, hi = check.omega_interval(omega)
-    from scipy.optimize import brentq, minimize_scalar
+    return _system_tongues(model, lo, hi)
+
+
+@lru_cache(maxsize=64)
+def _system_tongues(model, lo, hi) -> UnboundedBand:
+    """``_system_band`` over [lo, hi], once per model and range (a diagram's summary, rows
+    and export each ask for the band)."""
 
     def growth(w):
         return float(np.log(np.max(np.abs(np.linalg.eigvals(model.engaged_monodromy(w))))))

@@ -79,11 +79,8 @@ class SystemModel:
         object.__setattr__(self, "load", float(load))
         object.__setattr__(self, "reduced", red)
         m = self.system.meshes[0]
-        b = m.half_backlash
-        mesh = Model(zeta=red.zeta, load=float(load), stiffness=m.stiffness_variation,
-                     te=[e / b for e in m.te], stiffness_phase=m.stiffness_phase,
-                     te_phase=m.te_phase, coast_ratio=m.coast_ratio)
-        knots = m.contact.knots(m.mesh_stiffness, b)
+        mesh = m.model(red.zeta, load)
+        knots = m.contact.knots(m.mesh_stiffness, m.half_backlash)
         knots.setflags(write=False)
         object.__setattr__(self, "_knots", knots)
         object.__setattr__(self, "response_mesh", mesh if m.contact.kind == "linear" else

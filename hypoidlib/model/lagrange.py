@@ -177,7 +177,6 @@ class LagrangeEquations:
     def mesh_model(self):
         """The single-mesh ``Model`` of a two-body system (see ``mesh_equation``):
         ζ = c_m/(2√(k_m m_eq)), F = F_eq/(k_m b), ε_r = e_r/b, α_r, κ_c."""
-        from .mesh import Model
         m = self.system.meshes[0]
         m_eq, f_eq, _ = self.mesh_equation()
         m_eq, f_eq = float(m_eq.subs(self.values)), float(f_eq.subs(self.values))
@@ -191,11 +190,7 @@ class LagrangeEquations:
             raise ValueError(f"mesh {m.name!r}: damping c_m = {m.damping:g} N s/m gives the "
                              f"damping ratio ζ = c_m/(2√(k_m m_eq)) = {zeta:.4g} ≥ 1 on the "
                              "mesh mode (overdamped); the Model needs ζ < 1")
-        b = m.half_backlash
-        return Model(zeta=float(zeta), load=f_eq / (m.mesh_stiffness * b),
-                     stiffness=m.stiffness_variation, te=[e / b for e in m.te],
-                     stiffness_phase=m.stiffness_phase, te_phase=m.te_phase,
-                     coast_ratio=m.coast_ratio)
+        return m.model(zeta, f_eq / (m.mesh_stiffness * m.half_backlash))
 
 
 @lru_cache(maxsize=64)

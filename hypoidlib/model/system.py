@@ -145,6 +145,15 @@ class Mesh:
     def half_backlash(self) -> float:
         return 0.5 * self.backlash
 
+    def model(self, zeta, load):
+        """The nondimensional mesh ``Model`` of this mesh at damping ratio ζ and mean load
+        F (units of b and k_m b): its stiffness and TE series (ε_r = e_r/b), phases, κ_c."""
+        from .mesh import Model
+        b = self.half_backlash
+        return Model(zeta=float(zeta), load=float(load), stiffness=self.stiffness_variation,
+                     te=[e / b for e in self.te], stiffness_phase=self.stiffness_phase,
+                     te_phase=self.te_phase, coast_ratio=self.coast_ratio)
+
 
 @dataclass(frozen=True)
 class Torque:
