@@ -28,6 +28,7 @@ from .engine.integrator import (Flow, FlowBatch, PeriodMap, PeriodMapBatch, defa
 from .model.mesh import GearPair, Model, regime_of
 from .model.system import Body, Campbell, GearSystem, Mesh, Modes, Shaft, Torque
 from .model.contact import ContactLaw
+from .model.kinematics import RadiusFit, directional_radii, fit_radii
 from .engine.uncoupled import UncoupledMeshes
 from .engine.coupled import SystemModel
 from .model.validation import ImplausibleInputWarning
@@ -57,6 +58,9 @@ from .ui.widgets import Explorer, explore
 __all__ = [
     "Model", "GearPair", "GearSystem", "Body", "Shaft", "Mesh", "Torque", "Modes", "Campbell",
     "ContactLaw",
+    "directional_radii",
+    "fit_radii",
+    "RadiusFit",
     "UncoupledMeshes", "SystemModel", "ImplausibleInputWarning", "presets", "plotting", "widgets",
     "flow", "flow_many", "Flow", "FlowBatch", "PeriodMap", "PeriodMapBatch", "period_map_many",
     "default_steps",

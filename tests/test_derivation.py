@@ -303,5 +303,6 @@ def test_state_space_keys_used_by_notebook_01():
 def test_preset_systems_derive():
     # python -m hypoidlib.model.derivation --check re-derives every shipped GearSystem
     lines = derivation.check_presets()
-    assert len(lines) == len(derivation.preset_systems()) == 2
-    assert "6 states" in lines[0] and "2 states" in lines[1]
+    assert len(lines) == len(derivation.preset_systems()) == 3
+    assert "6 states" in lines[0] and "6 states" in lines[1] and "2 states" in lines[2]
+    assert "time-varying radii" in lines[1]

@@ -85,6 +85,10 @@ class SystemModel:
         object.__setattr__(self, "_knots", knots)
         object.__setattr__(self, "response_mesh", mesh if m.contact.kind == "linear" else
                            LawMesh(mesh, m.contact, knots))
+        radius = np.zeros((2, len(red.radius_variation)))
+        radius[0], radius[1] = red.radius_variation, red.radius_phase
+        radius.setflags(write=False)
+        object.__setattr__(self, "_radius", radius)
 
     @property
     def n_states(self) -> int:
@@ -102,7 +106,8 @@ class SystemModel:
 
     @property
     def harmonics(self) -> int:
-        return self.response_mesh.harmonics
+        """The highest mesh harmonic of the excitation: of k(τ), the TE and s(τ)."""
+        return max(self.response_mesh.harmonics, len(self.reduced.radius_variation))
 
     def harmonic_table(self):
         return self.response_mesh.harmonic_table()
@@ -126,17 +131,28 @@ class SystemModel:
             nq = len(red.mesh_column)
             jac = np.zeros((2 * nq, 2 * nq))  # the engaged Jacobian: stiffness and damping
             jac[:nq, nq:] = np.eye(nq)
-            jac[nq:, :nq] = -(red.stiffness + slope * np.outer(red.mesh_column,
-                                                                np.eye(nq)[0]))
+            arm = self.radius_factor_max ** 2  # the mesh force's moment arm, squared
+            jac[nq:, :nq] = -(red.stiffness + arm * slope * np.outer(red.mesh_column,
+                                                                      np.eye(nq)[0]))
             jac[nq:, nq:] = -red.damping
+            jac[nq:, nq] *= arm
             cache = float(np.max(np.abs(np.linalg.eigvals(jac))))
             object.__setattr__(self, "_omega_max", cache)
         return cache
 
     @property
+    def radius_factor_max(self) -> float:
+        """The largest s(τ) = λ(τ)/λ̄ bound, 1 + Σ|β_r| (1 for constant radii)."""
+        return 1.0 + float(np.sum(np.abs(self.reduced.radius_variation)))
+
+    @property
     def trace(self) -> float:
-        """tr ∂g/∂y = −tr C̃ (Liouville: det M = exp(tr · n T) over n periods)."""
-        return -float(np.trace(self.reduced.damping))
+        """The period mean of tr ∂g/∂y: −tr C̃, with time-varying radii
+        −(C̃₀₀ ⟨s²⟩ + Σ_{i≥1} C̃_ii), ⟨s²⟩ = 1 + ½ Σ β_r² (the mesh row's 2s'/s has mean
+        zero); Liouville: det M = exp(trace · n T) over n periods."""
+        C = self.reduced.damping
+        mean_s2 = 1.0 + 0.5 * float(np.sum(np.square(self.reduced.radius_variation)))
+        return -float(C[0, 0] * mean_s2 + np.trace(C) - C[0, 0])
 
     def steps(self, omega, steps_per_period=None) -> int:
         """The step policy: the mesh model's, with h_max divided by max(1, ω_max)."""
@@ -160,7 +176,7 @@ class SystemModel:
                              red.load_direction, float(self.load if load is None else load),
                              float(self.response_mesh.coast_ratio), float(omega),
                              sensitivity_to == "load", bool(engaged), law.code,
-                             float(law.exponent), self._knots)
+                             float(law.exponent), self._knots, self._radius)
 
     def engaged_monodromy(self, omega) -> np.ndarray:
         """The monodromy over one forcing period of the engaged homogeneous system

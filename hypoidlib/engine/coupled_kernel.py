@@ -59,21 +59,53 @@ class CoupledParams(NamedTuple):
     law: int = 0               # the flanks' contact law (model.contact.LAW_CODES)
     exponent: float = 1.0      # of the power law
     knots: np.ndarray = None   # (m, 3) of the table law: (d, g, g')
+    radius: np.ndarray = None  # (2, R): β_r, ψ_r of s(τ) (R = 0: constant radii)
+
+
+@numba.njit(cache=True)
+def radius_terms(theta, om, R, H):
+    """(s, s', s'', ε, ε') at mesh phase θ = Ωτ: the radii's common factor
+    s = 1 + Σ β_r cos(rθ + ψ_r) and its τ-derivatives, the TE ε = Σ ε_r cos(rθ + ψ_r)
+    (H rows 2, 3) and ε'."""
+    sv, s1, s2, e0, e1 = 1.0, 0.0, 0.0, 0.0, 0.0
+    for i in range(R.shape[1]):
+        r = i + 1.0
+        if R[0, i] != 0.0:
+            c, sn = math.cos(r * theta + R[1, i]), math.sin(r * theta + R[1, i])
+            sv += R[0, i] * c
+            s1 -= R[0, i] * r * om * sn
+            s2 -= R[0, i] * (r * om) ** 2 * c
+    for i in range(H.shape[1]):
+        r = i + 1.0
+        if H[2, i] != 0.0:
+            e0 += H[2, i] * math.cos(r * theta + H[3, i])
+            e1 -= H[2, i] * r * om * math.sin(r * theta + H[3, i])
+    return sv, s1, s2, e0, e1
 
 
 @numba.njit(cache=True, inline="always")
-def _rhs(Y, n, nv, reg, k, med, dmed, P, out):
+def _contact(Y, reg, P):
+    """(f, f') of the contact law at u = Y[0] on contact region ``reg`` (the force per
+    k(τ) and its slope; 0 in the gap)."""
+    if reg == 1:
+        return law_value(Y[0] - 1.0, P.law, P.exponent, P.knots)
+    if reg == -1:
+        gc, gpc = law_value(-Y[0] - 1.0, P.law, P.exponent, P.knots)
+        return -P.coast_ratio * gc, P.coast_ratio * gpc
+    return 0.0, 0.0
+
+
+@numba.njit(cache=True, inline="always")
+def _rhs(Y, n, nv, reg, k, med, dmed, rad, P, out):
     """out[:nv] = the augmented right-hand side at Y on contact region ``reg`` with the
-    stiffness k(τ), −ε'' = ``med`` and its Ω-derivative at fixed phase ``dmed``."""
+    stiffness k(τ), −ε'' = ``med`` and its Ω-derivative at fixed phase ``dmed``, and
+    ``rad`` = ``radius_terms`` (used when the radii vary)."""
+    if P.radius.shape[1] > 0:
+        _rhs_radii(Y, n, nv, reg, k, med, dmed, rad, P, out)
+        return
     nq = n // 2
     C, K, a, g = P.damping, P.stiffness, P.mesh_column, P.load_direction
-    if reg == 1:
-        f, fp = law_value(Y[0] - 1.0, P.law, P.exponent, P.knots)
-    elif reg == -1:
-        gc, gpc = law_value(-Y[0] - 1.0, P.law, P.exponent, P.knots)
-        f, fp = -P.coast_ratio * gc, P.coast_ratio * gpc
-    else:
-        f, fp = 0.0, 0.0
+    f, fp = _contact(Y, reg, P)
     kf = k * fp
     for i in range(nq):
         acc = P.load * g[i] - a[i] * k * f
@@ -115,10 +147,81 @@ def _rhs(Y, n, nv, reg, k, med, dmed, P, out):
 
 
 @numba.njit(cache=True)
+def _rhs_radii(Y, n, nv, reg, k, med, dmed, rad, P, out):
+    """``_rhs`` with time-varying radii (``ReducedEquations``): row i is
+    ρ_i (F ĝ_i − shafts) − ρ_i s (a_i k f + C̃_i0 x₀'), ρ₀ = s, ρ_i = 1, and the mesh row
+    adds 2 (s'/s)(x₀' + ε') + (s''/s − 2 s'²/s²)(x₀ + ε) − ε''."""
+    nq = n // 2
+    C, K, a, g = P.damping, P.stiffness, P.mesh_column, P.load_direction
+    sv, s1, s2, e0, e1 = rad
+    q1, q2 = s1 / sv, s2 / sv - 2.0 * (s1 / sv) ** 2
+    f, fp = _contact(Y, reg, P)
+    kf = k * fp
+    for i in range(nq):
+        rho = sv if i == 0 else 1.0
+        rest = P.load * g[i]
+        for j in range(1, nq):
+            rest -= C[i, j] * Y[2 * j + 1] + K[i, j] * Y[2 * j]
+        mesh = a[i] * k * f + C[i, 0] * Y[1] + K[i, 0] * Y[0]
+        acc = rho * rest - rho * sv * mesh
+        if i == 0:
+            acc += med + 2.0 * q1 * (Y[1] + e1) + q2 * (Y[0] + e0)
+        out[2 * i] = Y[2 * i + 1]
+        out[2 * i + 1] = acc
+    if nv == n:
+        return
+    for i in range(nq):  # Φ row-major from offset n: Φ[r, c] at n + r n + c
+        rho = sv if i == 0 else 1.0
+        xi, vi = n + 2 * i * n, n + (2 * i + 1) * n
+        m0, m1 = rho * sv * (a[i] * kf + K[i, 0]), rho * sv * C[i, 0]
+        if i == 0:
+            m0 -= q2
+            m1 -= 2.0 * q1
+        for c in range(n):
+            out[xi + c] = Y[vi + c]
+            out[vi + c] = -m0 * Y[n + c] - m1 * Y[n + n + c]
+        for j in range(1, nq):
+            cij, kij = rho * C[i, j], rho * K[i, j]
+            xj, vj = n + 2 * j * n, n + (2 * j + 1) * n
+            for c in range(n):
+                out[vi + c] -= cij * Y[vj + c] + kij * Y[xj + c]
+    if nv == n + n * n:
+        return
+    base = n + n * n
+    om = P.omega
+    for i in range(nq):
+        rho = sv if i == 0 else 1.0
+        m0, m1 = rho * sv * (a[i] * kf + K[i, 0]), rho * sv * C[i, 0]
+        if i == 0:
+            m0 -= q2
+            m1 -= 2.0 * q1
+        acc = -m0 * Y[base] - m1 * Y[base + 1]
+        for j in range(1, nq):
+            acc -= rho * (C[i, j] * Y[base + 2 * j + 1] + K[i, j] * Y[base + 2 * j])
+        if P.sensitivity_to_load:
+            acc += rho * g[i]
+        elif i == 0:  # at fixed phase s' ∝ Ω, s'' ∝ Ω², ε' ∝ Ω
+            acc += dmed + (2.0 * q1 * (Y[1] + e1) + 2.0 * q1 * e1 + 2.0 * q2 * (Y[0] + e0)) / om
+        out[base + 2 * i] = Y[base + 2 * i + 1]
+        out[base + 2 * i + 1] = acc
+    if not P.sensitivity_to_load:
+        for i in range(n):
+            out[base + i] -= out[i] / om
+
+
+@numba.njit(cache=True, inline="always")
+def _radius_at(theta, om, H, P):
+    if P.radius.shape[1] == 0:
+        return 1.0, 0.0, 0.0, 0.0, 0.0
+    return radius_terms(theta, om, P.radius, H)
+
+
+@numba.njit(cache=True)
 def _substep(tau, h, reg, n, nv, W, H, P, Ks, Yt):
     """One RK6 step of length h from τ on region ``reg``: W[_Y] -> W[_YN] (nv entries)."""
     om = P.omega
     c_prev, k, med, dmed = -1.0, 0.0, 0.0, 0.0
+    rad = (1.0, 0.0, 0.0, 0.0, 0.0)
     for s in range(_S):
         for q in range(nv):
             Yt[q] = W[_Y, q]
@@ -130,7 +233,8 @@ def _substep(tau, h, reg, n, nv, W, H, P, Ks, Yt):
         if _C[s] != c_prev:  # stages at one node share its excitation
             c_prev = _C[s]
             k, e, med, dmed, dk, ext = excitation(om * (tau + c_prev * h), om, H)
-        _rhs(Yt, n, nv, reg, k, med, dmed, P, Ks[s])
+            rad = _radius_at(om * (tau + c_prev * h), om, H, P)
+        _rhs(Yt, n, nv, reg, k, med, dmed, rad, P, Ks[s])
     for q in range(nv):
         W[_YN, q] = W[_Y, q]
     for s in range(_S):
@@ -144,9 +248,10 @@ def _substep(tau, h, reg, n, nv, W, H, P, Ks, Yt):
 def _acceleration(W, row, tau, reg, n, H, P, Ks, Yt):
     """u'' of the state in W[row] at τ (the derivative of u' for locating extrema)."""
     k, e, med, dmed, dk, ext = excitation(P.omega * tau, P.omega, H)
+    rad = _radius_at(P.omega * tau, P.omega, H, P)
     for q in range(n):
         Yt[q] = W[row, q]
-    _rhs(Yt, n, n, reg, k, med, dmed, P, Ks[_S])
+    _rhs(Yt, n, n, reg, k, med, dmed, rad, P, Ks[_S])
     return Ks[_S, 1]
 
 

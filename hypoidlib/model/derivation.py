@@ -650,11 +650,13 @@ def check(path=None) -> bool:
 
 
 def preset_systems() -> dict:
-    """{name: GearSystem} of the systems shipped in ``presets``: the seed driveline and the
-    seed pair's two-body system."""
+    """{name: GearSystem} of the systems shipped in ``presets``: the seed driveline (with
+    constant and with time-varying radii) and the seed pair's two-body system."""
     from . import presets
     from .system import GearSystem
     return {"seed_driveline": presets.seed_driveline(),
+            "seed_driveline (time-varying radii)":
+                presets.seed_driveline(time_varying_radii=True),
             "seed_hypoid (two bodies)": GearSystem.from_pair(presets.seed_hypoid())}
 
 

@@ -89,8 +89,9 @@ def _symbols(system):
 class LagrangeEquations:
     """The equations of motion of ``system``: ``equations[i]`` = 0 is body i's (SymPy, in
     the angles ``theta[i]``(t)); ``T``, ``V``, ``D`` the kinetic and potential energies and
-    the dissipation function, ``stiffness_factor[j]``(t) = κ(t) and ``te[j]``(t) = e(t) of
-    mesh j, ``deflection[j]`` its δ; ``values`` {symbol: SI value} of the parameters."""
+    the dissipation function, ``stiffness_factor[j]``(t) = κ(t), ``te[j]``(t) = e(t) and
+    ``radius_factor[j]``(t) = s(t) of mesh j (λ(t) = λ̄ s(t); 1 for constant radii),
+    ``deflection[j]`` its δ; ``values`` {symbol: SI value} of the parameters."""
 
     system: object
     t: sp.Symbol
@@ -104,11 +105,12 @@ class LagrangeEquations:
     te: list
     values: dict
     symbols: dict
+    radius_factor: list = None  # s(t) of each mesh (1 where its radii are constant)
 
     def engaged(self, flanks=None):
         """The equations with every mesh in contact on its flank of ``flanks`` ("drive":
         f(x) = x − 1, "coast": f(x) = κ_c (x + 1); default all "drive"), at its mean
-        stiffness (κ = 1) and without TE: linear in θ."""
+        stiffness (κ = 1) and mean radii (s = 1), without TE: linear in θ."""
         flanks = self._flanks(flanks)
         contact = {}
         for j, (delta, flank) in enumerate(zip(self.deflection, flanks)):
@@ -120,8 +122,8 @@ class LagrangeEquations:
             eq = eq.subs(contact)
             if eq.has(dead_zone):
                 raise ArithmeticError("a mesh's dead zone was not matched to its flank")
-            for kf, e in zip(self.stiffness_factor, self.te):
-                eq = eq.subs(kf, 1).subs(e, 0)
+            for kf, e, sf in zip(self.stiffness_factor, self.te, self.radius_factor):
+                eq = eq.subs(kf, 1).subs(e, 0).subs(sf, 1)
             out.append(sp.expand(eq.doit()))
         return out
 
@@ -178,6 +180,10 @@ class LagrangeEquations:
         """The single-mesh ``Model`` of a two-body system (see ``mesh_equation``):
         ζ = c_m/(2√(k_m m_eq)), F = F_eq/(k_m b), ε_r = e_r/b, α_r, κ_c."""
         m = self.system.meshes[0]
+        if m.time_varying_radii:
+            raise ValueError(f"mesh {m.name!r}: radius_variation makes the moment arms vary "
+                             "in time, which the single-mesh Model does not carry: use "
+                             "hl.SystemModel(system)")
         m_eq, f_eq, _ = self.mesh_equation()
         m_eq, f_eq = float(m_eq.subs(self.values)), float(f_eq.subs(self.values))
         zeta = m.damping / (2.0 * np.sqrt(m.mesh_stiffness * m_eq))
@@ -208,19 +214,23 @@ def equations_of_motion(system) -> LagrangeEquations:
         a, b = system.index(s.a), system.index(s.b)
         V += sp.Rational(1, 2) * sym[("k", j)] * (theta[a] - theta[b]) ** 2
         D += sp.Rational(1, 2) * sym[("c", j)] * (dth[a] - dth[b]) ** 2
-    deflections, factors, tes = [], [], []
+    deflections, factors, tes, radii = [], [], [], []
     for j, m in enumerate(system.meshes):
         p, g = system.index(m.pinion), system.index(m.gear)
         kf = sp.Function(f"kappa_{j + 1}" if len(system.meshes) > 1 else "kappa")(t)
         e = sp.Function(f"e_{j + 1}" if len(system.meshes) > 1 else "e")(t)
         lp, lg = sym[("radius_pinion", j)], sym[("radius_gear", j)]
         b, km = sym[("half_backlash", j)], sym[("mesh_stiffness", j)]
-        delta = lp * theta[p] - lg * theta[g] - e
+        # time-varying radii λ(t) = λ̄ s(t) (model.kinematics): one factor s(t) on both
+        sf = sp.Function(f"s_{j + 1}" if len(system.meshes) > 1 else "s")(t) \
+            if m.time_varying_radii else sp.Integer(1)
+        delta = sf * (lp * theta[p] - lg * theta[g]) - e
         V += km * kf * b ** 2 * dead_zone_potential(delta / b, sym[("coast_ratio", j)])
         D += sp.Rational(1, 2) * sym[("damping", j)] * sp.diff(delta, t) ** 2
         deflections.append(delta)
         factors.append(kf)
         tes.append(e)
+        radii.append(sf)
     eqs = []
     for i, q in enumerate(theta):
         Q = sym.get(("Q", i), sp.Integer(0))
@@ -228,14 +238,14 @@ def equations_of_motion(system) -> LagrangeEquations:
             + sp.diff(D, dth[i]) - Q
         eqs.append(sp.expand(eq))
     return LagrangeEquations(system, t, theta, T, V, D, eqs, deflections, factors, tes, val,
-                             sym)
+                             sym, radii)
 
 
 @dataclass
 class ReducedEquations:
     """The equations of a tree-shaped ``GearSystem`` with one mesh in its deformation
     coordinates (the rigid rotation removed; notebook 11): with q = E θ the n − 1 edge
-    coordinates (the mesh's δ + e = λ_p θ_p − λ_g θ_g first, then each shaft's twist
+    coordinates (the mesh's q₀ = λ_p θ_p − λ_g θ_g = (δ + e)/s first, then each shaft's twist
     θ_a − θ_b), Lagrange's equations are M θ̈ + Eᵀ F_e = Q with the edge forces F_e (the
     mesh force c_m δ̇ + k_m κ b f(δ/b), the shaft torques c q̇ + k q), so that
 
@@ -249,6 +259,13 @@ class ReducedEquations:
 
     C̃ = D⁻¹AĈD/ω_n, K̃ = D⁻¹AK̂D/ω_n² (shafts only), a = D⁻¹A e₀ k_m b/ω_n² (a₀ = 1);
     F = the mean mesh force/(k_m b) and ĝ the direction of D⁻¹E M⁻¹Q/ω_n² per unit F.
+    With time-varying radii (s(τ) = 1 + Σ β_r cos(rΩτ + ψ_r), ``radius_variation``,
+    ``radius_phase``) the mesh force is s F̂ on every row (its moment arm), and the mesh
+    row is written in x₀ = δ/b (``deflection_equation``):
+
+        x₀'' = s (F ĝ₀ − shafts) − s² (a₀ κ f + C̃₀₀ x₀') + 2 (s'/s)(x₀' + ε')
+               + (s''/s − 2 s'²/s²)(x₀ + ε) − ε''.
+
     ``E``, ``A`` are SymPy matrices in the parts' symbols; the other fields floats."""
 
     E: sp.Matrix
@@ -262,6 +279,21 @@ class ReducedEquations:
     load: float             # F
     load_direction: np.ndarray  # ĝ
     zeta: float             # of the mesh mode: c_m A₀₀/(2 ω_n)
+    radius_variation: tuple = ()  # β_r of s(τ) (empty: constant radii)
+    radius_phase: tuple = ()      # ψ_r
+
+    def deflection_equation(self):
+        """The mesh row in the deflection δ = s(t) q₀ − e(t) itself (what the kernel
+        integrates, so that contact stays at δ = ±b): q̈₀ = R₀ − A₀₀ s F̂ (R₀ the load and the
+        shafts' share, F̂ = c_m δ̇ + k_m κ b f the contact force) rewritten for δ̈, a SymPy
+        Eq.  The λ̇ terms are those in ṡ and s̈."""
+        t = sp.Symbol("t", real=True)
+        delta, e, sf = (sp.Function(n)(t) for n in ("delta", "e", "s"))
+        R0, A00, F = sp.symbols("R_0 A_00 Fhat", real=True)
+        q0 = (delta + e) / sf
+        acc = sp.diff(delta, t, 2)
+        rhs = sp.solve(sp.Eq(sp.diff(q0, t, 2), R0 - A00 * sf * F), acc)[0]
+        return sp.Eq(acc, sp.collect(sp.expand(rhs), [R0, F, sp.diff(delta, t)]))
 
 
 def reduced_equations(system) -> ReducedEquations:
@@ -285,7 +317,11 @@ def _reduced(system):
     s, t, th = le.symbols, le.t, le.theta
     n = len(th)
     M = sp.diag(*[s[("I", i)] for i in range(n)])
-    delta = le.deflection[0] + le.te[0]  # λ_p θ_p − λ_g θ_g
+    mesh = system.meshes[0]
+    lp, lg = s[("radius_pinion", 0)], s[("radius_gear", 0)]
+    sf = le.radius_factor[0]
+    # the mesh's edge coordinate at the mean radii: δ = s(t) q₀ − e(t)
+    delta = lp * th[system.index(mesh.pinion)] - lg * th[system.index(mesh.gear)]
     rows = [[sp.diff(delta, q) for q in th]]
     names = [f"mesh {system.meshes[0].name!r} (δ/b)"]
     for j, sh in enumerate(system.shafts):
@@ -296,8 +332,8 @@ def _reduced(system):
     q = E * sp.Matrix(th)
     qd = q.diff(t)
     b_, km, cm = s[("half_backlash", 0)], s[("mesh_stiffness", 0)], s[("damping", 0)]
-    fe = [cm * sp.diff(le.deflection[0], t) + km * le.stiffness_factor[0] * b_
-          * dead_zone(le.deflection[0] / b_, s[("coast_ratio", 0)])]
+    fe = [sf * (cm * sp.diff(le.deflection[0], t) + km * le.stiffness_factor[0] * b_
+                * dead_zone(le.deflection[0] / b_, s[("coast_ratio", 0)]))]
     fe += [s[("c", j)] * qd[j + 1] + s[("k", j)] * q[j + 1] for j in range(len(system.shafts))]
     Q = sp.Matrix([s.get(("Q", i), 0) for i in range(n)])
     acc = sp.Matrix([sp.diff(x, t, 2) for x in th])
@@ -325,4 +361,6 @@ def _reduced(system):
         E=E, A=A, coordinates=tuple(names), lengths=L, omega_n=omega_n,
         damping=Di @ An @ Ch @ D / omega_n, stiffness=Kt, mesh_column=a, load=F,
         load_direction=g / F if F != 0 else np.zeros_like(g),
-        zeta=float(val[cm] * An[0, 0] / (2 * omega_n)))
+        zeta=float(val[cm] * An[0, 0] / (2 * omega_n)),
+        radius_variation=tuple(mesh.radius_variation) if mesh.time_varying_radii else (),
+        radius_phase=tuple(mesh.radius_phase) if mesh.time_varying_radii else ())

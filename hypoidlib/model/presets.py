@@ -16,12 +16,18 @@ stiffness, ζ, backlash, TE and stiffness variation), completed where it is sile
 """
 from __future__ import annotations
 
+import dataclasses
 import math
+from typing import NamedTuple
 
+import numpy as np
+
+from .kinematics import directional_radii, fit_radii
 from .mesh import GearPair, Model
 from .system import Body, GearSystem, Shaft, Torque
 
-__all__ = ["seed_hypoid", "seed_driveline", "kahraman_singh_1991", "iso_f3_effective_radii"]
+__all__ = ["seed_hypoid", "seed_driveline", "seed_contact_path", "kahraman_singh_1991",
+           "iso_f3_effective_radii", "ContactPath"]
 
 ISO_F3 = dict(teeth_pinion=13, teeth_gear=42, d_m1=53.383e-3, d_m2=141.877e-3,
               beta_m1=50.0, beta_m2=38.6, pressure_angle=20.0)
@@ -58,13 +64,66 @@ DRIVELINE = dict(inertia_input=1.0e-3, inertia_output=2.0e-2, stiffness_input=4.
                  stiffness_output=4.458e5, shaft_damping_ratio=0.02)
 
 
-def seed_driveline(torque_pinion: float = 50.0) -> GearSystem:
+class ContactPath(NamedTuple):
+    """One mesh cycle of a contact path as a tooth-contact-analysis tool exports it:
+    ``position`` ∈ [0, 1), the mesh point [m] and the unit line of action per sample, the
+    unit axis directions and a point on each axis [m] (``kinematics.directional_radii``)."""
+
+    position: np.ndarray
+    mesh_point: np.ndarray
+    line_of_action: np.ndarray
+    axis_pinion: np.ndarray
+    axis_gear: np.ndarray
+    origin_pinion: np.ndarray
+    origin_gear: np.ndarray
+
+    def radii(self):
+        """(λ_p, λ_g) [m] at the samples."""
+        return directional_radii(self.mesh_point, self.line_of_action, self.axis_pinion,
+                                 self.axis_gear, self.origin_pinion, self.origin_gear)
+
+
+def seed_contact_path(samples: int = 64) -> ContactPath:
+    """An illustrative contact path for the seed pair (not a measured one: replace it by a
+    TCA export).  Pinion axis z, gear axis x (90° shaft angle), the gear axis 60 mm
+    (before scaling) below the pinion's; the load-weighted mesh point circles over the
+    face once per mesh cycle, and the line of action is the direction nearest a nominal
+    one that keeps the action conjugate (n·w = 0, w = a_g × (r − o_g) − (z_g/z_p)
+    a_p × (r − o_p), so λ_g/λ_p = z_g/z_p at every sample).  Scaled so that the mean
+    radii are the seed pair's; the radii then vary by about 4.6 % (first harmonic) and
+    2 % (second)."""
+    gp = seed_hypoid()
+    ratio = gp.teeth_gear / gp.teeth_pinion
+    x = np.arange(samples) / samples
+    th = 2.0 * np.pi * x
+    a_p, a_g = np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0])
+    o_p, o_g = np.zeros(3), np.array([0.0, 0.0, -0.06])
+    r = np.column_stack([0.004 * np.cos(th), 0.016 + 0.0015 * np.sin(th),
+                         -0.004 + 0.003 * np.cos(th + 0.5)])
+    n0 = np.array([-0.8, 0.2, 0.5]) / math.sqrt(0.93)
+    w = np.cross(a_g, r - o_g) - ratio * np.cross(a_p, r - o_p)
+    n = n0 - (w @ n0)[:, None] * w / np.sum(w * w, axis=1)[:, None]
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    lam_p = directional_radii(r, n, a_p, a_g, o_p, o_g)[0]
+    scale = gp.radius_pinion / float(np.mean(lam_p))
+    return ContactPath(x, scale * r, n, a_p, a_g, scale * o_p, scale * o_g)
+
+
+def seed_driveline(torque_pinion: float = 50.0, time_varying_radii: bool = False
+                   ) -> GearSystem:
     """The seed pair in a torsional driveline: input inertia I₁ — shaft (k₁, c₁) — pinion
     — mesh — gear — shaft (k₂, c₂) — output inertia I₄, the torque T₁ on I₁ and the load
     T₄ = T₁ λ_g/λ_p against it on I₄ (``DRIVELINE``: modes 1 and 2 at 0.30 and 0.70 of
-    the mesh natural frequency)."""
+    the mesh natural frequency).  ``time_varying_radii``: the mesh's directional radii
+    vary over the mesh cycle as those of ``seed_contact_path()`` (three harmonics fitted
+    by ``kinematics.fit_radii``; their means are the seed pair's)."""
     gp = seed_hypoid(torque_pinion)
     mesh = GearSystem.from_pair(gp).meshes[0]
+    if time_varying_radii:
+        path = seed_contact_path()
+        fit = fit_radii(path.position, *path.radii(), harmonics=3)
+        mesh = dataclasses.replace(mesh, radius_variation=fit.variation,
+                                   radius_phase=fit.phase)
     d = DRIVELINE
 
     def damping(k, ia, ib):  # ζ_s of the two-body mode of a shaft between ia and ib
@@ -80,7 +139,8 @@ def seed_driveline(torque_pinion: float = 50.0) -> GearSystem:
                damping(k2, gp.inertia_gear, d["inertia_output"]))),
         (mesh,),
         (Torque("input", torque_pinion), Torque("output", -gp.gear_torque)),
-        name="seed hypoid driveline (4 bodies)")
+        name="seed hypoid driveline (4 bodies" +
+             (", time-varying radii)" if time_varying_radii else ")"))
 
 
 def kahraman_singh_1991() -> GearPair:

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .contact import ContactLaw
+from .kinematics import RADIUS_SUM_MAX
 from . import validation as check
 from ._generated import equivalent_mass
 from .mesh import MAGNITUDES, harmonic_phases, harmonic_series, te_amplitudes
@@ -87,7 +88,10 @@ class Mesh:
     λ_p, λ_g [m], mean stiffness k_m [N/m], damping c_m [N s/m], total backlash 2b [m],
     the harmonics α_r of k(t)/k_m (``stiffness_variation``) and e_r [m] of the static TE
     (``te``) with their phases, the coast/drive stiffness ratio κ_c and the tooth counts
-    (the mesh frequency is z_p times the pinion's speed)."""
+    (the mesh frequency is z_p times the pinion's speed).  Time-varying directional radii
+    (a hypoid's moving mesh point, ``model.kinematics``): λ_p(t) = λ_p s(t), λ_g(t) =
+    λ_g s(t) with s(t) = 1 + Σ β_r cos(r ω_m t + ψ_r), β_r ``radius_variation`` and ψ_r
+    ``radius_phase`` (``fit_radii(...).mesh_fields()`` gives all four radius fields)."""
 
     name: str
     pinion: str
@@ -105,6 +109,8 @@ class Mesh:
     stiffness_phase: tuple | None = None
     coast_ratio: float = 1.0
     contact: ContactLaw = ContactLaw()  # the flanks' force–deflection law (model.contact)
+    radius_variation: tuple = ()
+    radius_phase: tuple | None = None
 
     def __post_init__(self):
         _name("mesh", self.name)
@@ -130,7 +136,14 @@ class Mesh:
         if sum(abs(a) for a in self.stiffness_variation) >= 1.0:
             raise ValueError(f"{part}: stiffness_variation must have Σ|α_r| < 1 (the mesh "
                              f"stiffness must stay positive), got {self.stiffness_variation}")
-        for f, ref in (("te_phase", "te"), ("stiffness_phase", "stiffness_variation")):
+        s(self, "radius_variation", harmonic_series(f"{part}: radius_variation",
+                                                    self.radius_variation))
+        if sum(abs(a) for a in self.radius_variation) >= RADIUS_SUM_MAX:
+            raise ValueError(f"{part}: radius_variation must have Σ|β_r| < {RADIUS_SUM_MAX:g} "
+                             f"(the moment arms must stay positive and gear-like), got "
+                             f"{self.radius_variation}")
+        for f, ref in (("te_phase", "te"), ("stiffness_phase", "stiffness_variation"),
+                       ("radius_phase", "radius_variation")):
             v = harmonic_phases(f"{part}: {f}", getattr(self, f), len(getattr(self, ref)), ref)
             s(self, f, tuple(check.real(f"{part}: {f}[{i}]", x, -1e3, 1e3, what="rad")
                              for i, x in enumerate(v)))
@@ -144,6 +157,12 @@ class Mesh:
     @property
     def half_backlash(self) -> float:
         return 0.5 * self.backlash
+
+    @property
+    def time_varying_radii(self) -> bool:
+        """True when the mesh has a radius table (``radius_variation`` given, even all
+        zero): its radii are λ̄ s(t), and the model carries s(t) and its derivatives."""
+        return len(self.radius_variation) > 0
 
     def model(self, zeta, load):
         """The nondimensional mesh ``Model`` of this mesh at damping ratio ζ and mean load
