@@ -152,24 +152,31 @@ POPULATION_SCATTER = {"te": ("normal", 1.0e-6, 0.15e-6),
                       "damping_ratio": ("uniform", 0.04, 0.06)}
 
 
-def seed_population(samples=100):
-    """Seconds for a tolerance study of the seed pair in this process: TE, backlash, α₁,
-    torque and ζ scattered (notebook 10), periods 1 and 2, readings at 200 speeds."""
+def seed_population(samples=100, workers=None):
+    """Seconds for a tolerance study of the seed pair: TE, backlash, α₁, torque and ζ
+    scattered (notebook 10), periods 1 and 2, readings at 200 speeds; in this process, or
+    in ``workers`` local processes (their start included)."""
     kw = dict(omega=(0.3, 2.5), vary=POPULATION_SCATTER, seed=2026, progress=False)
     hl.tolerance_study(hl.presets.seed_hypoid(), samples=2, **kw)
     t0 = time.perf_counter()
-    hl.tolerance_study(hl.presets.seed_hypoid(), samples=samples, **kw)
+    hl.tolerance_study(hl.presets.seed_hypoid(), samples=samples, workers=workers, **kw)
     return time.perf_counter() - t0
 
 
 def population_lines(samples=100):
-    seconds = seed_population(samples)
-    per = seconds / samples
-    return [f"{'tolerance study, seed population (periods 1, 2; 200 speeds)':<62}"
-            f"{'samples':>8}{'time':>10}{'per sample':>12}",
-            f"{'  in this process':<62}{samples:>8}{seconds:>9.1f}s{per * 1e3:>10.0f}ms",
-            f"{'  10^4 samples at this rate (target: <= 120 s)':<62}{10_000:>8}"
-            f"{10_000 * per:>9.0f}s"]
+    cores = os.cpu_count() or 1
+    runs = [("  in this process (one core)", seed_population(samples))]
+    if cores > 1:
+        runs.append((f"  in {cores} local processes (workers={cores})",
+                     seed_population(samples, workers=cores)))
+    lines = [f"{'tolerance study, seed population (periods 1, 2; 200 speeds)':<62}"
+             f"{'samples':>8}{'time':>10}{'per sample':>12}"]
+    for label, seconds in runs:
+        lines.append(f"{label:<62}{samples:>8}{seconds:>9.1f}s{seconds / samples * 1e3:>10.0f}ms")
+    best = min(s for _, s in runs) / samples
+    lines.append(f"{'  10^4 samples at the faster rate (target: <= 120 s)':<62}{10_000:>8}"
+                 f"{10_000 * best:>9.0f}s")
+    return lines
 
 
 def machine():

@@ -22,6 +22,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 import hypoidlib as hl
+from _compare import assert_same_special_points
 
 GS = hl.presets.seed_driveline()
 DL = hl.SystemModel(GS)
@@ -41,12 +42,7 @@ def test_the_two_body_system_is_the_mesh_model():
                      (a.sensitivity, b.sensitivity), (a.u_max, b.u_max), (a.u_min, b.u_min)):
             np.testing.assert_allclose(x, y, rtol=0, atol=1e-12)
     ref, got = (hl.frequency_response(x, (0.3, 2.5)) for x in (m, sm))
-    assert [p.kind for p in ref.special_points] == [p.kind for p in got.special_points]
-    for p, q in zip(ref.special_points, got.special_points):
-        if p.kind == "peak":  # a flat maximum: its value is sharp, its Ω is not
-            assert abs(p.u_max - q.u_max) < 1e-10 and abs(p.omega - q.omega) < 1e-7
-        else:
-            assert abs(p.omega - q.omega) < 1e-10, (p.kind, p.omega, q.omega)
+    assert_same_special_points(ref, got)
 
 
 def test_reduced_modes_are_the_lagrange_modes():

@@ -21,6 +21,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import hypoidlib as hl
+from _compare import assert_same_special_points
 from hypoidlib.model.kinematics import CONJUGATE_TOL
 
 GS = hl.presets.seed_driveline(time_varying_radii=True)
@@ -57,7 +58,7 @@ def test_the_fit_recovers_the_harmonics_and_refuses_non_conjugate_radii():
     np.testing.assert_allclose(lg / lp, 42 / 13, rtol=1e-13)
     with pytest.raises(ValueError, match="radius_gear.*differ by up to"):
         hl.fit_radii(x, 0.016 * s, 0.052 * s * (1 + 2 * CONJUGATE_TOL * np.sin(2 * np.pi * x)))
-    with pytest.raises(ValueError, match="radius_gear must have one radius per position"):
+    with pytest.raises(ValueError, match="radius_gear must be 1-D with one radius per position"):
         hl.fit_radii(x, 0.016 * s, 0.052 * s[:-1])
     with pytest.raises(ValueError, match="radius_pinion must be positive"):
         hl.fit_radii(x, -0.016 * s, 0.052 * s)
@@ -95,12 +96,7 @@ def test_constant_radii_through_the_radius_path_are_the_mesh_model():
     m = gp.model()
     ref, got = (hl.frequency_response(x, (0.3, 2.5)) for x in (m, sm))
     assert len(ref.special_points) >= 8
-    assert [p.kind for p in ref.special_points] == [p.kind for p in got.special_points]
-    for p, q in zip(ref.special_points, got.special_points):
-        if p.kind == "peak":  # a flat maximum: its value is sharp, its Ω is not
-            assert abs(p.u_max - q.u_max) < 1e-10 and abs(p.omega - q.omega) < 1e-7
-        else:
-            assert abs(p.omega - q.omega) < 1e-10, (p.kind, p.omega, q.omega)
+    assert_same_special_points(ref, got)
 
 
 @pytest.mark.parametrize("omega", [0.6, 1.2])
@@ -268,3 +264,41 @@ def test_lagrange_in_body_angles_closes_the_orbit_and_balances_the_energy():
     yw, _ = _one_period(missing, parts, to_angles(orbit.state0), T, m.half_backlash)
     share = abs(yw[-2]) / dissipated
     assert 1e-3 < share < 1.0, share
+
+
+@pytest.mark.parametrize("harmonic, omega", [(1, 2.4), (5, 2.0), (10, 2.5)])
+def test_the_step_policy_resolves_fast_radius_terms(harmonic, omega):
+    # β_r = 0.45 in harmonic r: the radius terms reach β (rΩ)², far beyond the mesh's own
+    # frequency; the default grid stays within 1e-8 of a grid four times finer
+    beta = (0.0,) * (harmonic - 1) + (0.45,)
+    m = dataclasses.replace(GS.meshes[0], radius_variation=beta, radius_phase=None)
+    sm = hl.SystemModel(dataclasses.replace(GS, meshes=(m,)))
+    n, s0 = sm.steps(omega), sm.default_start()
+    a = sm.flow(omega, s0, periods=4, variational=True)
+    b = sm.flow(omega, s0, periods=4, variational=True, steps_per_period=4 * n)
+    assert np.max(np.abs(a.state - b.state)) < 1e-8
+    assert np.max(np.abs(a.monodromy - b.monodromy)) < 1e-8 * np.max(np.abs(b.monodromy))
+
+
+def test_bad_contact_paths_and_fits_are_refused():
+    x = np.r_[np.linspace(0, 0.45, 20), 0.95]  # a gap of half the cycle
+    s = 1 + 0.04 * np.cos(2 * np.pi * x) + 1e-3 * np.cos(37 * x)
+    with pytest.raises(ValueError, match="harmonics = 8: the positions cannot resolve"):
+        hl.fit_radii(x, 0.016 * s, 0.052 * s, harmonics=8)
+    xs = np.arange(40) / 40
+    with pytest.raises(ValueError, match="position must be a 1-D sequence"):
+        hl.fit_radii(np.c_[xs, xs], np.r_[xs, xs] + 1, np.r_[xs, xs] + 1)
+    with pytest.raises(ValueError, match="position must be a 1-D sequence"):
+        hl.fit_radii([], [], [])
+    with pytest.raises(ValueError, match="mesh_point must hold at least one sample"):
+        hl.directional_radii(np.zeros((0, 3)), np.zeros((0, 3)), (0, 0, 1), (1, 0, 0))
+    for bad in (3, 2.5, True, "8", None):
+        with pytest.raises(ValueError, match="samples .per mesh cycle"):
+            hl.presets.seed_contact_path(bad)
+    with pytest.raises(ValueError, match="time_varying_radii must be True or False"):
+        hl.presets.seed_driveline(time_varying_radii="no")
+    with pytest.raises(ValueError, match="radius_variation has 65 harmonics, more than 64"):
+        dataclasses.replace(GS.meshes[0], radius_variation=(1e-6,) * 65, radius_phase=None)
+    # a 0-d array is one harmonic, like a scalar
+    m = dataclasses.replace(GS.meshes[0], radius_variation=np.array(0.04), radius_phase=None)
+    assert m.radius_variation == (0.04,) and m.radius_phase == (0.0,)

@@ -122,3 +122,24 @@ def test_samples_without_an_answer_are_failed_with_the_reason():
         hl.tolerance_study(GP, vary={"te": scipy.stats.norm})
     with pytest.raises(ValueError, match=r"q must be quantiles in \[0, 1\]"):
         st.quantiles(q=2)
+
+
+def test_a_study_in_local_worker_processes_equals_in_process(tmp_path):
+    # workers=2: the samples' chunks in two spawned processes, the same compiled code:
+    # every array of the study, and the streamed rows, are identical to this process's
+    gp = hl.presets.seed_hypoid()
+    vary = {"te": ("normal", 1.0e-6, 0.15e-6), "torque_pinion": ("uniform", 20.0, 80.0)}
+    kw = dict(samples=10, vary=vary, seed=3, progress=False, speeds=50)
+    here = hl.tolerance_study(gp, rows_to=tmp_path / "here.csv", **kw)
+    there = hl.tolerance_study(gp, rows_to=tmp_path / "there.csv", workers=2, **kw)
+    for name in ("peak_dte_um", "peak_force_n", "per_speed", "flags", "mean_force_n"):
+        assert np.array_equal(getattr(here, name), getattr(there, name), equal_nan=True), name
+    assert here.notes == there.notes and here.failed == there.failed
+    assert (tmp_path / "here.csv").read_bytes() == (tmp_path / "there.csv").read_bytes()
+
+
+@pytest.mark.parametrize("bad", [0, -1, 2.0, True, "2", 10_000])
+def test_bad_worker_counts_are_refused(bad):
+    gp = hl.presets.seed_hypoid()
+    with pytest.raises(ValueError, match="workers must be None .this process. or a number"):
+        hl.tolerance_study(gp, samples=2, vary={"te": ("normal", 1e-6, 1e-7)}, workers=bad)

@@ -154,16 +154,33 @@ class SystemModel:
         mean_s2 = 1.0 + 0.5 * float(np.sum(np.square(self.reduced.radius_variation)))
         return -float(C[0, 0] * mean_s2 + np.trace(C) - C[0, 0])
 
+    def radius_rate(self, omega) -> float:
+        """The fastest rate of the radius terms of the mesh row at Ω: with S = Σ|β_r|,
+        max(√(Σ|β_r|(rΩ)²/(1 − S) + 2(Σ|β_r| rΩ)²/(1 − S)²), 2Σ|β_r| rΩ/(1 − S)), bounds
+        of √|s''/s − 2s'²/s²| (a stiffness) and |2s'/s| (a damping); 0 for constant radii.
+        They grow with Ω, so the step policy resolves them as it resolves ω_max."""
+        beta = np.abs(np.asarray(self.reduced.radius_variation, dtype=float))
+        if beta.size == 0:
+            return 0.0
+        r = np.arange(1, beta.size + 1) * omega
+        low = 1.0 - float(beta.sum())
+        slope = float(np.sum(beta * r)) / low
+        return max(math.sqrt(float(np.sum(beta * r * r)) / low + 2.0 * slope ** 2),
+                   2.0 * slope)
+
     def steps(self, omega, steps_per_period=None) -> int:
-        """The step policy: the mesh model's, with h_max divided by max(1, ω_max)."""
+        """The step policy: the mesh model's, with h_max divided by max(1, ω_max, the
+        radius terms' rate at Ω)."""
         if steps_per_period is not None:
             return int(steps_per_period)
-        n = default_steps(omega, self.harmonics, H_MAX / max(1.0, self.omega_max))
+        n = default_steps(omega, self.harmonics,
+                          H_MAX / max(1.0, self.omega_max, self.radius_rate(omega)))
         if n > check.MAX_STEPS_PER_PERIOD:
             raise ValueError(
                 f"Ω = {omega:g} needs {n} steps per period (more than "
                 f"{check.MAX_STEPS_PER_PERIOD}) to resolve the system's fastest mode "
-                f"({self.omega_max:.4g} ω_n): a shaft stiffness or damping "
+                f"({self.omega_max:.4g} ω_n; {self.harmonics} mesh harmonics; the radius "
+                f"terms' rate {self.radius_rate(omega):.4g}): a shaft stiffness or damping "
                 f"({', '.join(f'{s.name}: k = {s.stiffness:g} N m/rad, c = {s.damping:g}' for s in self.system.shafts)}) "
                 "is too large for this mesh; stiffen the model less, or lump the bodies the "
                 "shaft joins")
@@ -180,7 +197,8 @@ class SystemModel:
 
     def engaged_monodromy(self, omega) -> np.ndarray:
         """The monodromy over one forcing period of the engaged homogeneous system
-        x'' + C̃x' + (K̃ + a e₀ᵀ k(τ))x = 0 (the mesh always on its drive flank): with
+        x'' + C̃x' + (K̃ + a e₀ᵀ k(τ))x = 0 (the mesh always on its drive flank; with
+        time-varying radii the row scalings and radius terms of ``ReducedEquations``): with
         κ_c = 1 the limit of a response large against the backlash, so where it has a
         multiplier outside the unit circle a large enough run grows without bound."""
         omega = check.omega(omega)
@@ -277,7 +295,9 @@ class SystemModel:
         to the parts, in engineering units, from its history on the integration grid:
         DTE peak-to-peak [µm] (δ = b u), the mesh force k_m b (k(τ) f(u) + 2ζu') [N] and
         the dynamic factor (its peak over the mean mesh force F k_m b; NaN at F = 0, no
-        mean force), and per shaft its
+        mean force; with time-varying radii it is ⟨s F̂⟩ = F that balances the torques, so
+        the grid mean of the contact force F̂ differs from F by the correlation of s and
+        F̂), and per shaft its
         torque k_s q_s + c_s q̇_s [N m] (q_s = L_s x_s, q̇_s = ω_n L_s x_s')."""
         omega = check.omega(omega)
         state = check.state("state", state, n=self.n_states)

@@ -96,6 +96,17 @@ def _contact(Y, reg, P):
 
 
 @numba.njit(cache=True, inline="always")
+def _couple(out, Y, n, nq, vi, i, first, rho, C, K):
+    """Φ row vi −= ρ Σ_{j ≥ first} (C̃_ij Φ(x_j') + K̃_ij Φ(x_j)): the coupling of row i's
+    variational equation to the coordinates from ``first`` on."""
+    for j in range(first, nq):
+        cij, kij = rho * C[i, j], rho * K[i, j]
+        xj, vj = n + 2 * j * n, n + (2 * j + 1) * n
+        for c in range(n):
+            out[vi + c] -= cij * Y[vj + c] + kij * Y[xj + c]
+
+
+@numba.njit(cache=True, inline="always")
 def _rhs(Y, n, nv, reg, k, med, dmed, rad, P, out):
     """out[:nv] = the augmented right-hand side at Y on contact region ``reg`` with the
     stiffness k(τ), −ε'' = ``med`` and its Ω-derivative at fixed phase ``dmed``, and
@@ -123,11 +134,7 @@ def _rhs(Y, n, nv, reg, k, med, dmed, rad, P, out):
         for c in range(n):
             out[xi + c] = Y[vi + c]
             out[vi + c] = -aik * Y[n + c]
-        for j in range(nq):
-            cij, kij = C[i, j], K[i, j]
-            xj, vj = n + 2 * j * n, n + (2 * j + 1) * n
-            for c in range(n):
-                out[vi + c] -= cij * Y[vj + c] + kij * Y[xj + c]
+        _couple(out, Y, n, nq, vi, i, 0, 1.0, C, K)
     if nv == n + n * n:
         return
     base = n + n * n
@@ -180,11 +187,7 @@ def _rhs_radii(Y, n, nv, reg, k, med, dmed, rad, P, out):
         for c in range(n):
             out[xi + c] = Y[vi + c]
             out[vi + c] = -m0 * Y[n + c] - m1 * Y[n + n + c]
-        for j in range(1, nq):
-            cij, kij = rho * C[i, j], rho * K[i, j]
-            xj, vj = n + 2 * j * n, n + (2 * j + 1) * n
-            for c in range(n):
-                out[vi + c] -= cij * Y[vj + c] + kij * Y[xj + c]
+        _couple(out, Y, n, nq, vi, i, 1, rho, C, K)
     if nv == n + n * n:
         return
     base = n + n * n

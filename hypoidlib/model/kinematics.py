@@ -32,10 +32,12 @@ import numpy as np
 
 from .fourier import fit_mesh_series
 
-__all__ = ["directional_radii", "fit_radii", "RadiusFit", "CONJUGATE_TOL", "RADIUS_SUM_MAX"]
+__all__ = ["directional_radii", "fit_radii", "RadiusFit", "CONJUGATE_TOL", "RADIUS_SUM_MAX",
+           "RADIUS_HARMONICS_MAX"]
 
 CONJUGATE_TOL = 5e-3   # the largest |s_p − s_g| accepted (a TE rate of 0.5 % of the speed)
 RADIUS_SUM_MAX = 0.5   # Σ|β_r| below this: the moment arms stay positive and gear-like
+RADIUS_HARMONICS_MAX = 64  # harmonics of s(τ) a mesh takes (each one costs steps)
 
 
 def _vectors(name, v, m=None):
@@ -70,6 +72,8 @@ def directional_radii(mesh_point, line_of_action, axis_pinion, axis_gear,
     o: one 3-vector for all samples, or one per sample)."""
     r = _vectors("mesh_point", mesh_point)
     m = r.shape[0]
+    if m == 0:
+        raise ValueError("mesh_point must hold at least one sample (shape (samples, 3))")
     n = np.broadcast_to(_unit("line_of_action", line_of_action, m), r.shape)
     out = []
     for axis, origin, member in ((axis_pinion, origin_pinion, "pinion"),
@@ -78,6 +82,25 @@ def directional_radii(mesh_point, line_of_action, axis_pinion, axis_gear,
         o = _vectors(f"origin_{member}", origin, m)
         out.append(np.einsum("ij,ij->i", np.cross(r - o, n), np.broadcast_to(a, r.shape)))
     return out[0], out[1]
+
+
+FIT_CONDITION_MAX = 1e4  # the fit's design matrix: beyond this, samples too sparse
+
+
+def _well_posed(x, harmonics):
+    """A ValueError when the positions ``x`` cannot resolve ``harmonics`` harmonics: the
+    least-squares design matrix [1, cos 2πrx, sin 2πrx] is ill-conditioned (gaps too wide
+    for the highest harmonic), so the fitted amplitudes would be noise amplified."""
+    th = 2 * np.pi * x
+    cols = [np.ones_like(th)]
+    for r in range(1, harmonics + 1):
+        cols += [np.cos(r * th), np.sin(r * th)]
+    cond = float(np.linalg.cond(np.column_stack(cols)))
+    if not cond <= FIT_CONDITION_MAX:
+        raise ValueError(f"harmonics = {harmonics}: the positions cannot resolve that many "
+                         f"harmonics (the fit's condition number is {cond:.3g}, more than "
+                         f"{FIT_CONDITION_MAX:g}: the samples leave gaps too wide); sample "
+                         "the whole cycle more densely or fit fewer harmonics")
 
 
 @dataclass(frozen=True)
@@ -106,13 +129,16 @@ def fit_radii(position, radius_pinion, radius_gear, harmonics=3) -> RadiusFit:
     (the mean of s_p and s_g) with ``harmonics`` harmonics (``fit_mesh_series``).  A
     ValueError when the samples are not one per position, not positive, or not conjugate
     (|s_p − s_g| > ``CONJUGATE_TOL``)."""
-    x = np.asarray(position, dtype=float).reshape(-1)
+    x = np.asarray(position, dtype=float)
+    if x.ndim != 1 or x.size == 0:
+        raise ValueError(f"position must be a 1-D sequence of positions in [0, 1] of one mesh "
+                         f"cycle, got shape {x.shape}")
     lam = {}
     for name, v in (("radius_pinion", radius_pinion), ("radius_gear", radius_gear)):
-        a = np.asarray(v, dtype=float).reshape(-1)
-        if a.size != x.size:
-            raise ValueError(f"{name} must have one radius per position ({x.size}), got "
-                             f"{a.size}")
+        a = np.asarray(v, dtype=float)
+        if a.ndim != 1 or a.size != x.size:
+            raise ValueError(f"{name} must be 1-D with one radius per position ({x.size}), "
+                             f"got shape {a.shape}")
         if not np.all(np.isfinite(a)) or not np.all(a > 0):
             raise ValueError(f"{name} must be positive and finite [m] (orient the axis so "
                              "that the mesh force drives the pinion and brakes the gear)")
@@ -127,8 +153,12 @@ def fit_radii(position, radius_pinion, radius_gear, harmonics=3) -> RadiusFit:
                          "λ_p/λ_g at the tooth ratio, and what departs from it is the TE's rate "
                          "(give it as te); check the axes, origins and line of action")
     fit = fit_mesh_series(x, 0.5 * (sp_ + sg), harmonics)
+    _well_posed(x, len(fit.amplitudes))
+    if not fit.mean > 0:
+        raise ValueError(f"radius_pinion, radius_gear: the fitted mean of s is {fit.mean:.6g} "
+                         "(must be near 1): too many harmonics for these samples")
     beta = fit.amplitudes / fit.mean
-    if float(np.sum(beta)) >= RADIUS_SUM_MAX:
+    if float(np.sum(np.abs(beta))) >= RADIUS_SUM_MAX:
         raise ValueError(f"radius_pinion, radius_gear: the radii vary by Σβ_r = "
                          f"{np.sum(beta):.3g} of their mean (at most {RADIUS_SUM_MAX:g})")
     return RadiusFit(radius_pinion=float(means["radius_pinion"] * fit.mean),

@@ -91,8 +91,8 @@ def harmonic_series(name: str, values) -> tuple:
     if isinstance(values, (dict, set, frozenset)):
         raise TypeError(f"{name} must be a sequence of real numbers (one per mesh harmonic), "
                         f"got a {type(values).__name__}: {values!r}")
-    if np.isscalar(values):
-        values = [values]
+    if np.isscalar(values) or (isinstance(values, np.ndarray) and values.ndim == 0):
+        values = [values.item() if isinstance(values, np.ndarray) else values]
     if isinstance(values, np.ndarray) and values.ndim > 1:
         raise ValueError(f"{name} must be a 1-D sequence of real numbers (one per mesh "
                          f"harmonic), got an array of shape {values.shape}")
@@ -114,7 +114,8 @@ def harmonic_phases(name: str, values, n: int, amp_name: str) -> tuple:
     out = harmonic_series(name, values)
     if len(out) != n:
         raise ValueError(f"{name} must have one phase per harmonic of {amp_name} "
-                         f"(length {n}), got length {len(out)}")
+                         f"(length {n}), got length {len(out)} (None: zero phases, e.g. "
+                         f"with dataclasses.replace when the amplitudes change)")
     return out
 
 

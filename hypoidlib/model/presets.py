@@ -22,6 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import validation as check
 from .kinematics import directional_radii, fit_radii
 from .mesh import GearPair, Model
 from .system import Body, GearSystem, Shaft, Torque
@@ -92,6 +93,8 @@ def seed_contact_path(samples: int = 64) -> ContactPath:
     a_p × (r − o_p), so λ_g/λ_p = z_g/z_p at every sample).  Scaled so that the mean
     radii are the seed pair's; the radii then vary by about 4.6 % (first harmonic) and
     2 % (second)."""
+    samples = check.count("samples", samples, 7, 100_000, what="per mesh cycle, enough "
+                          "for three harmonics")
     gp = seed_hypoid()
     ratio = gp.teeth_gear / gp.teeth_pinion
     x = np.arange(samples) / samples
@@ -119,7 +122,7 @@ def seed_driveline(torque_pinion: float = 50.0, time_varying_radii: bool = False
     by ``kinematics.fit_radii``; their means are the seed pair's)."""
     gp = seed_hypoid(torque_pinion)
     mesh = GearSystem.from_pair(gp).meshes[0]
-    if time_varying_radii:
+    if check.flag("time_varying_radii", time_varying_radii):
         path = seed_contact_path()
         fit = fit_radii(path.position, *path.radii(), harmonics=3)
         mesh = dataclasses.replace(mesh, radius_variation=fit.variation,

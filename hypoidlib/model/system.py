@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .contact import ContactLaw
-from .kinematics import RADIUS_SUM_MAX
+from .kinematics import RADIUS_HARMONICS_MAX, RADIUS_SUM_MAX
 from . import validation as check
 from ._generated import equivalent_mass
 from .mesh import MAGNITUDES, harmonic_phases, harmonic_series, te_amplitudes
@@ -138,6 +138,10 @@ class Mesh:
                              f"stiffness must stay positive), got {self.stiffness_variation}")
         s(self, "radius_variation", harmonic_series(f"{part}: radius_variation",
                                                     self.radius_variation))
+        if len(self.radius_variation) > RADIUS_HARMONICS_MAX:
+            raise ValueError(f"{part}: radius_variation has {len(self.radius_variation)} "
+                             f"harmonics, more than {RADIUS_HARMONICS_MAX} (each harmonic costs "
+                             "integration steps; a contact path needs a few)")
         if sum(abs(a) for a in self.radius_variation) >= RADIUS_SUM_MAX:
             raise ValueError(f"{part}: radius_variation must have Σ|β_r| < {RADIUS_SUM_MAX:g} "
                              f"(the moment arms must stay positive and gear-like), got "

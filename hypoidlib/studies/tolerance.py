@@ -34,7 +34,7 @@ from ..solvers.continuation import Status, settings_per_level
 from ..analysis.branch import write_rows_csv
 from ..analysis.readings import peaks, speed_readings
 from ..analysis.unbounded import unbounded_band
-from ..engine.cluster import check_client, iter_chunks
+from ..engine.cluster import check_client, check_workers, iter_chunks
 from ..model.mesh import GearPair
 from ..analysis.response import frequency_response
 from . import population
@@ -496,13 +496,16 @@ def _run_samples(index, gp, names, table, omega, omega_grid, diagram, max_amplit
 
 def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
                     client=None, progress=True, speeds=200, diagram=True, search=False,
-                    max_amplitude=10.0, settings=None, rows_to=None) -> ToleranceStudy:
+                    max_amplitude=10.0, settings=None, rows_to=None, workers=None
+                    ) -> ToleranceStudy:
     """Monte Carlo over the scatter ``vary`` = {parameter: distribution} of ``gear_pair``
     (parameters: ``VARIABLE_PARAMETERS``; distributions ("normal", mean, sd), ("uniform",
     low, high), ("lognormal", median, sigma) or a scipy.stats frozen distribution), in
     SI units.  ``samples`` responses over ``omega``, reproducible with ``seed``; the
     readings on ``speeds`` pinion speeds; a progress bar; ``client`` runs chunks of
-    samples on a Dask cluster (identical result).  Each sample's response: period 1 and
+    samples on a Dask cluster, ``workers`` in that many local processes (the cores of
+    this machine, e.g. ``workers=2``; identical result either way).  Each sample's
+    response: period 1 and
     the period-2 branches of its period doublings (``diagram=True``), with ``search=True``
     also the attractors the sweeps and the multi-start probe find (``response_diagram``),
     or period 1 only (``diagram=False``).  ``settings``: the ``ContinuationSettings`` of
@@ -532,7 +535,7 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
         check.flag(name, flag)
     max_amplitude = check.real("max_amplitude", max_amplitude, 0.0, None, lo_open=True)
     settings_per_level(settings, 2 if diagram or search else 1)  # checked here, not in a task
-    check_client(client)
+    check_workers(workers, check_client(client))
     names, table = _draws(gear_pair, vary, samples, seed)
     stream = None if rows_to is None else RowStream(rows_to)  # checked: no sample yet
     values = {n: table[:, j] for j, n in enumerate(names)}
@@ -547,7 +550,7 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
     failed, notes, cut = [], [], []
     parts = iter_chunks(_run_samples, chunks, gear_pair, names, table, (w_lo, w_hi), grid,
                         diagram, max_amplitude, settings, search, client=client,
-                        progress=progress, desc="tolerance study")
+                        progress=progress, desc="tolerance study", workers=workers)
     try:
         for index, part in zip(chunks, parts):
             rows = np.full((len(index), len(ROWS), speeds), np.nan)
