@@ -22,7 +22,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 import hypoidlib as hl
-from _compare import assert_same_special_points
+from _references import assert_same_special_points, integrate_over_kinks, edges
 
 GS = hl.presets.seed_driveline()
 DL = hl.SystemModel(GS)
@@ -103,30 +103,13 @@ def _angles_rhs(system, omega):
     return rhs, delta, wm
 
 
-def _edges(system):
-    """E (rows: the mesh's λ_p θ_p − λ_g θ_g, then each shaft's θ_a − θ_b) and the
-    coordinate scales L (L₀ = b, L_s = b √(A_ss/A₀₀), A = E I⁻¹ Eᵀ)."""
-    idx = {b.name: i for i, b in enumerate(system.bodies)}
-    n = len(idx)
-    m = system.meshes[0]
-    rows = [np.zeros(n)]
-    rows[0][idx[m.pinion]], rows[0][idx[m.gear]] = m.radius_pinion, -m.radius_gear
-    for s in system.shafts:
-        row = np.zeros(n)
-        row[idx[s.a]], row[idx[s.b]] = 1.0, -1.0
-        rows.append(row)
-    E = np.array(rows)
-    A = E @ np.diag(1 / np.array([b.inertia for b in system.bodies])) @ E.T
-    return E, m.half_backlash * np.sqrt(np.diag(A) / A[0, 0])
-
-
 def test_an_independent_integration_closes_the_orbit():
     # Ω = 1.2: the orbit loses contact twice a period (two located events)
     omega = 1.2
     orbit = hl.periodic_orbit(DL, omega)
     assert orbit.u_min < 1 < orbit.u_max
     rhs, delta, wm = _angles_rhs(GS, omega)
-    E, L = _edges(GS)
+    E, L = edges(GS)
     wn = 2 * np.pi * FN
     m = GS.meshes[0]
 
@@ -150,21 +133,10 @@ def test_an_independent_integration_closes_the_orbit():
         return x
 
     T = 2 * np.pi / wm
-    events = [lambda t, y, c=c: delta(t, y)[0] - c * m.half_backlash for c in (1.0, -1.0)]
-    for ev in events:
-        ev.terminal = True
-    t, y = 0.0, to_angles(orbit.state0, 0.0)
-    crossings = 0
-    while t < T:
-        sol = solve_ivp(rhs, (t, T), y, method="DOP853", rtol=1e-13, atol=1e-16, events=events)
-        t, y = sol.t[-1], sol.y[:, -1]
-        if sol.status == 1:  # stopped on a flank: step over the kink and go on
-            crossings += 1
-            y = sol.y_events[[len(e) > 0 for e in sol.y_events].index(True)][0]
-            t = sol.t_events[[len(e) > 0 for e in sol.t_events].index(True)][0]
-            nxt = solve_ivp(rhs, (t, min(T, t + 1e-9 * T)), y, method="DOP853", rtol=1e-13,
-                            atol=1e-16)
-            t, y = nxt.t[-1], nxt.y[:, -1]
+    y, crossings = integrate_over_kinks(
+        rhs, to_angles(orbit.state0, 0.0), T,
+        [lambda t, y, c=c: delta(t, y)[0] - c * m.half_backlash for c in (1.0, -1.0)],
+        atol=1e-16)
     assert crossings == 2
     np.testing.assert_allclose(to_state(y, T), orbit.state0, rtol=0, atol=1e-8)
 
@@ -422,19 +394,8 @@ def test_power_law_orbit_against_solve_ivp():
             f = (u - 1) ** 1.5 if u > 1 else (-(-u - 1) ** 1.5 if u < -1 else 0.0)
             return [y[1], m.load + med - 2 * m.zeta * y[1] - k * f]
 
-        events = [lambda t, y, c=c: y[0] - c for c in (1.0, -1.0)]
-        for ev in events:
-            ev.terminal = True
-        T, t, y, crossings = 2 * np.pi / omega, 0.0, o.state0.copy(), 0
-        while t < T:
-            sol = solve_ivp(rhs, (t, T), y, method="DOP853", rtol=1e-13, atol=1e-15,
-                            events=events)
-            t, y = sol.t[-1], sol.y[:, -1]
-            if sol.status == 1:
-                crossings += 1
-                nxt = solve_ivp(rhs, (t, min(T, t + 1e-9 * T)), y, method="DOP853",
-                                rtol=1e-13, atol=1e-15)
-                t, y = nxt.t[-1], nxt.y[:, -1]
+        y, crossings = integrate_over_kinks(rhs, o.state0.copy(), 2 * np.pi / omega,
+                                            [lambda t, y, c=c: y[0] - c for c in (1.0, -1.0)])
         assert crossings == (0 if omega == 0.6 else 2)
         np.testing.assert_allclose(y, o.state0, rtol=0, atol=tol)
 

@@ -18,10 +18,9 @@ import dataclasses
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 import hypoidlib as hl
-from _compare import assert_same_special_points
+from _references import assert_same_special_points, integrate_over_kinks, edges
 from hypoidlib.model.kinematics import CONJUGATE_TOL
 
 GS = hl.presets.seed_driveline(time_varying_radii=True)
@@ -187,38 +186,10 @@ def _lagrange_in_angles(system, omega, newtonian=False):
     return rhs, parts, wm
 
 
-def _edges(system):
-    idx = {b.name: i for i, b in enumerate(system.bodies)}
-    m = system.meshes[0]
-    rows = [np.zeros(len(idx))]
-    rows[0][idx[m.pinion]], rows[0][idx[m.gear]] = m.radius_pinion, -m.radius_gear
-    for s in system.shafts:
-        row = np.zeros(len(idx))
-        row[idx[s.a]], row[idx[s.b]] = 1.0, -1.0
-        rows.append(row)
-    E = np.array(rows)
-    A = E @ np.diag(1 / np.array([b.inertia for b in system.bodies])) @ E.T
-    return E, m.half_backlash * np.sqrt(np.diag(A) / A[0, 0])
-
-
 def _one_period(rhs, parts, y, T, b):
-    """Integrate over [0, T] from y, stopping at each flank δ = ±b and stepping over it."""
-    events = [lambda t, y, c=c: parts(t, y)[6] - c * b for c in (1.0, -1.0)]
-    for ev in events:
-        ev.terminal = True
-    t, crossings = 0.0, 0
-    while t < T:
-        sol = solve_ivp(rhs, (t, T), y, method="DOP853", rtol=1e-13, atol=1e-18,
-                        events=events)
-        t, y = sol.t[-1], sol.y[:, -1]
-        if sol.status == 1:
-            crossings += 1
-            k = [len(e) > 0 for e in sol.t_events].index(True)
-            t, y = sol.t_events[k][0], sol.y_events[k][0]
-            nxt = solve_ivp(rhs, (t, min(T, t + 1e-9 * T)), y, method="DOP853", rtol=1e-13,
-                            atol=1e-18)
-            t, y = nxt.t[-1], nxt.y[:, -1]
-    return y, crossings
+    """Over [0, T] from y, stepping over each flank δ = ±b."""
+    return integrate_over_kinks(rhs, y, T, [lambda t, y, c=c: parts(t, y)[6] - c * b
+                                            for c in (1.0, -1.0)], atol=1e-18)
 
 
 def test_lagrange_in_body_angles_closes_the_orbit_and_balances_the_energy():
@@ -226,7 +197,7 @@ def test_lagrange_in_body_angles_closes_the_orbit_and_balances_the_energy():
     orbit = hl.periodic_orbit(SM, omega)
     assert orbit.u_min < 1 < orbit.u_max
     rhs, parts, wm = _lagrange_in_angles(GS, omega)
-    E, L = _edges(GS)
+    E, L = edges(GS)
     wn = 2 * np.pi * FN
     m = GS.meshes[0]
     nb = E.shape[1]
