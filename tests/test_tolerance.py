@@ -143,3 +143,82 @@ def test_bad_worker_counts_are_refused(bad):
     gp = hl.presets.seed_hypoid()
     with pytest.raises(ValueError, match="workers must be None .this process. or a number"):
         hl.tolerance_study(gp, samples=2, vary={"te": ("normal", 1e-6, 1e-7)}, workers=bad)
+
+
+# A tolerance study of a GearSystem: the parts' fields scattered (model.axes.SystemAxis)
+
+DRIVELINE_VARY = {"mesh.te": ("normal", 1.0e-6, 0.15e-6),
+                  "input shaft.stiffness": ("normal", 4.879e4, 4.0e3),
+                  "torque": ("uniform", 40.0, 60.0)}
+
+
+def test_system_axes_set_the_parts_fields():
+    from hypoidlib.model.axes import system_axis
+    gs = hl.presets.seed_driveline()
+    g = system_axis("torque").set(gs, 80.0)
+    assert [t.value for t in g.torques] == pytest.approx([80.0, gs.torques[1].value * 1.6],
+                                                         rel=1e-15)
+    assert system_axis("input shaft.stiffness").set(gs, 6e4).shafts[0].stiffness == 6e4
+    m = system_axis("mesh.te[1]").set(gs, 2e-7).meshes[0]
+    assert m.te == (1e-6, 2e-7) and m.te_phase == (0.0, 0.0)
+    assert system_axis("mesh.backlash").get(gs) == gs.meshes[0].backlash
+    for bad, why in (("nope.x", "no part named 'nope'"), ("mesh.foo", "has no field 'foo'"),
+                     ("torque2", "must be 'torque' or '<part>.<field>'"),
+                     ("mesh.backlash[1]", "only te, stiffness_variation, radius_variation"),
+                     ("mesh.name", "is not a number")):
+        with pytest.raises(ValueError, match=why):
+            system_axis(bad).set(gs, 1.0)
+    with pytest.raises(ValueError, match="teeth_pinion is a whole number"):
+        system_axis("mesh.teeth_pinion").set(gs, 13.5)
+    with pytest.raises(ValueError, match="shaft 'input shaft': stiffness"):
+        system_axis("input shaft.stiffness").set(gs, -1.0)
+
+
+def test_a_driveline_study_equals_each_samples_own_response():
+    # each sample's readings equal its own response computed here from its parts (the
+    # same code path, so exactly); its peak shaft torques are the largest over its stable
+    # branch points, and at least the torque the shaft carries on average
+    from hypoidlib.analysis.diagram import response_diagram
+    from hypoidlib.analysis.readings import speed_readings
+    from hypoidlib.analysis.unbounded import unbounded_band
+    from hypoidlib.model.axes import system_axis
+    from hypoidlib.studies.tolerance import SystemUnits, _per_speed
+    gs = hl.presets.seed_driveline()
+    st = hl.tolerance_study(gs, omega=(1.0, 1.25), samples=3, vary=DRIVELINE_VARY, seed=1,
+                            progress=False, speeds=20)
+    assert not st.failed and st.per_speed.shape == (3, len(st.per_speed[0]), 20)
+    for i in range(3):
+        system = gs
+        for name, v in st.values.items():
+            system = system_axis(name).set(system, v[i])
+        sm = hl.SystemModel(system)
+        branches = response_diagram(sm, (1.0, 1.25), max_period=2, progress=False,
+                                    max_amplitude=10.0).branches
+        rows = _per_speed(SystemUnits(system), branches, speed_readings(branches, st.omega),
+                          unbounded_band(sm, (1.0, 1.25)))
+        np.testing.assert_allclose(st.per_speed[i], rows, rtol=1e-12, atol=0)
+        applied = abs(system.torques[0].value)
+        assert st.shaft_torque_nm["input shaft"][i] >= applied
+        assert st.shaft_torque_nm["output shaft"][i] >= abs(system.torques[1].value)
+        stable = [(b, k) for b in branches for k in np.flatnonzero(b.stable)]
+        b, k = stable[len(stable) // 2]
+        lo, hi = sm.loads(float(b.omega[k]), b.state[k], period=b.period).shaft_torque_nm[
+            "input shaft"][1::-1]
+        assert st.shaft_torque_nm["input shaft"][i] >= max(abs(lo), abs(hi))
+    assert st.mean_force_n == pytest.approx([SystemUnits(gs).mean_force * t / 50.0
+                                             for t in st.values["torque"]], rel=1e-12)
+
+
+def test_a_study_refuses_what_it_cannot_read():
+    gs = hl.presets.seed_driveline()
+    with pytest.raises(ValueError, match="give the GearSystem itself, not its SystemModel"):
+        hl.tolerance_study(hl.SystemModel(gs), samples=2, vary=DRIVELINE_VARY)
+    soft = dataclasses.replace(gs, meshes=(dataclasses.replace(gs.meshes[0],
+                                                               coast_ratio=0.5),))
+    with pytest.raises(ValueError, match="needs its mesh's unbounded band"):
+        hl.tolerance_study(soft, samples=2, vary=DRIVELINE_VARY)
+    with pytest.raises(ValueError, match="vary: parameter 'pinion shaft.stiffness': no part"):
+        hl.tolerance_study(gs, samples=2, vary={"pinion shaft.stiffness": ("normal", 1, 0.1)})
+    with pytest.raises(ValueError, match="vary\\['input shaft.stiffness'\\] drew"):
+        hl.tolerance_study(gs, samples=20, vary={"input shaft.stiffness":
+                                                 ("normal", 1e3, 2e3)})

@@ -24,8 +24,8 @@ import numpy as np
 from . import validation as check
 from .mesh import GearPair, Model
 
-__all__ = ["Axis", "PairAxis", "axis", "pair_axis", "OMEGA", "MODEL_AXES", "PAIR_AXES",
-           "model_fields", "model_differs"]
+__all__ = ["Axis", "PairAxis", "SystemAxis", "axis", "pair_axis", "system_axis", "OMEGA",
+           "MODEL_AXES", "PAIR_AXES", "SYSTEM_AXES", "model_fields", "model_differs"]
 
 MODEL_AXES = ("load", "zeta", "coast_ratio", "te[r]", "stiffness[r]")
 _NAMES = {"load": "mean load F [-]", "zeta": "damping ratio ζ [-]",
@@ -180,6 +180,116 @@ class PairAxis:
         if self.name == "damping_ratio":
             return dataclasses.replace(gear_pair, damping_ratio=float(value), damping=None)
         return dataclasses.replace(gear_pair, **{self.name: float(value)})
+
+
+# ---------------------------------------------------------------------------------------
+# Axes of a GearSystem (SI units): a field of one of its parts, or the torques
+# ---------------------------------------------------------------------------------------
+
+SYSTEM_AXES = {
+    "torque": "the first torque [N m] (every torque scaled alike, so the load's direction "
+              "stays)",
+    "<part>.<field>": "a number field of the body, shaft or mesh named <part> [SI], e.g. "
+                      "'input shaft.stiffness', 'mesh.backlash'",
+    "<part>.<field>[r]": "harmonic r of a mesh's te, stiffness_variation or "
+                         "radius_variation ([0] if omitted)",
+}
+_HARMONIC_FIELDS = ("te", "stiffness_variation", "radius_variation")
+
+
+@dataclass(frozen=True)
+class SystemAxis:
+    """A scalar of a ``GearSystem`` in SI units (``SYSTEM_AXES``): ``field`` of the part
+    named ``part`` (harmonic ``index`` of a harmonic list), or ``part`` None for the
+    torques (the first torque's value; every torque scaled by the same factor)."""
+
+    name: str
+    part: str | None
+    field: str | None = None
+    index: int | None = None
+
+    def _find(self, system):
+        for group in ("bodies", "shafts", "meshes"):
+            for k, p in enumerate(getattr(system, group)):
+                if p.name == self.part:
+                    return group, k, p
+        names = [p.name for g in ("bodies", "shafts", "meshes") for p in getattr(system, g)]
+        raise ValueError(f"parameter {self.name!r}: no part named {self.part!r} in the "
+                         f"system (parts: {', '.join(map(repr, names))})")
+
+    def get(self, system) -> float:
+        if self.part is None:
+            return float(system.torques[0].value)
+        _, _, p = self._find(system)
+        v = getattr(p, self.field)
+        return float(v[self.index] if len(v) > self.index else 0.0) \
+            if self.index is not None else float(v)
+
+    def set(self, system, value):
+        """``system`` with the axis at ``value`` (validated by the part: a ValueError
+        naming the part and the field)."""
+        value = float(value)
+        if self.part is None:
+            first = system.torques[0].value
+            if first == 0:
+                raise ValueError(f"parameter {self.name!r}: the first torque is 0, so the "
+                                 "torques cannot be scaled to a value")
+            k = value / first
+            torques = tuple(dataclasses.replace(t, value=t.value * k) for t in system.torques)
+            return dataclasses.replace(system, torques=torques)
+        group, k, p = self._find(system)
+        if self.field not in {f.name for f in dataclasses.fields(p)}:
+            raise ValueError(f"parameter {self.name!r}: {type(p).__name__} {self.part!r} "
+                             f"has no field {self.field!r}")
+        if self.index is not None:
+            seq = list(getattr(p, self.field))
+            seq += [0.0] * (self.index + 1 - len(seq))
+            seq[self.index] = value
+            changes = {self.field: tuple(seq)}
+            phase = {"te": "te_phase", "stiffness_variation": "stiffness_phase",
+                     "radius_variation": "radius_phase"}[self.field]
+            old = tuple(getattr(p, phase))
+            changes[phase] = old + (0.0,) * (len(seq) - len(old))
+        else:
+            current = getattr(p, self.field)
+            if not isinstance(current, (int, float)) or isinstance(current, bool):
+                raise ValueError(f"parameter {self.name!r}: the field {self.field!r} of "
+                                 f"{self.part!r} is not a number")
+            if isinstance(current, int) and value != int(value):
+                raise ValueError(f"parameter {self.name!r}: {self.field} is a whole number, "
+                                 f"got {value!r}")
+            changes = {self.field: int(value) if isinstance(current, int) else value}
+        parts = list(getattr(system, group))
+        parts[k] = dataclasses.replace(p, **changes)
+        return dataclasses.replace(system, **{group: tuple(parts)})
+
+
+def system_axis(name) -> SystemAxis:
+    """The ``SystemAxis`` named ``name``: "torque", "<part>.<field>" or
+    "<part>.<field>[r]" (``SYSTEM_AXES``); a ValueError for another form."""
+    if isinstance(name, SystemAxis):
+        return name
+    if not isinstance(name, str):
+        raise ValueError(f"parameter must be a name of the form {', '.join(SYSTEM_AXES)}, "
+                         f"got {name!r}")
+    if name == "torque":
+        return SystemAxis(name, None)
+    part, dot, field = name.rpartition(".")
+    index = None
+    if field.endswith("]") and "[" in field:
+        field, _, idx = field[:-1].partition("[")
+        if not (idx.isascii() and idx.isdigit()):
+            raise ValueError(f"parameter {name!r}: the harmonic index must be a whole number")
+        index = int(idx)
+    if not dot or not part or not field:
+        raise ValueError(f"parameter {name!r} must be 'torque' or '<part>.<field>' (e.g. "
+                         "'input shaft.stiffness', 'mesh.te[0]')")
+    if field in _HARMONIC_FIELDS:
+        index = 0 if index is None else index
+    elif index is not None:
+        raise ValueError(f"parameter {name!r}: only {', '.join(_HARMONIC_FIELDS)} take a "
+                         "harmonic index")
+    return SystemAxis(name, part, field, index)
 
 
 def pair_axis(name) -> PairAxis:

@@ -1,7 +1,8 @@
 """Tolerance studies (notebook 10): Monte Carlo over manufacturing and operating scatter.
 
 Each sample draws the varied parameters of a ``GearPair`` (TE amplitude, backlash, mesh
-stiffness variation, torque, damping) from the given distributions and computes its
+stiffness variation, torque, damping), or of a ``GearSystem`` (its parts' fields, notebook
+11), from the given distributions and computes its
 response over the speed range: by default the response diagram up to period 2 (period 1
 and the period-2 branches of its period doublings, ``diagram=True``; ``search=True`` adds
 every attractor the sweeps and the probe find), or the period-1 branch alone
@@ -29,13 +30,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model import validation as check
-from ..model.axes import PAIR_AXES, pair_axis
+from ..model.axes import PAIR_AXES, SYSTEM_AXES, pair_axis, system_axis
 from ..solvers.continuation import Status, settings_per_level
 from ..analysis.branch import write_rows_csv
 from ..analysis.readings import peaks, speed_readings
 from ..analysis.unbounded import unbounded_band
 from ..engine.cluster import check_client, check_workers, iter_chunks
 from ..model.mesh import GearPair
+from ..model.system import GearSystem
 from ..analysis.response import frequency_response
 from . import population
 from .speed_rows import FLAGS, ROWS, RowStream, flags_of, speed_columns
@@ -80,11 +82,75 @@ def _draw(name, spec, n, rng):
                      f", got {kind!r}")
 
 
-def _sample_pair(gp, values):
-    """The GearPair of one sample: ``values`` {parameter: value} set on its axes."""
+class SystemUnits:
+    """A ``GearSystem`` as a tolerance study reads it, in the engineering units a
+    ``GearPair`` gives (its one mesh's half backlash b, k_m b, the pinion's speed):
+    ``model()`` (its ``SystemModel``), ``pinion_rpm``, ``dte_um``, ``force_scale``,
+    ``mean_force`` [N] and its ``shafts``' names."""
+
+    def __init__(self, system):
+        self.system = system
+        self.mesh = system.meshes[0]
+        self.shafts = tuple(sh.name for sh in system.shafts)
+        self._model = None
+
+    def model(self):
+        """The ``SystemModel`` (derived on first use)."""
+        if self._model is None:
+            from ..engine.coupled import SystemModel
+            self._model = SystemModel(self.system)
+        return self._model
+
+    @property
+    def force_scale(self) -> float:
+        return self.mesh.mesh_stiffness * self.mesh.half_backlash
+
+    @property
+    def mean_force(self) -> float:
+        """The mean mesh force the torques transmit [N] (the static solution, F k_m b)."""
+        return float(self.system.mean_mesh_forces()[0])
+
+    def pinion_rpm(self, omega):
+        f_n = self.system.mesh_natural_frequency_hz()
+        return np.asarray(omega) * f_n * 60.0 / self.mesh.teeth_pinion
+
+    def dte_um(self, u):
+        return np.asarray(u) * 1e6 * self.mesh.half_backlash
+
+    def __eq__(self, other):
+        return isinstance(other, SystemUnits) and other.system == self.system
+
+    def __hash__(self):
+        return hash(self.system)
+
+
+def _axis(subject, name):
+    return pair_axis(name) if isinstance(subject, GearPair) else system_axis(name)
+
+
+def _sample_pair(subject, values):
+    """The GearPair (or ``SystemUnits`` of the GearSystem) of one sample: ``values``
+    {parameter: value} set on its axes."""
+    if isinstance(subject, GearPair):
+        for name, v in values.items():
+            subject = pair_axis(name).set(subject, v)
+        return subject
+    system = subject.system
     for name, v in values.items():
-        gp = pair_axis(name).set(gp, v)
-    return gp
+        system = system_axis(name).set(system, v)
+    return SystemUnits(system)
+
+
+def _shaft_torque_peaks(m, branches, shafts):
+    """{shaft: the largest |torque| [N m] over the stable orbits at the branch points}
+    (``SystemModel.loads`` of each: its history on the integration grid)."""
+    peak = {name: 0.0 for name in shafts}
+    for b in branches:
+        for k in np.flatnonzero(b.stable):
+            loads = m.loads(float(b.omega[k]), b.state[k], period=b.period)
+            for name, (hi, lo, _) in loads.shaft_torque_nm.items():
+                peak[name] = max(peak[name], abs(hi), abs(lo))
+    return peak
 
 
 @dataclass
@@ -103,9 +169,11 @@ class ToleranceStudy:
     the samples' mean mesh force; ``nominal`` (rows, len(rpm)) the nominal pair's.
     ``flags`` (n, len(FLAGS), len(rpm)): the events of ``speed_rows.FLAGS``, always kept;
     ``per_speed`` is None when the rows were streamed to ``rows_file`` beyond the memory
-    bound (then the per-speed readings are in that file, not here)."""
+    bound (then the per-speed readings are in that file, not here).  For a GearSystem
+    (``gear_pair`` its ``SystemUnits``): ``shaft_torque_nm`` {shaft: (n,)} the largest
+    |torque| [N m] over each sample's stable orbits at its branch points."""
 
-    gear_pair: GearPair
+    gear_pair: object  # a GearPair, or the SystemUnits of a GearSystem
     omega: np.ndarray
     rpm: np.ndarray
     values: dict
@@ -121,6 +189,7 @@ class ToleranceStudy:
     beyond_bound: list = field(default_factory=list)
     flags: np.ndarray = None
     rows_file: object = None  # where the per-speed rows were streamed (rows_to=)
+    shaft_torque_nm: dict = None  # a GearSystem's: {shaft: (n,) peak |torque| [N m]}
 
     def _row(self, name):
         if self.per_speed is None:
@@ -483,14 +552,16 @@ def _run_samples(index, gp, names, table, omega, omega_grid, diagram, max_amplit
                         "speeds between the cut segments are left out of the probabilities")
                 cut = (i, capped[0].period, float(capped[0].omega[-1]), note)
             rows = _per_speed(pair, branches, readings, unbounded_band(m, omega))
+            shafts = None if isinstance(pair, GearPair) else \
+                _shaft_torque_peaks(m, branches, pair.shafts)
             out.append((float(pair.dte_um(dte)) if math.isfinite(dte) else math.inf,
                         float(pair.force_scale * force) if math.isfinite(force) else math.inf,
-                        rows, note, cut))
+                        rows, note, cut, shafts))
         except _NotComputed as exc:
-            out.append((math.nan, math.nan, None, f"sample {i}: {exc}", None))
+            out.append((math.nan, math.nan, None, f"sample {i}: {exc}", None, None))
         except (ValueError, ArithmeticError, RuntimeError) as exc:
             out.append((math.nan, math.nan, None, f"sample {i}: {type(exc).__name__}: {exc}",
-                        None))
+                        None, None))
     return out
 
 
@@ -499,9 +570,11 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
                     max_amplitude=10.0, settings=None, rows_to=None, workers=None
                     ) -> ToleranceStudy:
     """Monte Carlo over the scatter ``vary`` = {parameter: distribution} of ``gear_pair``
-    (parameters: ``VARIABLE_PARAMETERS``; distributions ("normal", mean, sd), ("uniform",
-    low, high), ("lognormal", median, sigma) or a scipy.stats frozen distribution), in
-    SI units.  ``samples`` responses over ``omega``, reproducible with ``seed``; the
+    (parameters: ``VARIABLE_PARAMETERS``; or of a ``GearSystem``, its parts' fields
+    ``model.axes.SYSTEM_AXES`` such as "input shaft.stiffness", "mesh.te", "torque", with
+    each sample's peak shaft torques in ``shaft_torque_nm``; distributions ("normal",
+    mean, sd), ("uniform", low, high), ("lognormal", median, sigma) or a scipy.stats
+    frozen distribution), in SI units.  ``samples`` responses over ``omega``, reproducible with ``seed``; the
     readings on ``speeds`` pinion speeds; a progress bar; ``client`` runs chunks of
     samples on a Dask cluster, ``workers`` in that many local processes (the cores of
     this machine, e.g. ``workers=2``; identical result either way).  Each sample's
@@ -514,11 +587,13 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
     ``MAX_BYTES`` (1 GiB) are kept.  ``rows_to`` (a .csv or .parquet path) streams the
     per-speed rows (``speed_rows``) to that file chunk by chunk as the samples are done;
     beyond the memory bound the study then keeps the events and peaks only."""
-    if not isinstance(gear_pair, GearPair):
-        more = (" (a tolerance study of a system of several states is not built yet)"
-                if hasattr(gear_pair, "shooting_map") else "")
-        raise ValueError(f"gear_pair must be a GearPair (tolerances are in SI units), got "
-                         f"{type(gear_pair).__name__}{more}")
+    if isinstance(gear_pair, GearSystem):
+        gear_pair = _system_subject(gear_pair)
+    elif not isinstance(gear_pair, GearPair):
+        more = (" (give the GearSystem itself, not its SystemModel: tolerances are its "
+                "parts' fields in SI units)" if hasattr(gear_pair, "shooting_map") else "")
+        raise ValueError(f"gear_pair must be a GearPair or a GearSystem (tolerances are in SI "
+                         f"units), got {type(gear_pair).__name__}{more}")
     w_lo, w_hi = check.omega_interval(omega)
     samples = check.count("samples", samples, 1, MAX_SAMPLES)
     speeds = check.count("speeds", speeds, 2, 10_000)
@@ -545,6 +620,8 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
     rpm = gear_pair.pinion_rpm(grid)
     chunks = np.array_split(np.arange(samples), max(1, math.ceil(samples / SAMPLES_PER_TASK)))
     per = np.full((samples, len(ROWS), speeds), np.nan) if keep else None
+    shafts = getattr(gear_pair, "shafts", None)
+    shaft_peaks = None if shafts is None else {n: np.full(samples, np.nan) for n in shafts}
     flags = np.zeros((samples, len(FLAGS), speeds), dtype=bool)
     peaks = np.full((samples, 2), np.nan)
     failed, notes, cut = [], [], []
@@ -563,6 +640,9 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
                     rows[k] = r[2]
                 notes += [r[3]] if r[3] else []
                 cut += [r[4]] if r[4] is not None else []
+                if r[5] is not None:
+                    for name, v in r[5].items():
+                        shaft_peaks[name][i] = v
             flags[index] = flags_of(rows)
             if keep:
                 per[index] = rows
@@ -582,18 +662,39 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
         gear_pair=gear_pair, omega=grid, rpm=rpm, values=values,
         peak_dte_um=peaks[:, 0], peak_force_n=peaks[:, 1], seed=seed, failed=failed,
         notes=notes, per_speed=per, beyond_bound=cut, mean_force_n=mean_force,
-        nominal=nominal, flags=flags, rows_file=None if stream is None else stream.path)
+        nominal=nominal, flags=flags, rows_file=None if stream is None else stream.path,
+        shaft_torque_nm=shaft_peaks)
+
+
+def _system_subject(system):
+    """``SystemUnits`` of a GearSystem a study can take: its band must be computable
+    (κ_c = 1, the linear law), since the study reports where a run can escape."""
+    subject = SystemUnits(system)
+    subject.model()  # the torques, damping and tree checked here, not in a task
+    m = system.meshes[0]
+    if m.coast_ratio != 1.0 or m.contact.kind != "linear":
+        raise ValueError(f"gear_pair: a tolerance study of a GearSystem needs its mesh's "
+                         f"unbounded band, built for coast_ratio = 1 and the linear contact "
+                         f"law (mesh {m.name!r} has coast_ratio = {m.coast_ratio:g}, "
+                         f"{m.contact.kind} law)")
+    return subject
 
 
 def _draws(gear_pair, vary, samples, seed):
     """(names, table samples × parameters) of the checked draws of ``vary``."""
+    allowed = VARIABLE_PARAMETERS if isinstance(gear_pair, GearPair) else SYSTEM_AXES
     if not isinstance(vary, dict) or not vary:
         raise ValueError("vary must be a non-empty dict {parameter: distribution} with "
-                         f"parameters from {', '.join(VARIABLE_PARAMETERS)}, got {vary!r}")
+                         f"parameters from {', '.join(allowed)}, got {vary!r}")
     for name in vary:
-        if name not in VARIABLE_PARAMETERS:
+        if isinstance(gear_pair, GearPair) and name not in VARIABLE_PARAMETERS:
             raise ValueError(f"vary: unknown parameter {name!r}; allowed: "
                              f"{', '.join(VARIABLE_PARAMETERS)}")
+        if not isinstance(gear_pair, GearPair):
+            try:
+                system_axis(name).get(gear_pair.system)
+            except ValueError as exc:
+                raise ValueError(f"vary: {exc}") from None
     rng = np.random.default_rng(seed)
     names = list(vary)
     table = np.column_stack([_draw(n, vary[n], samples, rng) for n in names])
