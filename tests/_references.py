@@ -15,21 +15,29 @@ def assert_same_special_points(ref, got, omega_tol=1e-10, peak_omega_tol=1e-7):
             assert abs(p.omega - q.omega) < omega_tol, (p.kind, p.omega, q.omega)
 
 
-def integrate_over_kinks(rhs, y, T, surfaces, rtol=1e-13, atol=1e-15):
+def integrate_over_kinks(rhs, y, T, surfaces, rtol=1e-13, atol=1e-15, extrema=None,
+                         turning=None):
     """SciPy DOP853 from y over [0, T], stopped at each zero of ``surfaces`` (functions
     (t, y), e.g. the flanks δ = ±b) and restarted just past it, so that no step straddles
-    a kink of the right-hand side; returns (y(T), the number of crossings)."""
+    a kink of the right-hand side; returns (y(T), the number of crossings).  With
+    ``turning`` (t, y) -> float, ``extrema(t, y)`` is called at each of its zeros (located
+    by the integrator, e.g. δ' = 0)."""
     from scipy.integrate import solve_ivp
     events = [lambda t, y, f=f: f(t, y) for f in surfaces]
     for ev in events:
         ev.terminal = True
+    if turning is not None:
+        events = events + [lambda t, y: turning(t, y)]
     t, crossings = 0.0, 0
     while t < T:
         sol = solve_ivp(rhs, (t, T), y, method="DOP853", rtol=rtol, atol=atol, events=events)
+        if turning is not None:
+            for te, ye in zip(sol.t_events[-1], sol.y_events[-1]):
+                extrema(te, ye)
         t, y = sol.t[-1], sol.y[:, -1]
         if sol.status == 1:
             crossings += 1
-            k = [len(e) > 0 for e in sol.t_events].index(True)
+            k = [len(e) > 0 for e in sol.t_events[:len(surfaces)]].index(True)
             t, y = sol.t_events[k][0], sol.y_events[k][0]
             nxt = solve_ivp(rhs, (t, min(T, t + 1e-9 * T)), y, method="DOP853", rtol=rtol,
                             atol=atol)

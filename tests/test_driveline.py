@@ -351,12 +351,6 @@ def test_curves_of_the_driveline():
     c = hl.period_doubling_curve(DL, pd, bounds=(0.5, 3.0))
     assert c.values.min() <= 0.5 + 1e-9 and c.values.max() >= 3.0 - 1e-9
     assert np.ptp(c.omega) < 1e-10
-    # a fold curve that meets a grazing corner says why it cannot go on (the corner's
-    # extremum tracking runs the mesh kernel), never a curve from the wrong dynamics
-    f = [p for p in hl.frequency_response(DL, (1.0, 1.2)).special_points
-         if p.kind == "fold"][0]
-    with pytest.raises(TypeError, match="coupled"):
-        hl.fold_curve(DL, f, bounds=(0.5, 3.0))
     # a system's curves move the load only; the message says so (not the mesh model's axes)
     for name in ("input shaft", "zeta"):
         with pytest.raises(ValueError, match="only Ω and the common load"):
@@ -502,3 +496,69 @@ def test_the_generic_layers_use_the_systems_own_grid():
     ref = DL.loads(0.9, o.state0).mesh_force_n
     scale = m.mesh_stiffness * m.half_backlash
     assert abs(hi * scale - ref[0]) < 1e-12 * ref[0] and abs(lo * scale - ref[1]) < 1e-12 * ref[0]
+
+
+def test_the_two_body_fold_curve_through_its_corner_is_the_mesh_models():
+    # the coupled kernel follows u's extrema itself (corners.Setup.free_extremum): the
+    # seed pair at F = 0.05, ε = 0.1 from parts has the mesh model's upper fold curve
+    # through its grazing corner (docs/validation.md §6.11): the corner to 1e-12, every
+    # curve point to 1e-8 (the generic bordered Newton against the compiled corrector)
+    gp = hl.presets.seed_hypoid()
+    gp = dataclasses.replace(gp, te=[0.05 * gp.backlash],
+                             torque_pinion=float(gp.torque_from_load(0.05)))
+    m, sm = gp.model(), hl.SystemModel(hl.GearSystem.from_pair(gp))
+    curves = []
+    for x in (m, sm):
+        fold = max(hl.frequency_response(x, omega=(0.3, 1.2)).folds(), key=lambda p: p.omega)
+        curves.append(hl.fold_curve(x, fold, bounds=(0.02, 0.3), omega=(0.3, 2.5)))
+    ref, got = curves
+    (a,), (b,) = ref.corners(), got.corners()
+    assert "u=1 (a local maximum)" in b.note and "continued" in b.note
+    assert abs(a.omega - b.omega) < 1e-12 and abs(a.value - b.value) < 1e-12
+    assert len(ref) == len(got)
+    assert np.max(np.abs(ref.omega - got.omega)) < 1e-8
+    assert np.max(np.abs(ref.values - got.values)) < 1e-8
+
+
+def test_the_driveline_fold_curve_passes_its_back_flank_corner():
+    # the primary resonance's fold pair of the driveline, continued in the load: one curve
+    # through a cusp, which meets the back flank (u_min = −1) at F ≈ 2.52 and goes on.
+    # At the corner an independent SciPy integration in the body angles (events at
+    # δ = ±b) closes the orbit and its lowest deflection is −b (1e-8); points on both
+    # sides are folds of the one-parameter response at their own load (1e-8)
+    f = [p for p in hl.frequency_response(DL, (1.0, 1.2)).special_points
+         if p.kind == "fold"][0]
+    c = hl.fold_curve(DL, f, bounds=(0.5, 3.0))
+    (corner,) = c.corners()
+    assert "u_min=-1" in corner.note and "continued" in corner.note
+    assert len(c.cusps()) == 1
+    k = c.index_of(corner)
+    s, w, F = c.state[k], c.omega[k], c.values[k]
+    gs = GS if F == DL.load else dataclasses.replace(GS, torques=tuple(
+        dataclasses.replace(t, value=t.value * F / DL.load) for t in GS.torques))
+    rhs, delta, wm = _angles_rhs(gs, w)
+    E, L = edges(gs)
+    wn = 2 * np.pi * FN
+    m = gs.meshes[0]
+    pinv = np.linalg.pinv(E)
+    q, dq = L * s[0::2], wn * L * s[1::2]
+    q[0] += np.sum(np.atleast_1d(m.te))  # δ + e at t = 0 (the TE's phases are 0)
+    lows = []
+
+    def low(t, y):  # δ' = 0: an extremum of the deflection
+        return delta(t, y)[1]
+    y, _ = integrate_over_kinks(
+        lambda t, y: rhs(t, y), np.concatenate((pinv @ q, pinv @ dq)), 2 * np.pi / wm,
+        [lambda t, y, c=c: delta(t, y)[0] - c * m.half_backlash for c in (1.0, -1.0)],
+        atol=1e-16, extrema=lambda t, y: lows.append(delta(t, y)[0]), turning=low)
+    n = E.shape[1]
+    back = np.empty_like(s)
+    back[0::2], back[1::2] = (E @ y[:n]) / L, (E @ y[n:]) / (wn * L)
+    back[0] -= np.sum(np.atleast_1d(m.te)) / L[0]
+    np.testing.assert_allclose(back, s, rtol=0, atol=1e-8)
+    assert abs(min(lows) / m.half_backlash + 1.0) < 1e-8
+    for i in (k - 3, k + 3):
+        model = DL.replace(load=float(c.values[i]))
+        b = hl.frequency_response(model, (1.0, 1.2))
+        assert min(abs(p.omega - c.omega[i]) for p in b.special_points
+                   if p.kind == "fold") < 1e-8

@@ -43,6 +43,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..engine._extrema import free_extremum as _free_extremum
+from ..engine.coupled_kernel import coupled_free_extremum
 from ..engine.integrator import NV_STATE, integrate, kernel_params, region_of, steps_for
 
 GRAZE_BAND = 1e-2   # depth within which the far side of a curve is an offset of Γ
@@ -69,7 +70,8 @@ class Setup:
         self.pm, self.g, self.kind, self.boundary = pm, g, kind, boundary
         # the mesh whose deflection u grazes, and its states (u, u') within the state: a
         # system of several states names them (its response mesh is uncoupled from the
-        # rest, so the mesh kernel alone gives u's history); the mesh model is its own
+        # rest, so the mesh kernel alone gives u's history); the mesh model is its own;
+        # None: u is coupled to the other states (a SystemModel: its own kernel)
         self.mesh_states = getattr(model, "response_states", slice(None))
 
     def evaluate(self, z):
@@ -79,17 +81,20 @@ class Setup:
         return self.pm(z[:-2], float(z[-2]), float(z[-1]))
 
     def history(self, z):
-        """(model at p, kernel record, grid steps, history (τ, u, u') over the period) or
-        None outside the parameter's domain."""
-        if self.mesh_states is None:
-            raise TypeError(f"{type(self.model).__name__}: its mesh deflection is coupled to "
-                            "the other states, so the mesh kernel cannot follow its extrema; "
-                            "the grazing corners of fold, period-doubling and grazing "
-                            "curves are not built for a coupled system (a curve that meets "
-                            "no corner is traced)")
+        """(model at p, kernel record, grid steps, history (τ, u, u', …) over the period)
+        or None outside the parameter's domain; a coupled system (``response_states``
+        None: u is coupled to the other states) integrates its whole state with its own
+        kernel, so the history holds every state."""
         om, p = float(z[-2]), float(z[-1])
         if not (om > 0 and np.all(np.isfinite(z))):
             return None
+        if self.mesh_states is None:
+            if self.parameter != "load":
+                raise TypeError(f"{type(self.model).__name__}: its curves move only the load")
+            (_, _, _, _, hist, _), N = self.model.integrate(
+                om, z[:-2], self.period, self.model.n_states, history=True,
+                steps_per_period=self.steps_per_period, load=p)
+            return self.model, self.model.params(om, load=p), N, hist
         if self.parameter == "load":
             m = getattr(self.model, "response_mesh", self.model)
             P = kernel_params(m, om, load=p)
@@ -105,6 +110,15 @@ class Setup:
                          history=True)[5]
         return m, P, N, hist
 
+    def free_extremum(self, hist, j, reg, h, nmax, H, P):
+        """(τ_e, u_e): the first extremum of u on the dynamics of region ``reg`` from the
+        history's grid point j (``engine._extrema.free_extremum``, or the coupled kernel's
+        from the whole state)."""
+        if self.mesh_states is None:
+            return coupled_free_extremum(hist[j, 0], np.ascontiguousarray(hist[j, 1:]), reg,
+                                         h, nmax, H, P)
+        return _free_extremum(hist[j, 0], hist[j, 1], hist[j, 2], reg, h, nmax, H, P)
+
 
 def orbit_extrema(setup, z):
     """[(τ_e, u_e, is_maximum)] of the orbit from z over its period: every sign change of
@@ -118,8 +132,7 @@ def orbit_extrema(setup, z):
     v = hist[:, 2]
     out = []
     for j in np.flatnonzero((v[:-1] != 0.0) & ((v[:-1] > 0.0) != (v[1:] > 0.0))):
-        te, ue = _free_extremum(hist[j, 0], hist[j, 1], v[j], region_of(hist[j, 1], v[j]),
-                                h, 1, H, P)
+        te, ue = setup.free_extremum(hist, j, region_of(hist[j, 1], v[j]), h, 1, H, P)
         if math.isfinite(ue):
             out.append((te, ue, bool(v[j] > 0)))
     return out
@@ -170,8 +183,8 @@ class Graze:
                 break
         else:
             return math.nan, math.nan
-        te, ue = _free_extremum(hist[j, 0], u, v, reg, h, max(n // 2, 2),
-                                m.harmonic_table(), P)
+        te, ue = setup.free_extremum(hist, j, reg, h, max(n // 2, 2), m.harmonic_table(),
+                                     P)
         gam = (self.flank - ue) if self.maximum else (ue - self.flank)
         return float(gam), float(te % T)
 

@@ -420,3 +420,27 @@ def coupled_integrate(theta0, nper, N, y0, nv, rec_from, want_hist, H, P):
         for i in range(n):
             poinc[per + 1, i] = W[_Y, i]
     return W[_Y].copy(), umax, umin, poinc, hist, nev
+
+
+@numba.njit(cache=True)
+def coupled_free_extremum(tau, y, reg, h, nmax, H, P):
+    """(τ_e, u_e): the first extremum (u' = 0) of the dynamics of contact region ``reg``
+    (kept throughout: no switching, as the grazing corners need it) from the state ``y``
+    (n entries) at τ, in RK6 steps of h; (nan, nan) if u' keeps its sign for ``nmax``
+    steps.  The coupled form of ``engine._extrema.free_extremum``."""
+    n = y.shape[0]
+    W = np.zeros((3, n))
+    Ks = np.zeros((_S + 1, n))
+    Yt = np.zeros(n)
+    for i in range(n):
+        W[_Y, i] = y[i]
+    for k in range(nmax):
+        _substep(tau, h, reg, n, n, W, H, P, Ks, Yt)
+        v0, v1 = W[_Y, 1], W[_YN, 1]
+        if v0 != 0.0 and (v0 > 0.0) != (v1 > 0.0):
+            s_e, ue = _extremum_at(tau, h, reg, n, W, H, P, Ks, Yt)
+            return tau + s_e, ue
+        for i in range(n):
+            W[_Y, i] = W[_YN, i]
+        tau += h
+    return math.nan, math.nan
