@@ -479,7 +479,8 @@ def test_what_classify_motion_and_loads_refuse():
 def test_what_is_not_built_for_a_system_says_so():
     with pytest.raises(ValueError, match="not built yet"):
         hl.explore(DL)
-    with pytest.raises(ValueError, match="not built yet"):
+    # a study takes the GearSystem (its parts' fields in SI units), not its SystemModel
+    with pytest.raises(ValueError, match="give the GearSystem itself"):
         hl.tolerance_study(DL, vary={"te": ("normal", 1e-6, 1e-7)})
 
 
@@ -562,3 +563,46 @@ def test_the_driveline_fold_curve_passes_its_back_flank_corner():
         b = hl.frequency_response(model, (1.0, 1.2))
         assert min(abs(p.omega - c.omega[i]) for p in b.special_points
                    if p.kind == "fold") < 1e-8
+
+
+def test_the_driveline_operating_map():
+    # the load × speed map of the driveline's primary resonance: the fold curve with its
+    # cusp and back-flank corner, the contact-loss (u_min = 1) and back-flank (u_min = −1)
+    # grazing curves; checked against one-parameter responses at loads either side of
+    # the cusp (two folds above, none below) and of the contact-loss curve's lowest load
+    # (contact lost on the stable orbits above, never below)
+    om = hl.operating_map(DL, omega=(0.9, 1.3), load=(0.5, 3.0), probes=2,
+                          subharmonics=False, regions=0)
+    kinds = sorted((c.kind, c.boundary) for c in om.curves)
+    assert kinds == [("fold", ""), ("grazing", "u_min=-1"), ("grazing", "u_min=1")], kinds
+    ((w_cusp, f_cusp),) = om.cusps()
+    assert (w_cusp, f_cusp) == pytest.approx((1.1161887, 0.8531877), abs=1e-6)
+
+    def folds(F):
+        return [p for p in hl.frequency_response(DL.replace(load=F), (0.9, 1.3)).special_points
+                if p.kind == "fold"]
+    assert len(folds(f_cusp + 0.01)) == 2 and len(folds(f_cusp - 0.01)) == 0
+    loss = [c for c in om.curves if c.boundary == "u_min=1"][0]
+    low = float(loss.values.min())
+    for F, lost in ((low - 0.01, False), (low + 0.01, True)):
+        br = hl.frequency_response(DL.replace(load=F), (0.9, 1.3))
+        assert bool(np.any(br.u_min[br.stable] < 1.0)) == lost, F
+
+
+def test_the_driveline_map_in_engineering_units():
+    # a GearSystem's map over its first torque T₁ [N m] is the SystemModel's over the load
+    # F = T₁ F₁/T₁⁰ (the same curves; the cusp to 1e-9), plotted in N m and rpm
+    from hypoidlib.studies.units import SystemUnits
+    units = SystemUnits(GS)
+    t_lo, t_hi = (float(units.torque_from_load(F)) for F in (0.5, 3.0))
+    om = hl.operating_map(GS, omega=(0.9, 1.3), torque=(t_lo, t_hi), probes=2,
+                          subharmonics=False, regions=0)
+    assert om.bounds == pytest.approx((0.5, 3.0), rel=1e-12)
+    ((w, F),) = om.cusps()
+    assert (w, F) == pytest.approx((1.1161887, 0.8531877), abs=1e-6)
+    assert float(units.torque_from_load(F)) == pytest.approx(F / DL.load * 50.0, rel=1e-12)
+    assert "pinion torque" in om.summary() and "11972 rpm" in om.summary()
+    ax = om.plot(x="rpm")
+    assert ax.get_ylabel() == "pinion torque [N m]" and "rpm" in ax.get_xlabel()
+    with pytest.raises(ValueError, match="torque= needs a GearPair or a GearSystem"):
+        hl.operating_map(DL, omega=(0.9, 1.3), torque=(20.0, 100.0))

@@ -160,7 +160,7 @@ def test_map_queries_and_plots_check_their_arguments(seed_map):
         hl.operating_map(SEED, load=(0.1, 1.0), bounds=(0, 1))
     with pytest.raises(ValueError, match="load"):
         hl.operating_map(SEED, load=(0.1, 1e6))
-    with pytest.raises(TypeError, match="Model or GearPair"):
+    with pytest.raises(TypeError, match="Model, GearPair, GearSystem or SystemModel"):
         hl.operating_map("seed", load=(0.1, 1.0))
     assert "pinion torque 5–200 [N m]" in seed_map.summary()
 

@@ -182,7 +182,8 @@ def test_a_driveline_study_equals_each_samples_own_response():
     from hypoidlib.analysis.readings import speed_readings
     from hypoidlib.analysis.unbounded import unbounded_band
     from hypoidlib.model.axes import system_axis
-    from hypoidlib.studies.tolerance import SystemUnits, _per_speed
+    from hypoidlib.studies.tolerance import _per_speed
+    from hypoidlib.studies.units import SystemUnits
     gs = hl.presets.seed_driveline()
     st = hl.tolerance_study(gs, omega=(1.0, 1.25), samples=3, vary=DRIVELINE_VARY, seed=1,
                             progress=False, speeds=20)

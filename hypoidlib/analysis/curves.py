@@ -33,7 +33,6 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..model import validation as check
-from ..model.mesh import GearPair
 from ..model.axes import MODEL_AXES, axis, model_axis, model_differs, model_fields
 from .branch import TableExport, orbit_columns
 from ..solvers.continuation import (DEFAULT_SETTINGS, ContinuationError, ContinuationSettings,
@@ -195,8 +194,11 @@ def check_plot(x, gear_pair, shade=True, legend=True):
     if x not in ("omega", "rpm", "hz"):
         raise ValueError(f"x must be 'omega', 'rpm' or 'hz' (the second parameter is the "
                          f"y axis), got {x!r}")
-    if gear_pair is not None and not isinstance(gear_pair, GearPair):
-        raise ValueError(f"gear_pair must be a GearPair, got {type(gear_pair).__name__}")
+    try:  # a GearPair, or the same units of a system (studies.units.SystemUnits)
+        check.gear_pair(gear_pair)
+    except TypeError:
+        raise ValueError(f"gear_pair must be a GearPair, got {type(gear_pair).__name__}") \
+            from None
     if x != "omega" and gear_pair is None:
         raise ValueError(f"x = {x!r} needs a gear_pair for the unit conversion")
     check.flag("shade", shade)

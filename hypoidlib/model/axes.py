@@ -353,5 +353,9 @@ def model_differs(a, b, except_axis=None):
 
 
 def _check_pair(gear_pair):
-    if gear_pair is not None and not isinstance(gear_pair, GearPair):
-        raise ValueError(f"gear_pair must be a GearPair, got {type(gear_pair).__name__}")
+    """A GearPair, or what gives a system the same units (``studies.units.SystemUnits``)."""
+    try:
+        check.gear_pair(gear_pair)
+    except TypeError:
+        raise ValueError(f"gear_pair must be a GearPair, got {type(gear_pair).__name__}") \
+            from None

@@ -30,10 +30,12 @@ from ..model.axes import axis, model_axis
 from ..analysis.curves import (grazing_boundary, fold_curve, grazing_curve, check_plot,
                      period_doubling_curve)
 from ..model.mesh import GearPair, Model
+from ..model.system import GearSystem
 from ..analysis.plotting import REGIME_COLOURS
 from ..analysis.unbounded import UNBOUNDED_LABEL, unbounded_band
 from ..analysis.sweep import RegimeMap
 from ..analysis.response import frequency_response, switch
+from .units import SystemUnits
 
 __all__ = ["OperatingMap", "operating_map", "MAP_BOUNDARIES"]
 
@@ -441,13 +443,17 @@ def _trace(point, model, parameter, omega, bounds, settings):
 def _map_axes(model_or_gear_pair, load, torque, parameter, bounds):
     """(gear pair or None, model, parameter name, (low, high)) of a map: exactly one of
     load, torque (with a GearPair) and parameter (with bounds in its domain)."""
-    gp = model_or_gear_pair if isinstance(model_or_gear_pair, GearPair) else None
+    if isinstance(model_or_gear_pair, GearSystem):  # in its engineering units
+        model_or_gear_pair = SystemUnits(model_or_gear_pair)
+    gp = model_or_gear_pair if isinstance(model_or_gear_pair, (GearPair, SystemUnits)) \
+        else None
     model = gp.model() if gp is not None else model_or_gear_pair
     try:
-        check.model(model, "model_or_gear_pair")
+        check.model(model, "model_or_gear_pair", systems=True)
     except TypeError:
-        raise TypeError(f"model_or_gear_pair must be a hypoidlib.Model or GearPair, got "
-                        f"{type(model_or_gear_pair).__name__}") from None
+        raise TypeError(f"model_or_gear_pair must be a hypoidlib.Model, GearPair, "
+                        f"GearSystem or SystemModel, got {type(model_or_gear_pair).__name__}"
+                        ) from None
     given = [n for n, v in (("load", load), ("torque", torque), ("parameter", parameter))
              if v is not None]
     if len(given) != 1:
@@ -456,8 +462,8 @@ def _map_axes(model_or_gear_pair, load, torque, parameter, bounds):
                          f"bounds); got {', '.join(given) or 'none'}")
     if torque is not None:
         if gp is None:
-            raise ValueError("torque= needs a GearPair (a Model has no torque scale); give "
-                             "load= for a Model")
+            raise ValueError("torque= needs a GearPair or a GearSystem (a Model or a "
+                             "SystemModel has no torque scale); give load= for it")
         t_lo, t_hi = check.interval("torque", torque, 0.0,
                                     float(gp.torque_from_load(MAP_LOAD_MAX)))
         lo, hi = (float(v) for v in gp.load_from_torque([t_lo, t_hi]))

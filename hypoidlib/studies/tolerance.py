@@ -41,6 +41,7 @@ from ..model.system import GearSystem
 from ..analysis.response import frequency_response
 from . import population
 from .speed_rows import FLAGS, ROWS, RowStream, flags_of, speed_columns
+from .units import SystemUnits
 
 __all__ = ["ToleranceStudy", "tolerance_study", "VARIABLE_PARAMETERS"]
 
@@ -80,48 +81,6 @@ def _draw(name, spec, n, rng):
         return a * np.exp(rng.normal(0.0, b, n))
     raise ValueError(f"vary[{name!r}]: distribution must be one of {', '.join(DISTRIBUTIONS)}"
                      f", got {kind!r}")
-
-
-class SystemUnits:
-    """A ``GearSystem`` as a tolerance study reads it, in the engineering units a
-    ``GearPair`` gives (its one mesh's half backlash b, k_m b, the pinion's speed):
-    ``model()`` (its ``SystemModel``), ``pinion_rpm``, ``dte_um``, ``force_scale``,
-    ``mean_force`` [N] and its ``shafts``' names."""
-
-    def __init__(self, system):
-        self.system = system
-        self.mesh = system.meshes[0]
-        self.shafts = tuple(sh.name for sh in system.shafts)
-        self._model = None
-
-    def model(self):
-        """The ``SystemModel`` (derived on first use)."""
-        if self._model is None:
-            from ..engine.coupled import SystemModel
-            self._model = SystemModel(self.system)
-        return self._model
-
-    @property
-    def force_scale(self) -> float:
-        return self.mesh.mesh_stiffness * self.mesh.half_backlash
-
-    @property
-    def mean_force(self) -> float:
-        """The mean mesh force the torques transmit [N] (the static solution, F k_m b)."""
-        return float(self.system.mean_mesh_forces()[0])
-
-    def pinion_rpm(self, omega):
-        f_n = self.system.mesh_natural_frequency_hz()
-        return np.asarray(omega) * f_n * 60.0 / self.mesh.teeth_pinion
-
-    def dte_um(self, u):
-        return np.asarray(u) * 1e6 * self.mesh.half_backlash
-
-    def __eq__(self, other):
-        return isinstance(other, SystemUnits) and other.system == self.system
-
-    def __hash__(self):
-        return hash(self.system)
 
 
 def _axis(subject, name):
