@@ -5,7 +5,9 @@ error and backlash (notebook 01); event-located integration (02); periodic orbit
 shooting with Floquet stability (03); pseudo-arclength continuation with folds and
 period doubling (04); two-parameter curves of folds, period doublings and grazing, operating
 maps over speed and torque, tolerance studies, optionally on a Dask cluster (10); where the
-response has no bound, the unbounded band of the engaged mesh (05 §7).
+response has no bound, the unbounded band of the engaged mesh (05 §7); gear systems from
+parts by Lagrange's equations, drivelines, contact laws and time-varying directional radii
+(11), their operating maps and populations (12).
 
     import hypoidlib as hl
     m  = hl.Model(zeta=0.05, load=0.1, stiffness=[0.3], te=[0.1])
@@ -51,6 +53,7 @@ from .analysis.curves import (Curve, CurvePoint, fold_curve, grazing_curve,
 from .studies.maps import OperatingMap, operating_map
 from .analysis.unbounded import LimitGrowth, UnboundedBand, limit_growth, unbounded_band
 from .studies.tolerance import ToleranceStudy, tolerance_study
+from .studies.units import SystemUnits
 from .studies.population import Exceedance, Sensitivity
 from .analysis.readings import Readings, speed_readings
 from .ui.widgets import Explorer, explore
@@ -75,7 +78,8 @@ __all__ = [
     "fold_curve", "period_doubling_curve", "grazing_curve", "Curve", "CurvePoint",
     "Axis", "PairAxis", "axis", "pair_axis", "OMEGA",
     "unbounded_band", "UnboundedBand", "limit_growth", "LimitGrowth",
-    "operating_map", "OperatingMap", "tolerance_study", "ToleranceStudy", "Exceedance",
+    "operating_map", "OperatingMap", "tolerance_study", "ToleranceStudy", "SystemUnits",
+    "Exceedance",
     "Sensitivity", "speed_readings", "Readings",
     "Branch", "SpecialPoint", "PointKind", "Divergence", "Escape", "Attractor", "AttractorEnd",
     "mesh_force_of_orbit",

@@ -169,6 +169,12 @@ CASES = [
      "steps_per_period"),
     ("flow record_from > periods", lambda: hl.flow(M, 1.0, [1.1, 0], periods=2,
                                                    record_from=5), V, "record_from"),
+    ("flow record_from = periods (nothing recorded)",
+     lambda: hl.flow(M, 1.0, [1.1, 0], periods=2, record_from=2), V, "record_from"),
+    ("system flow record_from = periods",
+     lambda: hl.SystemModel(hl.presets.seed_driveline()).flow(1.0, hl.SystemModel(
+         hl.presets.seed_driveline()).default_start(), periods=2, record_from=2), V,
+     "record_from"),
     ("flow phase inf", lambda: hl.flow(M, 1.0, [1.1, 0], phase=inf), V, "phase"),
     ("flow sensitivity_to", lambda: hl.flow(M, 1.0, [1.1, 0], sensitivity=True,
                                             sensitivity_to="zeta"), V, "sensitivity_to"),

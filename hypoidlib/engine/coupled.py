@@ -270,7 +270,8 @@ class SystemModel:
         n = self.n_states
         s0 = check.state("state", state, n=n)
         phase = check.real("phase", phase, what="mesh phase [rad]")
-        record_from = check.count("record_from", record_from, 0, periods)
+        record_from = check.count("record_from", record_from, 0, periods - 1,
+                                  what="the first recorded period; periods − 1 at most")
         check.steps(steps_per_period, omega, self.harmonics)
         sensitivity_to = check.choice("sensitivity_to", sensitivity_to, ("omega", "load"))
         for name, v in (("variational", variational), ("sensitivity", sensitivity),

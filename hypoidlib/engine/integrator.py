@@ -835,8 +835,8 @@ def flow(model, omega, state, periods=1, phase=0.0, variational=False, sensitivi
 
     ``state`` = (u, u') at mesh phase ``phase`` [rad].  ``variational`` adds the monodromy
     (Φ after ``periods`` periods), ``sensitivity`` adds ∂y/∂Ω at fixed phase (or ∂y/∂F
-    with ``sensitivity_to="load"``).  u_max/u_min are located (u' = 0) over periods
-    ``record_from`` … ``periods``.  ``locate_events=False`` switches f per stage value
+    with ``sensitivity_to="load"``).  u_max/u_min are located (u' = 0) over the periods
+    from ``record_from`` (0 … periods − 1) to the end.  ``locate_events=False`` switches f per stage value
     without locating the kinks (only for the accuracy study of notebook 02: it loses the
     method's order).
     """
@@ -851,7 +851,8 @@ def flow(model, omega, state, periods=1, phase=0.0, variational=False, sensitivi
     periods = check.count("periods", periods, 1, check.MAX_PERIODS)
     s0 = check.state("state", state)
     phase = check.real("phase", phase, what="mesh phase [rad]")
-    record_from = check.count("record_from", record_from, 0, periods)
+    record_from = check.count("record_from", record_from, 0, periods - 1,
+                              what="the first recorded period; periods − 1 at most")
     steps_per_period = check.steps(steps_per_period, omega, model.harmonics)
     for name, v in (("variational", variational), ("sensitivity", sensitivity),
                     ("history", history), ("locate_events", locate_events)):
@@ -932,8 +933,9 @@ def flow_many(model, omega, states, periods=100, record_from=None,
     check.model(model)
     states, om, Ns = _batch(model, omega, states, steps_per_period)
     periods = check.count("periods", periods, 1, check.MAX_PERIODS)
-    rec = periods - 1 if record_from is None else check.count("record_from", record_from, 0,
-                                                                periods)
+    rec = periods - 1 if record_from is None else check.count(
+        "record_from", record_from, 0, periods - 1,
+        what="the first recorded period; periods − 1 at most")
     escapes = check.choice("escapes", escapes, ("raise", "keep"))
     out = FlowBatch(*parallel(_many, om, states, int(periods), Ns, rec, model.harmonic_table(),
                             kernel_params(model)))
