@@ -601,8 +601,10 @@ def test_the_driveline_map_in_engineering_units():
     ((w, F),) = om.cusps()
     assert (w, F) == pytest.approx((1.1161887, 0.8531877), abs=1e-6)
     assert float(units.torque_from_load(F)) == pytest.approx(F / DL.load * 50.0, rel=1e-12)
-    assert "pinion torque" in om.summary() and "11972 rpm" in om.summary()
+    assert "torque on 'input'" in om.summary() and "11972 rpm" in om.summary()
     ax = om.plot(x="rpm")
-    assert ax.get_ylabel() == "pinion torque [N m]" and "rpm" in ax.get_xlabel()
+    assert ax.get_ylabel() == "torque on 'input' [N m]" and "rpm" in ax.get_xlabel()
+    ax = om.plot(x="hz")  # the mesh frequency: Ω f_n
+    assert ax.get_xlim()[0] == pytest.approx(0.9 * FN, rel=1e-6) and "Hz" in ax.get_xlabel()
     with pytest.raises(ValueError, match="torque= needs a GearPair or a GearSystem"):
         hl.operating_map(DL, omega=(0.9, 1.3), torque=(20.0, 100.0))

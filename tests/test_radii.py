@@ -273,3 +273,20 @@ def test_bad_contact_paths_and_fits_are_refused():
     # a 0-d array is one harmonic, like a scalar
     m = dataclasses.replace(GS.meshes[0], radius_variation=np.array(0.04), radius_phase=None)
     assert m.radius_variation == (0.04,) and m.radius_phase == (0.0,)
+
+
+def test_the_operating_map_with_time_varying_radii():
+    # a fold curve of the driveline with the path's radii meets the back flank and lands on
+    # the torque bound along the grazing boundary (the landing uses the parameter's axis in
+    # z = (6 states, Ω, p)); at the corner the orbit closes and its u_min is −1 (1e-9)
+    om = hl.operating_map(GS, omega=(0.95, 1.2), torque=(30.0, 70.0), probes=2,
+                          subharmonics=False, regions=0)
+    corners = [(c, p) for c in om.curves for p in c.corners()]
+    assert corners and all("u_min=-1" in p.note for _, p in corners)
+    for c, p in corners:
+        k = c.index_of(p)
+        f = SM.replace(load=float(c.values[k])).flow(float(c.omega[k]), c.state[k])
+        assert abs(f.u_min + 1.0) < 1e-9 and np.max(np.abs(f.state - c.state[k])) < 1e-9
+    for c in om.of("fold"):
+        assert c.values.min() == pytest.approx(om.bounds[0], rel=1e-12)
+        assert c.values.max() == pytest.approx(om.bounds[1], rel=1e-12)

@@ -1,6 +1,7 @@
 """Tolerance studies: reproducible draws; each sample's peaks and events are those of its
 own frequency response (recomputed independently here); bad input is refused."""
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -162,10 +163,14 @@ def test_system_axes_set_the_parts_fields():
     m = system_axis("mesh.te[1]").set(gs, 2e-7).meshes[0]
     assert m.te == (1e-6, 2e-7) and m.te_phase == (0.0, 0.0)
     assert system_axis("mesh.backlash").get(gs) == gs.meshes[0].backlash
-    for bad, why in (("nope.x", "no part named 'nope'"), ("mesh.foo", "has no field 'foo'"),
+    for bad, why in (("nope.x", "no part named 'nope'"),
+                     ("mesh.foo", "has no number field 'foo'; its fields: radius_pinion"),
                      ("torque2", "must be 'torque' or '<part>.<field>'"),
                      ("mesh.backlash[1]", "only te, stiffness_variation, radius_variation"),
-                     ("mesh.name", "is not a number")):
+                     ("mesh.name", "has no number field 'name'"),
+                     ("mesh.contact", "has no number field 'contact'"),
+                     ("mesh.te[01]", "without leading zeros"),
+                     ("mesh.te[64]", "must be below 64")):
         with pytest.raises(ValueError, match=why):
             system_axis(bad).set(gs, 1.0)
     with pytest.raises(ValueError, match="teeth_pinion is a whole number"):
@@ -184,19 +189,27 @@ def test_a_driveline_study_equals_each_samples_own_response():
     from hypoidlib.model.axes import system_axis
     from hypoidlib.studies.tolerance import _per_speed
     from hypoidlib.studies.units import SystemUnits
+    # the mesh stiffness moves the mesh natural frequency: each sample is read at the
+    # study's pinion speeds, that is at its own Ω = rpm / (its rpm per unit Ω)
     gs = hl.presets.seed_driveline()
-    st = hl.tolerance_study(gs, omega=(1.0, 1.25), samples=3, vary=DRIVELINE_VARY, seed=1,
+    vary = dict(DRIVELINE_VARY, **{"mesh.mesh_stiffness": ("uniform", 2.6e8, 2.8e8)})
+    st = hl.tolerance_study(gs, omega=(1.0, 1.25), samples=3, vary=vary, seed=1,
                             progress=False, speeds=20)
     assert not st.failed and st.per_speed.shape == (3, len(st.per_speed[0]), 20)
+    per_omega = float(SystemUnits(gs).pinion_rpm(1.0))
     for i in range(3):
         system = gs
         for name, v in st.values.items():
             system = system_axis(name).set(system, v[i])
         sm = hl.SystemModel(system)
-        branches = response_diagram(sm, (1.0, 1.25), max_period=2, progress=False,
+        scale = per_omega / float(SystemUnits(system).pinion_rpm(1.0))
+        assert abs(scale - 1.0) > 1e-2  # the sample's Ω scale differs
+        window = (1.0 * scale, 1.25 * scale)
+        branches = response_diagram(sm, window, max_period=2, progress=False,
                                     max_amplitude=10.0).branches
-        rows = _per_speed(SystemUnits(system), branches, speed_readings(branches, st.omega),
-                          unbounded_band(sm, (1.0, 1.25)))
+        rows = _per_speed(SystemUnits(system), branches,
+                          speed_readings(branches, st.omega * scale),
+                          unbounded_band(sm, window))
         np.testing.assert_allclose(st.per_speed[i], rows, rtol=1e-12, atol=0)
         applied = abs(system.torques[0].value)
         assert st.shaft_torque_nm["input shaft"][i] >= applied
@@ -216,10 +229,25 @@ def test_a_study_refuses_what_it_cannot_read():
         hl.tolerance_study(hl.SystemModel(gs), samples=2, vary=DRIVELINE_VARY)
     soft = dataclasses.replace(gs, meshes=(dataclasses.replace(gs.meshes[0],
                                                                coast_ratio=0.5),))
-    with pytest.raises(ValueError, match="needs its mesh's unbounded band"):
+    with pytest.raises(ValueError, match="needs its mesh's unbounded band.*coast_ratio = 1"):
         hl.tolerance_study(soft, samples=2, vary=DRIVELINE_VARY)
     with pytest.raises(ValueError, match="vary: parameter 'pinion shaft.stiffness': no part"):
         hl.tolerance_study(gs, samples=2, vary={"pinion shaft.stiffness": ("normal", 1, 0.1)})
     with pytest.raises(ValueError, match="vary\\['input shaft.stiffness'\\] drew"):
         hl.tolerance_study(gs, samples=20, vary={"input shaft.stiffness":
                                                  ("normal", 1e3, 2e3)})
+    with pytest.raises(ValueError, match="vary: 'mesh.te' and 'mesh.te.0.' are the same"):
+        hl.tolerance_study(gs, samples=2, vary={"mesh.te": ("normal", 1e-6, 1e-7),
+                                                "mesh.te[0]": ("normal", 5e-6, 1e-7)})
+    # draws valid one by one but not together, or that no study can read, are refused
+    # before any sample is computed, naming the sample and its values
+    for vary, why in (({"mesh.stiffness_variation[0]": ("uniform", 0.5, 0.6),
+                        "mesh.stiffness_variation[1]": ("uniform", 0.45, 0.49)}, "Σ|α_r| < 1"),
+                      ({"torque": ("uniform", -55.0, -45.0)}, "drive flank"),
+                      ({"mesh.damping": ("uniform", 1e6, 1.1e6)}, "overdamped"),
+                      ({"mesh.coast_ratio": ("uniform", 0.5, 0.6)}, "coast_ratio = 1")):
+        with pytest.raises(ValueError, match=f"vary: sample 0 drew .*{re.escape(why)}"):
+            hl.tolerance_study(gs, samples=3, vary=vary)
+    rev = dataclasses.replace(gs, torques=tuple(reversed(gs.torques)))
+    with pytest.raises(ValueError, match="list the driving torque first"):
+        hl.operating_map(rev, omega=(0.95, 1.2), torque=(30.0, 70.0))

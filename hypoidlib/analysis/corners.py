@@ -465,7 +465,8 @@ def follow_gamma(setup, graze, z0, t0, bounds, cfg, visit, ds_max=0.02):
         if not lo <= z[-1] <= hi:  # land on the bound
             bound = hi if z[-1] > hi else lo
             w = (bound - p.z[-1]) / (z[-1] - p.z[-1])
-            e_p = np.array([0.0, 0.0, 0.0, 1.0])
+            e_p = np.zeros(z.size)  # the parameter's axis (z = (state, Ω, p))
+            e_p[-1] = 1.0
             hit = gamma_point(setup, graze, p.z + w * (z - p.z), e_p, bound, grad,
                               cfg.max_iter)
             if hit is None:

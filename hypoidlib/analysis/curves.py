@@ -521,7 +521,9 @@ class _Tracer:
         Returns (reason, the last offset point, the bracket of a sign change of g on Γ):
         reason "bound", "window", "flip" (g_free changes sign: a corner), "handover" (the
         offset leaves GRAZE_BAND), or why Γ could not be continued."""
-        setup, e_p = self.setup, np.array([0.0, 0.0, 0.0, 1.0])
+        setup = self.setup
+        e_p = np.zeros(np.size(zG))  # the parameter's axis (z = (state, Ω, p))
+        e_p[-1] = 1.0
         state = {"rho": None, "sign": None, "prev": None, "flip": None}
         good = []
 

@@ -80,8 +80,8 @@ class Axis:
         load as pinion torque [N m], a TE amplitude in µm, Ω as pinion speed [rpm])."""
         _check_pair(gear_pair)
         if gear_pair is not None:
-            if self.field == "load":
-                return "pinion torque [N m]"
+            if self.field == "load":  # a system's torque axis names its torque
+                return getattr(gear_pair, "torque_label", "pinion torque [N m]")
             if self.field == "te":
                 harmonic = "" if self.index == 0 else f", mesh harmonic {self.index + 1}"
                 return f"TE amplitude{harmonic} [µm]"
@@ -201,7 +201,8 @@ _HARMONIC_FIELDS = ("te", "stiffness_variation", "radius_variation")
 class SystemAxis:
     """A scalar of a ``GearSystem`` in SI units (``SYSTEM_AXES``): ``field`` of the part
     named ``part`` (harmonic ``index`` of a harmonic list), or ``part`` None for the
-    torques (the first torque's value; every torque scaled by the same factor)."""
+    torques (the first torque's value; every torque scaled by the same factor).  ``name``
+    is canonical ("mesh.te[0]" for "mesh.te"), so two names of one scalar are equal."""
 
     name: str
     part: str | None
@@ -209,9 +210,20 @@ class SystemAxis:
     index: int | None = None
 
     def _find(self, system):
+        """(group, index, part) of the part, its field checked: a number, or a harmonic
+        list with ``index``; a ValueError naming what is wrong and what is allowed."""
         for group in ("bodies", "shafts", "meshes"):
             for k, p in enumerate(getattr(system, group)):
                 if p.name == self.part:
+                    numbers = [f.name for f in dataclasses.fields(p)
+                               if isinstance(getattr(p, f.name), (int, float))
+                               and not isinstance(getattr(p, f.name), bool)]
+                    harmonic = [f for f in _HARMONIC_FIELDS if hasattr(p, f)]
+                    if self.field not in numbers + harmonic:
+                        raise ValueError(
+                            f"parameter {self.name!r}: {type(p).__name__} {self.part!r} has "
+                            f"no number field {self.field!r}; its fields: "
+                            f"{', '.join(numbers + [h + '[r]' for h in harmonic])}")
                     return group, k, p
         names = [p.name for g in ("bodies", "shafts", "meshes") for p in getattr(system, g)]
         raise ValueError(f"parameter {self.name!r}: no part named {self.part!r} in the "
@@ -238,9 +250,6 @@ class SystemAxis:
             torques = tuple(dataclasses.replace(t, value=t.value * k) for t in system.torques)
             return dataclasses.replace(system, torques=torques)
         group, k, p = self._find(system)
-        if self.field not in {f.name for f in dataclasses.fields(p)}:
-            raise ValueError(f"parameter {self.name!r}: {type(p).__name__} {self.part!r} "
-                             f"has no field {self.field!r}")
         if self.index is not None:
             seq = list(getattr(p, self.field))
             seq += [0.0] * (self.index + 1 - len(seq))
@@ -252,9 +261,6 @@ class SystemAxis:
             changes[phase] = old + (0.0,) * (len(seq) - len(old))
         else:
             current = getattr(p, self.field)
-            if not isinstance(current, (int, float)) or isinstance(current, bool):
-                raise ValueError(f"parameter {self.name!r}: the field {self.field!r} of "
-                                 f"{self.part!r} is not a number")
             if isinstance(current, int) and value != int(value):
                 raise ValueError(f"parameter {self.name!r}: {self.field} is a whole number, "
                                  f"got {value!r}")
@@ -264,9 +270,12 @@ class SystemAxis:
         return dataclasses.replace(system, **{group: tuple(parts)})
 
 
+SYSTEM_HARMONICS_MAX = 64  # harmonic indices 0 … 63 (each harmonic costs steps)
+
+
 def system_axis(name) -> SystemAxis:
     """The ``SystemAxis`` named ``name``: "torque", "<part>.<field>" or
-    "<part>.<field>[r]" (``SYSTEM_AXES``); a ValueError for another form."""
+    "<part>.<field>[r]" (``SYSTEM_AXES``; r = 0 … 63); a ValueError for another form."""
     if isinstance(name, SystemAxis):
         return name
     if not isinstance(name, str):
@@ -278,15 +287,20 @@ def system_axis(name) -> SystemAxis:
     index = None
     if field.endswith("]") and "[" in field:
         field, _, idx = field[:-1].partition("[")
-        if not (idx.isascii() and idx.isdigit()):
-            raise ValueError(f"parameter {name!r}: the harmonic index must be a whole number")
+        if not (idx.isascii() and idx.isdigit() and idx == str(int(idx))):
+            raise ValueError(f"parameter {name!r}: the harmonic index must be a whole number "
+                             "without leading zeros")
         index = int(idx)
-    if not dot or not part or not field:
+        if index >= SYSTEM_HARMONICS_MAX:
+            raise ValueError(f"parameter {name!r}: the harmonic index must be below "
+                             f"{SYSTEM_HARMONICS_MAX}")
+    if not dot or not part or not field or "[" in field or "]" in field:
         raise ValueError(f"parameter {name!r} must be 'torque' or '<part>.<field>' (e.g. "
                          "'input shaft.stiffness', 'mesh.te[0]')")
     if field in _HARMONIC_FIELDS:
         index = 0 if index is None else index
-    elif index is not None:
+        return SystemAxis(f"{part}.{field}[{index}]", part, field, index)
+    if index is not None:
         raise ValueError(f"parameter {name!r}: only {', '.join(_HARMONIC_FIELDS)} take a "
                          "harmonic index")
     return SystemAxis(name, part, field, index)

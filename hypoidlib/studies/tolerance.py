@@ -9,7 +9,9 @@ every attractor the sweeps and the probe find), or the period-1 branch alone
 (``diagram=False``).  It records
 
 * the peak peak-to-peak DTE [µm] and the peak dynamic mesh force [N] over its stable orbits;
-* per speed of a common rpm grid, two readings (``analysis.readings``): over **any stable
+* per speed of a common rpm grid (a sample whose mesh natural frequency differs, e.g. a
+  system's stiffness or inertia, is read there at its own Ω), two readings
+  (``analysis.readings``): over **any stable
   attractor** (the largest DTE and force, the lowest u_min) and on the **run-up attractor**
   (what a slow up-sweep follows): DTE, mesh force, the dynamic factor (peak mesh force /
   mean mesh force), contact loss (u_min < 1), back-flank contact (u_min < −1); a jump
@@ -484,16 +486,23 @@ def _branches(m, omega, diagram, search, max_amplitude, settings):
                                settings=settings_per_level(settings, 1)(1))]
 
 
-def _run_samples(index, gp, names, table, omega, omega_grid, diagram, max_amplitude,
+def _run_samples(index, gp, names, table, omega0, grid0, diagram, max_amplitude,
                  settings=None, search=False):
     """The results of samples ``index`` (one chunk; a Dask task with a client): (peak
     DTE, peak force, per-speed rows, note) each; a peak is +inf where a branch exceeded
-    ``max_amplitude`` (the response is larger than the bound: unbounded as computed)."""
+    ``max_amplitude`` (the response is larger than the bound: unbounded as computed).
+    ``omega0`` and ``grid0`` are the nominal's Ω range and grid: each sample reads the
+    same pinion speeds."""
     out = []
+    rpm_per_omega = float(gp.pinion_rpm(1.0))
     for i in index:
         pair = _sample_pair(gp, dict(zip(names, table[i])))
         try:
             m = pair.model()
+            # the common pinion speeds: a sample whose mesh natural frequency differs (a
+            # stiffness, an inertia, a radius, a tooth count) reads them at its own Ω
+            scale = rpm_per_omega / float(pair.pinion_rpm(1.0))
+            omega, omega_grid = (omega0[0] * scale, omega0[1] * scale), grid0 * scale
             branches = _branches(m, omega, diagram, search, max_amplitude, settings)
             if not any(b.stable.any() for b in branches):
                 raise _NotComputed("no stable orbit on the computed branches (e.g. ζ = 0 "
@@ -626,16 +635,16 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
 
 
 def _system_subject(system):
-    """``SystemUnits`` of a GearSystem a study can take: its band must be computable
-    (κ_c = 1, the linear law), since the study reports where a run can escape."""
+    """``SystemUnits`` of a GearSystem a study can take (``_check_system``: its band must
+    be computable, κ_c = 1 and the linear law, since the study reports where a run can
+    escape)."""
     subject = SystemUnits(system)
     subject.model()  # the torques, damping and tree checked here, not in a task
-    m = system.meshes[0]
-    if m.coast_ratio != 1.0 or m.contact.kind != "linear":
+    try:
+        _check_system(system)
+    except ValueError as exc:
         raise ValueError(f"gear_pair: a tolerance study of a GearSystem needs its mesh's "
-                         f"unbounded band, built for coast_ratio = 1 and the linear contact "
-                         f"law (mesh {m.name!r} has coast_ratio = {m.coast_ratio:g}, "
-                         f"{m.contact.kind} law)")
+                         f"unbounded band and a loaded drive flank: {exc}") from None
     return subject
 
 
@@ -654,6 +663,14 @@ def _draws(gear_pair, vary, samples, seed):
                 system_axis(name).get(gear_pair.system)
             except ValueError as exc:
                 raise ValueError(f"vary: {exc}") from None
+    if not isinstance(gear_pair, GearPair):
+        canonical = {}
+        for name in vary:
+            c = system_axis(name).name
+            if c in canonical:
+                raise ValueError(f"vary: {canonical[c]!r} and {name!r} are the same parameter "
+                                 f"({c}); give it once")
+            canonical[c] = name
     rng = np.random.default_rng(seed)
     names = list(vary)
     table = np.column_stack([_draw(n, vary[n], samples, rng) for n in names])
@@ -665,7 +682,39 @@ def _draws(gear_pair, vary, samples, seed):
             raise ValueError(f"vary[{n!r}] drew {table[i, j]!r} (sample {i}, {len(why)} of "
                              f"{samples}): {reason}; choose a distribution inside the "
                              "allowed range")
+    for i in range(samples):  # valid one by one, and together
+        values = dict(zip(names, table[i]))
+        try:
+            subject = _sample_pair(gear_pair, values)
+            if not isinstance(subject, GearPair):
+                _check_system(subject.system)
+        except ValueError as exc:
+            drawn = ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
+            raise ValueError(f"vary: sample {i} drew {drawn}, which together give an invalid "
+                             f"system: {exc}") from None
     return names, table
+
+
+def _check_system(system):
+    """What the study needs of a sample system, checked without deriving it: the torques
+    load the mesh's drive flank, the mesh mode is underdamped, κ_c = 1 and the linear law
+    (its unbounded band)."""
+    m = system.meshes[0]
+    force = float(system.mean_mesh_forces()[0])
+    if not force > 0:
+        raise ValueError(f"torques: the mean mesh force is {force:.6g} N (it must load the "
+                         "drive flank, > 0)")
+    ip = system.bodies[system.index(m.pinion)].inertia
+    ig = system.bodies[system.index(m.gear)].inertia
+    a00 = m.radius_pinion ** 2 / ip + m.radius_gear ** 2 / ig
+    zeta = 0.5 * m.damping * math.sqrt(a00 / m.mesh_stiffness)
+    if not zeta < 1.0:
+        raise ValueError(f"mesh {m.name!r}: damping gives ζ = {zeta:.4g} ≥ 1 on the mesh "
+                         "mode (overdamped)")
+    if m.coast_ratio != 1.0 or m.contact.kind != "linear":
+        raise ValueError(f"mesh {m.name!r}: the study reads the unbounded band, built for "
+                         f"coast_ratio = 1 and the linear law (got {m.coast_ratio:g}, "
+                         f"{m.contact.kind})")
 
 
 def _invalid(gp, name, value):

@@ -51,9 +51,29 @@ class SystemUnits:
     def dte_um(self, u):
         return np.asarray(u) * 1e6 * self.mesh.half_backlash
 
+    @property
+    def omega_n(self) -> float:
+        """The mesh mode's natural frequency [rad/s] (Ω = 1)."""
+        return 2.0 * np.pi * self.system.mesh_natural_frequency_hz()
+
+    def mesh_hz(self, omega):
+        """The mesh frequency [Hz] of the frequency ratio Ω."""
+        return np.asarray(omega) * self.system.mesh_natural_frequency_hz()
+
+    @property
+    def torque_label(self) -> str:
+        """The torque axis of maps and studies: the first torque, on its body."""
+        return f"torque on {self.system.torques[0].body!r} [N m]"
+
     def load_from_torque(self, torque):
-        """The nondimensional mean load F of the first torque T₁ [N m] (F ∝ T₁)."""
-        return np.asarray(torque) * (self.model().load / self.system.torques[0].value)
+        """The nondimensional mean load F of the first torque T₁ [N m] (F ∝ T₁; every
+        torque scaled alike); T₁ must drive (> 0 in the system as given)."""
+        first = self.system.torques[0]
+        if not first.value > 0:
+            raise ValueError(f"torques: the first torque (on {first.body!r}, {first.value:g} "
+                             "N m) is the one a torque axis scales, and it must drive the "
+                             "system (> 0): list the driving torque first")
+        return np.asarray(torque) * (self.model().load / first.value)
 
     def torque_from_load(self, load):
         """The first torque T₁ [N m] of the mean load F."""
