@@ -476,10 +476,10 @@ def test_what_classify_motion_and_loads_refuse():
     assert band.growth(band.peak_omega[0]) == pytest.approx(band.peak_growth[0], rel=1e-9)
 
 
-def test_what_is_not_built_for_a_system_says_so():
-    with pytest.raises(ValueError, match="not built yet"):
+def test_the_studies_take_the_system_not_its_model():
+    # the explorer and a study move the parts' fields (SI units): they take the GearSystem
+    with pytest.raises(ValueError, match="give its GearSystem"):
         hl.explore(DL)
-    # a study takes the GearSystem (its parts' fields in SI units), not its SystemModel
     with pytest.raises(ValueError, match="give the GearSystem itself"):
         hl.tolerance_study(DL, vary={"te": ("normal", 1e-6, 1e-7)})
 

@@ -61,8 +61,50 @@ def test_invalid_value_shows_a_message_and_keeps_the_last_result():
 
 
 def test_explore_rejects_other_objects():
-    with pytest.raises(ValueError, match="Model or a GearPair"):
+    with pytest.raises(ValueError, match="a Model, a GearPair or a GearSystem"):
         hl.explore("not a model")
+    # a SystemModel: the sliders move a system's parts, so it takes the GearSystem
+    with pytest.raises(ValueError, match="give its GearSystem"):
+        hl.explore(hl.SystemModel(hl.presets.seed_driveline()))
+    gs = hl.presets.seed_driveline()
+    rev = gs.__class__(gs.bodies, gs.shafts, gs.meshes, tuple(reversed(gs.torques)), gs.name)
+    with pytest.raises(ValueError, match="list the driving torque first"):
+        hl.explore(rev)
+
+
+def test_a_driveline_explorer_moves_its_parts():
+    # a GearSystem: the sliders set its first torque and its mesh's backlash, TE and α₁
+    # (the parts' fields); each update is the SystemModel's diagram (periods 1 and 2)
+    gs = hl.presets.seed_driveline()
+    ex = hl.explore(gs, omega=(0.9, 1.3))
+    assert "zeta" not in ex.controls and ex.sweep_button.disabled
+    assert ex.system == gs and ex.message.value == ""
+    ex.controls["torque"].value = 80.0
+    ex.controls["te"].value = 2.0
+    want = hl.presets.seed_driveline(torque_pinion=80.0)
+    assert [t.value for t in ex.system.torques] == pytest.approx(
+        [t.value for t in want.torques], rel=1e-15)
+    assert ex.system.meshes[0].te == (2.0e-6,)
+    assert ex.system.bodies == gs.bodies and ex.system.shafts == gs.shafts
+    ref = hl.frequency_response(hl.SystemModel(ex.system), omega=(0.9, 1.3))
+    np.testing.assert_array_equal(ex.branch.omega, ref.omega)
+    np.testing.assert_array_equal(ex.branch.u_max, ref.u_max)
+    # engineering units: DTE in µm over the pinion's rpm, the orbit in ms and N
+    ex.controls["units"].value = "engineering"
+    assert "rpm" in ex._response_axes[1].get_xlabel()
+    ex.controls["pick"].value = 1.1
+    o = hl.periodic_orbit(ex.model, 1.1, guess=ex.orbit.state0)
+    assert ex.orbit.u_max == pytest.approx(o.u_max, abs=1e-9)
+    assert "µm" in ex.controls["orbit"].options[0][0]
+    assert ex._orbit_axes[0].get_xlabel() == "time [ms]"
+    # the sweep is the mesh model's batch kernel: refused with a message
+    ex.overlay_sweep()
+    assert "not built for a system" in html.unescape(ex.message.value)
+    # the view as code reproduces the diagram
+    ns = {}
+    exec(ex.as_code(), ns)
+    assert [len(b) for b in ns["diagram"].branches] == [len(b) for b in ex.diagram.branches]
+    np.testing.assert_array_equal(ns["diagram"].branches[0].u_max, ex.branch.u_max)
 
 
 def test_seed_pair_explorer_draws_the_period_2_branches_and_reports_early_ends():

@@ -325,9 +325,12 @@ def model_fields(model) -> dict:
     of the model."""
     out = {}
     for f in dataclasses.fields(model):
+        if not f.init:  # derived from the others (a SystemModel's reduced equations)
+            continue
         v = getattr(model, f.name)
         out[f.name] = model_fields(v) if dataclasses.is_dataclass(v) else \
-            list(v) if isinstance(v, (tuple, list, np.ndarray)) else v
+            [model_fields(x) if dataclasses.is_dataclass(x) else x for x in v] \
+            if isinstance(v, (tuple, list, np.ndarray)) else v
     return out
 
 

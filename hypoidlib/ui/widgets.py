@@ -1,4 +1,6 @@
-"""Interactive explorer for JupyterLab (notebook 08): ``explore(model_or_gear_pair)``.
+"""Interactive explorer for JupyterLab (notebook 08): ``explore(model_or_gear_pair)``, or a
+``GearSystem`` (notebook 12: the sliders move its first torque and its mesh's backlash, TE
+and stiffness variation; the diagram is its ``SystemModel``'s to period 2, without the sweep).
 
 Sliders for damping, mean load (or pinion torque), stiffness variation, TE, backlash, coast
 ratio and the frequency range; when a slider is released (``continuous_update=False``
@@ -24,6 +26,7 @@ from __future__ import annotations
 
 import html
 import io
+import re
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -32,7 +35,10 @@ import numpy as np
 
 from ..solvers.continuation import ContinuationError, Status, settings_per_level
 from ..analysis.diagram import response_diagram
+from ..model.axes import system_axis
 from ..model.mesh import GearPair, Model
+from ..model.system import GearSystem
+from ..studies.units import SystemUnits
 from ..solvers.shooting import ShootingError, periodic_orbit
 from ..analysis.sweep import sweep
 
@@ -41,6 +47,9 @@ __all__ = ["explore", "Explorer", "WIDGET_DIAGRAM", "WIDGET_CONTINUATION"]
 # the explorer's diagram is response_diagram(model, omega, **WIDGET_DIAGRAM): its defaults, the
 # diagram of the hypoid command (period doublings up to period 8, the attractor search)
 WIDGET_DIAGRAM = dict(progress=False)
+# a GearSystem's: period 1 and the period-2 branches of its doublings (its attractor search
+# integrates the whole system, seconds per update)
+WIDGET_SYSTEM_DIAGRAM = dict(progress=False, max_period=2, search=False)
 # response_diagram continues with the library defaults, so the explorer's period-1 branch is
 # frequency_response(model, omega, **WIDGET_CONTINUATION)
 WIDGET_CONTINUATION = {}
@@ -77,12 +86,41 @@ _STYLE = {"description_width": "150px"}  # the controls' label width
 _WIDTH = "420px"                         # and their width
 
 
+_SYSTEM_UNITS = {}  # the SystemUnits of the systems an explorer has shown (derived once)
+
+
+def _units_of(system):
+    """What converts ``system``'s results to engineering units: a GearPair itself, the
+    ``SystemUnits`` of a GearSystem, else None."""
+    if isinstance(system, GearPair):
+        return system
+    if isinstance(system, GearSystem):
+        if system not in _SYSTEM_UNITS:
+            if len(_SYSTEM_UNITS) > 64:
+                _SYSTEM_UNITS.clear()
+            _SYSTEM_UNITS[system] = SystemUnits(system)
+        return _SYSTEM_UNITS[system]
+    return None
+
+
 def _controls(W, m, gear_pair, lo, hi) -> dict:
     """The explorer's sliders and toggles for model ``m`` (in SI units with a gear pair)
     over the frequency range (lo, hi), by name."""
     style, lay = dict(_STYLE), W.Layout(width=_WIDTH)
     sl = dict(continuous_update=False, style=style, layout=lay)
     c = {}
+    if isinstance(gear_pair, SystemUnits):  # a system: its first torque and its mesh
+        mesh, first = gear_pair.mesh, gear_pair.system.torques[0]
+        c["torque"] = W.FloatSlider(value=first.value, min=0.0, max=400.0, step=1.0,
+                                    description=f"torque on {first.body} [N·m]", **sl)
+        c["backlash"] = W.FloatSlider(value=mesh.backlash * 1e6, min=2.0, max=200.0,
+                                      step=1.0, description="backlash 2b [µm]", **sl)
+        c["te"] = W.FloatSlider(value=(mesh.te[0] if mesh.te else 0.0) * 1e6, min=0.0,
+                                max=10.0, step=0.1, description="TE amplitude [µm]", **sl)
+        c["stiffness"] = W.FloatSlider(
+            value=mesh.stiffness_variation[0] if mesh.stiffness_variation else 0.0,
+            min=0.0, max=0.9, step=0.01, description="stiffness variation α₁", **sl)
+        return _common_controls(W, c, gear_pair, lo, hi, style, sl)
     c["zeta"] = W.FloatSlider(value=m.zeta, min=0.005, max=0.3, step=0.005,
                               description="damping ratio ζ", readout_format=".3f", **sl)
     if gear_pair is not None:
@@ -104,6 +142,11 @@ def _controls(W, m, gear_pair, lo, hi) -> dict:
                                    **sl)
     c["coast_ratio"] = W.FloatSlider(value=m.coast_ratio, min=0.1, max=3.0, step=0.05,
                                      description="coast/drive ratio κ_c", **sl)
+    return _common_controls(W, c, gear_pair, lo, hi, style, sl)
+
+
+def _common_controls(W, c, gear_pair, lo, hi, style, sl) -> dict:
+    """The frequency range, units, plotted quantity and orbit pick of every explorer."""
     c["omega"] = W.FloatRangeSlider(value=(lo, hi), min=0.1, max=4.0, step=0.05,
                                     description="frequency range Ω", **sl)
     c["units"] = W.ToggleButtons(options=["nondimensional", "engineering"],
@@ -127,12 +170,16 @@ class Explorer:
         import ipywidgets as W
         settings_per_level(settings, 64)  # checked now, not at the first slider move
         self.settings = settings
-        self.gear_pair = system if isinstance(system, GearPair) else None
+        if isinstance(system, GearSystem):
+            if not len(system.torques) or not system.torques[0].value > 0:
+                raise ValueError("explore(): the torque slider moves the system's first torque "
+                                 "(every torque scaled alike), which must drive it (> 0): "
+                                 "list the driving torque first")
+        self.gear_pair = _units_of(system)
         if self.gear_pair is None and not isinstance(system, Model):
-            more = (" (the explorer is not built yet for a system of several states: use "
-                    "frequency_response and response_diagram on it)"
-                    if hasattr(system, "shooting_map") else "")
-            raise ValueError("explore() takes a Model or a GearPair, got "
+            more = (" (for a system of several states give its GearSystem: the sliders move "
+                    "its parts)" if hasattr(system, "shooting_map") else "")
+            raise ValueError("explore() takes a Model, a GearPair or a GearSystem, got "
                              f"{type(system).__name__}{more}")
         self._base = system
         m = self.model_for(system)
@@ -142,6 +189,9 @@ class Explorer:
         self._start = {k: w.value for k, w in c.items() if k in ("backlash", "te")}
         self.sweep_button = W.Button(description="up/down sweep", icon="line-chart",
                                      tooltip="overlay the swept response (run-up, run-down)")
+        if isinstance(system, GearSystem):  # the sweep is the mesh model's batch kernel
+            self.sweep_button.disabled = True
+            self.sweep_button.tooltip = "not built for a system of several states"
         self.export_button = W.Button(description="export", icon="download",
                                       tooltip="write CSV, JSON, PNG and the Python code of "
                                               "this view to the 'export to' directory")
@@ -202,11 +252,22 @@ class Explorer:
     # -- model from controls ---------------------------------------------------------------
     @staticmethod
     def model_for(system):
-        return system.model() if isinstance(system, GearPair) else system
+        units = _units_of(system)
+        return units.model() if units is not None else system
 
     def current_system(self):
         c = self.controls
         alpha = c["stiffness"].value
+        if isinstance(self._base, GearSystem):
+            s, mesh = self._base, self.gear_pair.mesh
+            te = self._si("te", mesh.te[0] if mesh.te else 0.0)
+            for name, v in (("torque", c["torque"].value),
+                            (f"{mesh.name}.backlash", self._si("backlash", mesh.backlash)),
+                            (f"{mesh.name}.te", te),
+                            (f"{mesh.name}.stiffness_variation", alpha)):
+                if name != "torque" or v != s.torques[0].value:
+                    s = system_axis(name).set(s, v)
+            return s
         if self.gear_pair is not None:
             g = self.gear_pair
             return replace(g, damping_ratio=c["zeta"].value, damping=None,
@@ -248,13 +309,17 @@ class Explorer:
             system = self.current_system()
             model = self.model_for(system)
             lo, hi = self.controls["omega"].value
-            d = response_diagram(model, omega=(lo, hi), **WIDGET_DIAGRAM,
+            d = response_diagram(model, omega=(lo, hi), **self._diagram_options(),
                                  settings=self.settings,
                                  on_stage=lambda name, d: self._stage(name, d, system, t0))
         except (ValueError, ShootingError, ContinuationError) as e:
             self._fail(e, shown="period 1" in self.last_update_seconds)
             return False
         return d is self.diagram  # the diagram shown is the one computed
+
+    def _diagram_options(self):
+        """``WIDGET_DIAGRAM``, or ``WIDGET_SYSTEM_DIAGRAM`` for a GearSystem."""
+        return WIDGET_SYSTEM_DIAGRAM if isinstance(self._base, GearSystem) else WIDGET_DIAGRAM
 
     def _stage(self, name, d, system, t0):
         """Show a stage of the diagram being computed (``response_diagram``'s on_stage)."""
@@ -289,13 +354,17 @@ class Explorer:
         """The envelope of the diagram shown; the mesh force only when it is plotted."""
         force = self.controls["quantity"].value == "mesh force"
         if self.envelope is None or (force and np.isnan(self.envelope.force_max).all()):
-            gp = self.system if isinstance(self.system, GearPair) else None
+            gp = _units_of(self.system)
             if force:
                 self.diagram.mesh_force_extremes()
             self.envelope = self.diagram.envelope(gp, force=force)
         return self.envelope
 
     def overlay_sweep(self):
+        if isinstance(self._base, GearSystem):
+            self._fail("the swept response runs the mesh model's batch kernel, which is not "
+                       "built for a system of several states")
+            return
         lo, hi = self.controls["omega"].value
         try:
             self.sweeps = sweep(self.model, np.linspace(lo, hi, 111), direction="both")
@@ -316,7 +385,7 @@ class Explorer:
         marks = self._pick_marks
         for a, mark in zip((ax, ax_env), marks):
             _clear(a, keep=(mark,))
-        gp = self.system if isinstance(getattr(self, "system", None), GearPair) else None
+        gp = _units_of(getattr(self, "system", None))
         eng = self._engineering() and gp is not None
         x = "rpm" if eng else "omega"
         force = self.controls["quantity"].value == "mesh force"
@@ -330,7 +399,7 @@ class Explorer:
         tops = []  # of what must stay in view when a branch runs off the top
         if self._previous is not None and not force:
             p_sys, p_d = self._previous
-            p_gp = p_sys if isinstance(p_sys, GearPair) else None
+            p_gp = _units_of(p_sys)
             b0 = p_d.branches[0]
             if not eng or p_gp is not None:
                 py = p_gp.dte_um(b0.u_max - b0.u_min) if eng else b0.peak_to_peak
@@ -367,7 +436,7 @@ class Explorer:
         self._show_response()
 
     def _move_pick_marks(self):
-        gp = self.system if isinstance(getattr(self, "system", None), GearPair) else None
+        gp = _units_of(getattr(self, "system", None))
         w = self.controls["pick"].value
         x = gp.pinion_rpm(w) if self._engineering() and gp is not None else w
         for mark in self._pick_marks:
@@ -489,7 +558,7 @@ class Explorer:
 
     def _orbit_label(self, choice):
         k, period, stable, pp, _ = choice
-        gp = self.system if isinstance(getattr(self, "system", None), GearPair) else None
+        gp = _units_of(getattr(self, "system", None))
         size = (f"p-p DTE {float(gp.dte_um(pp)):.3g} µm" if self._engineering() and gp
                 else f"p-p u {pp:.4g}")
         return f"branch {k}, period {period}, {'stable' if stable else 'unstable'}, {size}"
@@ -522,7 +591,7 @@ class Explorer:
 
     def _show_rpm(self):
         """The frequency range and the picked frequency in pinion rpm (gear pair only)."""
-        gp = self.system if isinstance(getattr(self, "system", None), GearPair) else None
+        gp = _units_of(getattr(self, "system", None))
         if gp is None:
             self.rpm_readout.value = ""
             return
@@ -557,13 +626,13 @@ class Explorer:
         n = 2 * orb.period  # excitation periods shown: two orbit periods
         w = orb.omega
         tau, u, du, kt = orb.time_history(periods=n)
-        force = self.model.mesh_force(u, du, kt)  # over k_mean b
+        force = getattr(self.model, "response_mesh", self.model).mesh_force(u, du, kt)
         x = u[:-1] - u[:-1].mean()
         amp = 2 * np.abs(np.fft.rfft(x)) / len(x)
         if getattr(self, "_orbit_fig", None) is None:
             self._build_orbit_figure()
         a, axs = self._orbit_artists, self._orbit_axes
-        gp = self.system if isinstance(getattr(self, "system", None), GearPair) else None
+        gp = _units_of(getattr(self, "system", None))
         if self._engineering() and gp is not None:
             t = tau / gp.omega_n * 1e3
             a["u"].set_data(t, gp.dte_um(u))
@@ -641,18 +710,23 @@ class Explorer:
     def as_code(self) -> str:
         """Python that reproduces the current view: the system, its response diagram and
         the orbit shown."""
-        sysrepr = repr(self.system).replace("GearPair(", "hl.GearPair(").replace(
-            "Model(", "hl.Model(")
+        sysrepr = repr(self.system)
+        for name in ("GearPair", "Model", "GearSystem", "Body", "Shaft", "Mesh", "Torque",
+                     "ContactLaw"):
+            sysrepr = re.sub(rf"\b{name}\(", f"hl.{name}(", sysrepr)
         lo, hi = self.controls["omega"].value
-        opts = "".join(f", {k}={v!r}" for k, v in WIDGET_DIAGRAM.items())
+        opts = "".join(f", {k}={v!r}" for k, v in self._diagram_options().items())
         if self.settings is not None:
             opts += ", settings=" + repr(self.settings).replace("ContinuationSettings(",
                                                                 "hl.ContinuationSettings(")
+        of = "hl.SystemModel(system)" if isinstance(self.system, GearSystem) else "system"
         lines = ["import hypoidlib as hl", "", f"system = {sysrepr}",
-                 f"diagram = hl.response_diagram(system, omega=({lo!r}, {hi!r}){opts})"]
+                 f"diagram = hl.response_diagram({of}, omega=({lo!r}, {hi!r}){opts})"]
         if self.orbit is not None:
             o = self.orbit
-            model = "system.model()" if isinstance(self.system, GearPair) else "system"
+            model = ("system.model()" if isinstance(self.system, GearPair) else
+                     "hl.SystemModel(system)" if isinstance(self.system, GearSystem) else
+                     "system")
             lines.append(f"orbit = hl.periodic_orbit({model}, {o.omega!r}, period={o.period}, "
                          f"guess={[float(v) for v in o.state0]!r})")
         return "\n".join(lines) + "\n"
@@ -665,7 +739,7 @@ class Explorer:
         paths."""
         out = Path(self.export_dir.value if directory is None else directory).expanduser()
         out.mkdir(parents=True, exist_ok=True)
-        gp = self.system if isinstance(self.system, GearPair) else None
+        gp = _units_of(self.system)
         self.diagram.mesh_force_extremes()
         paths = [self.diagram.to_csv(out / "diagram.csv", gp),
                  self.diagram.to_json(out / "diagram.json", gp)]
@@ -726,7 +800,8 @@ def _early_ends(diagram):
 
 
 def explore(system, omega=(0.3, 2.5), settings=None) -> Explorer:
-    """Interactive frequency-response explorer for a ``Model`` or a ``GearPair``;
+    """Interactive frequency-response explorer for a ``Model``, a ``GearPair`` or a
+    ``GearSystem``;
     ``settings`` as ``response_diagram`` takes them (one ContinuationSettings, or one per
     period)."""
     return Explorer(system, omega=omega, settings=settings)
