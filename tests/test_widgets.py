@@ -72,7 +72,7 @@ def test_explore_rejects_other_objects():
         hl.explore(rev)
 
 
-def test_a_driveline_explorer_moves_its_parts():
+def test_a_driveline_explorer_moves_its_parts(tmp_path):
     # a GearSystem: the sliders set its first torque and its mesh's backlash, TE and α₁
     # (the parts' fields); each update is the SystemModel's diagram (periods 1 and 2)
     gs = hl.presets.seed_driveline()
@@ -105,6 +105,13 @@ def test_a_driveline_explorer_moves_its_parts():
     exec(ex.as_code(), ns)
     assert [len(b) for b in ns["diagram"].branches] == [len(b) for b in ex.diagram.branches]
     np.testing.assert_array_equal(ns["diagram"].branches[0].u_max, ex.branch.u_max)
+    # the export: the diagram in engineering units, the figures and the code
+    import json
+    paths = ex.export(tmp_path)
+    assert sorted(p.name for p in paths) == ["diagram.csv", "diagram.json", "orbit.png",
+                                             "response.png", "view.py"]
+    doc = json.loads((tmp_path / "diagram.json").read_text())
+    assert doc["model"]["system"]["bodies"][0] == {"name": "input", "inertia": 1e-3}
 
 
 def test_seed_pair_explorer_draws_the_period_2_branches_and_reports_early_ends():
