@@ -524,12 +524,13 @@ def _run_samples(index, gp, names, table, omega0, grid0, diagram, max_amplitude,
                 _shaft_torque_peaks(m, branches, pair.shafts)
             out.append((float(pair.dte_um(dte)) if math.isfinite(dte) else math.inf,
                         float(pair.force_scale * force) if math.isfinite(force) else math.inf,
-                        rows, note, cut, shafts))
+                        rows, note, cut, shafts, float(pair.mean_force)))
         except _NotComputed as exc:
-            out.append((math.nan, math.nan, None, f"sample {i}: {exc}", None, None))
+            out.append((math.nan, math.nan, None, f"sample {i}: {exc}", None, None,
+                        math.nan))
         except (ValueError, ArithmeticError, RuntimeError) as exc:
             out.append((math.nan, math.nan, None, f"sample {i}: {type(exc).__name__}: {exc}",
-                        None, None))
+                        None, None, math.nan))
     return out
 
 
@@ -582,8 +583,11 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
     names, table = _draws(gear_pair, vary, samples, seed)
     stream = None if rows_to is None else RowStream(rows_to)  # checked: no sample yet
     values = {n: table[:, j] for j, n in enumerate(names)}
+    # a pair's mean force is a formula; a system's comes from each sample's own run (its
+    # SystemModel, derived there once)
     mean_force = np.array([_sample_pair(gear_pair, dict(zip(names, row))).mean_force
-                           for row in table])
+                           for row in table]) if isinstance(gear_pair, GearPair) else \
+        np.full(samples, np.nan)
     grid = np.linspace(w_lo, w_hi, speeds)
     rpm = gear_pair.pinion_rpm(grid)
     chunks = np.array_split(np.arange(samples), max(1, math.ceil(samples / SAMPLES_PER_TASK)))
@@ -608,6 +612,8 @@ def tolerance_study(gear_pair, omega=(0.3, 2.5), samples=200, vary=None, seed=0,
                     rows[k] = r[2]
                 notes += [r[3]] if r[3] else []
                 cut += [r[4]] if r[4] is not None else []
+                if not isinstance(gear_pair, GearPair):
+                    mean_force[i] = r[6]
                 if r[5] is not None:
                     for name, v in r[5].items():
                         shaft_peaks[name][i] = v
@@ -687,7 +693,7 @@ def _draws(gear_pair, vary, samples, seed):
         try:
             subject = _sample_pair(gear_pair, values)
             if not isinstance(subject, GearPair):
-                _check_system(subject.system)
+                _check_system(subject.system, gear_pair.system)
         except ValueError as exc:
             drawn = ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
             raise ValueError(f"vary: sample {i} drew {drawn}, which together give an invalid "
@@ -695,15 +701,17 @@ def _draws(gear_pair, vary, samples, seed):
     return names, table
 
 
-def _check_system(system):
-    """What the study needs of a sample system, checked without deriving it: the torques
-    load the mesh's drive flank, the mesh mode is underdamped, κ_c = 1 and the linear law
-    (its unbounded band)."""
+def _check_system(system, nominal=None):
+    """What the study needs of a sample system, checked without deriving it (no SymPy per
+    sample): its torques scaled from the ``nominal``'s by a positive factor (the "torque"
+    axis scales them all alike, so the mean load keeps the nominal's drive flank), the mesh
+    mode underdamped, κ_c = 1 and the linear law (its unbounded band)."""
     m = system.meshes[0]
-    force = float(system.mean_mesh_forces()[0])
-    if not force > 0:
-        raise ValueError(f"torques: the mean mesh force is {force:.6g} N (it must load the "
-                         "drive flank, > 0)")
+    if nominal is not None:
+        factor = system.torques[0].value / nominal.torques[0].value
+        if not factor > 0:
+            raise ValueError(f"torques: the draw scales the nominal torques by {factor:.6g} "
+                             "(the mean load must stay on the drive flank: a factor > 0)")
     ip = system.bodies[system.index(m.pinion)].inertia
     ig = system.bodies[system.index(m.gear)].inertia
     a00 = m.radius_pinion ** 2 / ip + m.radius_gear ** 2 / ig

@@ -41,8 +41,9 @@ class SystemUnits:
 
     @property
     def mean_force(self) -> float:
-        """The mean mesh force the torques transmit [N] (the static solution, F k_m b)."""
-        return float(self.system.mean_mesh_forces()[0])
+        """The mean mesh force the torques transmit [N]: F k_m b, F the ``SystemModel``'s
+        load (its static solution; equal to ``GearSystem.mean_mesh_forces``)."""
+        return float(self.model().load * self.force_scale)
 
     def pinion_rpm(self, omega):
         f_n = self.system.mesh_natural_frequency_hz()
